@@ -1,0 +1,383 @@
+"""MuJoCo backend: scenes built with ``mujoco.MjSpec``, batched rollouts on native threads.
+
+Modelling choices (measured facts in ENGINE_NOTES.md):
+
+- Elliptic friction cone and the ``implicitfast`` integrator. The default pyramidal cone
+  slides up to 41% too far at 45° to its axes; kv = 1000 with Euler went unstable.
+- Joint-velocity control that *holds position*, like PyBullet's velocity constraint: each
+  joint has an ``intvelocity`` actuator (the command integrated into a stiff position servo)
+  plus a ``velocity`` actuator on the same command as feed-forward, so a ramp is tracked
+  without lag and a contact cannot drag the robot off its integrated path. A plain velocity
+  actuator is a damper ``kv (u - q̇)`` that lets contacts push the robot away. The joint's
+  total actuator force is limited to :data:`ocl.robot.SLIDE_FORCE_LIMIT` /
+  :data:`ocl.robot.YAW_TORQUE_LIMIT`, the same limits PyBullet's motors get.
+- Friction: MuJoCo combines two geoms' friction by max, or takes the one of higher
+  ``priority``. Object geoms get ``priority = 1``, so an object's μ governs its contacts with
+  the shelf and the robot (μ = 1 there); object–object pairs take max(μ_a, μ_b) (PyBullet:
+  the product, see its backend). ``condim = 3``: sliding friction only, as in PyBullet with
+  spinning and rolling friction 0.
+- Mass and inertia are set explicitly from the analytic solid (never inferred), size by
+  recompiling the spec; one compiled model per world, cached.
+- Exact state: ``mjSTATE_INTEGRATION`` (includes the warm start and the servo's integrated
+  position), so restore-then-replay is bit for bit.
+- Static contact: a ``contact`` sensor matching the robot's subtree against the static body,
+  read at every physics step.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+from collections import OrderedDict
+
+import mujoco
+import mujoco.rollout
+import numpy as np
+
+from ocl.backend import Observation, PhysicsBackend, RolloutBatch, RolloutResult, WorldParams
+from ocl.errors import BackendError
+from ocl.robot import (
+    CARRIAGE_INERTIA,
+    CARRIAGE_MASS,
+    SLIDE_FORCE_LIMIT,
+    YAW_TORQUE_LIMIT,
+    gripper_boxes,
+    gripper_height,
+    gripper_mass_properties,
+)
+from ocl.scene import Box, Cylinder, Scene
+
+STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+
+SLIDE_KP = 2.0e4
+"""N/m stiffness of the x/y position servo on the integrated velocity command."""
+SLIDE_KV = 300.0
+"""N s/m feed-forward velocity gain of the x/y drives (≈ critical damping for 1.2 kg)."""
+YAW_KP = 40.0
+"""N m/rad stiffness of the yaw servo."""
+YAW_KV = 0.8
+"""N m s/rad yaw feed-forward gain."""
+MODEL_CACHE = 32
+"""How many compiled worlds a backend keeps."""
+
+
+def _box_inertia(mass: float, h: tuple[float, float, float]) -> list[float]:
+    hx, hy, hz = h
+    return [mass / 3 * (hy**2 + hz**2), mass / 3 * (hx**2 + hz**2), mass / 3 * (hx**2 + hy**2)]
+
+
+def _cylinder_inertia(mass: float, r: float, hh: float) -> list[float]:
+    side = mass * (3 * r**2 + (2 * hh) ** 2) / 12
+    return [side, side, mass * r**2 / 2]
+
+
+class MuJoCoBackend(PhysicsBackend):
+    """A scene in MuJoCo; see the module docstring for the modelling choices."""
+
+    name = "mujoco"
+
+    def __init__(self, scene: Scene, params: WorldParams | None = None, *,
+                 workers: int | None = None) -> None:
+        super().__init__(scene, params, workers=workers)
+        if scene.robot.type != "planar_gripper":
+            raise BackendError(f"mujoco: robot type {scene.robot.type!r} is not supported "
+                               f"(supported: 'planar_gripper')")
+        for o in scene.objects:
+            if not isinstance(o.shape, Box | Cylinder):
+                raise BackendError(f"mujoco: object {o.name!r} has a {o.shape.kind} shape; "
+                                   f"mesh objects are not supported by this backend yet")
+        self._spec = self._build_spec()
+        self._models: OrderedDict[WorldParams, mujoco.MjModel] = OrderedDict()
+        self._pool: mujoco.rollout.Rollout | None = None
+        self._datas: list[mujoco.MjData] = []
+        self._model = self._world_model(self._params)
+        self._data = mujoco.MjData(self._model)
+        self._layout()
+        self._apply_params(self._params)
+
+    @classmethod
+    def engine_version(cls) -> str:
+        return f"MuJoCo {importlib.metadata.version('mujoco')}"
+
+    # -- building --------------------------------------------------------------------------
+
+    def _build_spec(self) -> mujoco.MjSpec:
+        scene = self.scene
+        spec = mujoco.MjSpec()
+        spec.modelname = scene.name
+        opt = spec.option
+        opt.timestep = scene.task.timestep
+        opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        opt.gravity = [0, 0, -9.81]
+
+        static = spec.worldbody.add_body(name="static")
+        for b in scene.static_boxes:
+            static.add_geom(name=b.name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(b.pos),
+                            size=list(b.half_extents),
+                            quat=[np.cos(b.yaw / 2), 0, 0, np.sin(b.yaw / 2)],
+                            friction=[1.0, 0.005, 0.0001], rgba=[0.75, 0.62, 0.45, 1])
+
+        self._build_robot(spec)
+
+        self._object_bodies, self._object_geoms = [], []
+        for o in scene.objects:
+            body = spec.worldbody.add_body(name=f"obj_{o.name}")
+            body.pos = [o.pose.x, o.pose.y, scene.resting_z(o)]
+            body.quat = [np.cos(o.pose.yaw / 2), 0, 0, np.sin(o.pose.yaw / 2)]
+            body.explicitinertial = True
+            if o.movable:
+                body.add_freejoint(name=f"free_{o.name}")
+            geom = body.add_geom(name=o.name, rgba=list(o.color), condim=3, priority=1)
+            self._object_bodies.append(body)
+            self._object_geoms.append(geom)
+
+        sensor = spec.add_sensor(name="robot_static_contact", type=mujoco.mjtSensor.mjSENS_CONTACT)
+        sensor.objtype = mujoco.mjtObj.mjOBJ_XBODY
+        sensor.objname = "robot_x"
+        sensor.reftype = mujoco.mjtObj.mjOBJ_BODY
+        sensor.refname = "static"
+        sensor.intprm[0] = 1  # data = found
+        sensor.intprm[1] = 0  # reduce = none
+        sensor.intprm[2] = 1  # num
+        return spec
+
+    def _build_robot(self, spec: mujoco.MjSpec) -> None:
+        g = self.scene.robot.gripper
+        limits = (SLIDE_FORCE_LIMIT, SLIDE_FORCE_LIMIT, YAW_TORQUE_LIMIT)
+        gains = ((SLIDE_KP, SLIDE_KV), (SLIDE_KP, SLIDE_KV), (YAW_KP, YAW_KV))
+        parent = spec.worldbody
+        joints = []
+        for name, axis, jtype in (("robot_x", [1, 0, 0], mujoco.mjtJoint.mjJNT_SLIDE),
+                                  ("robot_y", [0, 1, 0], mujoco.mjtJoint.mjJNT_SLIDE),
+                                  ("gripper", [0, 0, 1], mujoco.mjtJoint.mjJNT_HINGE)):
+            body = parent.add_body(name=name)
+            body.explicitinertial = True
+            if name == "robot_x":
+                body.pos = [0, 0, gripper_height(self.scene)]
+            if name == "gripper":
+                mass, com, inertia = gripper_mass_properties(g)
+                body.mass, body.ipos, body.inertia = mass, list(com), list(inertia)
+                for b in gripper_boxes(g):
+                    body.add_geom(name=f"robot_{b.name}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                                  pos=list(b.pos), size=list(b.half_extents),
+                                  friction=[1.0, 0.005, 0.0001], rgba=[0.3, 0.3, 0.35, 1])
+            else:
+                body.mass, body.inertia = CARRIAGE_MASS, list(CARRIAGE_INERTIA)
+            j = body.add_joint(name=f"joint_{name}", type=jtype, axis=axis)
+            joints.append(j)
+            parent = body
+        for j, limit in zip(joints, limits, strict=True):
+            j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            j.actfrcrange = [-limit, limit]
+        for j, (kp, _) in zip(joints, gains, strict=True):
+            a = spec.add_actuator(name=f"servo_{j.name}", target=j.name,
+                                  trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            a.set_to_intvelocity(kp=kp)
+        for j, (_, kv) in zip(joints, gains, strict=True):
+            a = spec.add_actuator(name=f"feedforward_{j.name}", target=j.name,
+                                  trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            a.set_to_velocity(kv=kv)
+
+    def _world_model(self, params: WorldParams) -> mujoco.MjModel:
+        """The compiled model of one world (cached: compiling costs ~1 ms)."""
+        if params in self._models:
+            self._models.move_to_end(params)
+            return self._models[params]
+        for o, body, geom, m, mu, s in zip(self.scene.objects, self._object_bodies,
+                                           self._object_geoms, params.mass, params.friction,
+                                           params.size_scale, strict=True):
+            shape = o.shape.scaled(s)
+            if isinstance(shape, Box):
+                geom.type = mujoco.mjtGeom.mjGEOM_BOX
+                geom.size = list(shape.half_extents)
+                inertia = _box_inertia(m, shape.half_extents)
+            else:
+                geom.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+                geom.size = [shape.radius, shape.half_height, 0]
+                inertia = _cylinder_inertia(m, shape.radius, shape.half_height)
+            body.pos = [o.pose.x, o.pose.y, self.scene.resting_z(o, s)]
+            geom.friction = [mu, 0.005, 0.0001]
+            body.mass, body.inertia, body.ipos = m, inertia, [0, 0, 0]
+        try:
+            model = self._spec.compile()
+        except ValueError as e:
+            raise BackendError(f"mujoco: cannot compile scene {self.scene.name!r}: {e}") from None
+        self._models[params] = model
+        if len(self._models) > MODEL_CACHE:
+            self._models.popitem(last=False)
+        return model
+
+    def _layout(self) -> None:
+        """Offsets of qpos/qvel/act/ctrl inside the flat mjSTATE_INTEGRATION vector."""
+        m = self._model
+        size = lambda bits: mujoco.mj_stateSize(m, bits)  # noqa: E731
+        st = mujoco.mjtState
+        self._nstate = size(STATE)
+        self._qpos0 = size(st.mjSTATE_TIME)
+        self._qvel0 = self._qpos0 + m.nq
+        self._act0 = self._qvel0 + m.nv
+        n_joints = self.scene.robot.n_joints
+        self._obj_qpos = [m.jnt_qposadr[m.body_jntadr[m.body(f"obj_{o.name}").id]]
+                          if o.movable else -1 for o in self.scene.objects]
+        self._obj_qvel = [m.jnt_dofadr[m.body_jntadr[m.body(f"obj_{o.name}").id]]
+                          if o.movable else -1 for o in self.scene.objects]
+        self._n_joints = n_joints
+        self._sensor = m.sensor("robot_static_contact").adr[0]
+        # mujoco.rollout takes its initial state as mjSTATE_FULLPHYSICS plus a separate warm
+        # start; both are subsets of our mjSTATE_INTEGRATION vector, components in bit order.
+        spans, start = {}, 0
+        for bit in range(int(st.mjNSTATE)):
+            width = size(1 << bit) if (1 << bit) & int(STATE) else 0
+            spans[1 << bit] = np.arange(start, start + width)
+            start += width
+        pick = lambda sig: np.concatenate(  # noqa: E731
+            [spans[b] for b in sorted(spans) if b & int(sig)])
+        self._full_idx = pick(st.mjSTATE_FULLPHYSICS)
+        self._warm_idx = pick(st.mjSTATE_WARMSTART)
+
+    # -- primitives ------------------------------------------------------------------------
+
+    def _apply_params(self, params: WorldParams) -> None:
+        self._model = self._world_model(params)
+        self._data = mujoco.MjData(self._model)
+        for j, q in enumerate(self.scene.robot.initial):
+            self._data.qpos[j] = q
+            self._data.act[j] = q
+        mujoco.mj_forward(self._model, self._data)
+
+    def get_state(self) -> np.ndarray:
+        state = np.empty(self._nstate)
+        mujoco.mj_getState(self._model, self._data, state, STATE)
+        return state
+
+    def set_state(self, state: np.ndarray) -> None:
+        state = np.asarray(state, dtype=float)
+        if state.shape != (self._nstate,):
+            raise BackendError(f"mujoco: state must have shape ({self._nstate},), got "
+                               f"{state.shape}")
+        mujoco.mj_setState(self._model, self._data, state, STATE)
+        mujoco.mj_forward(self._model, self._data)
+
+    def observe(self) -> Observation:
+        return self._observe_states(self.get_state()[None])[0]
+
+    def _observe_states(self, states: np.ndarray) -> Observation:
+        """Observations of flat states (..., nstate), vectorised over the leading axes."""
+        lead = states.shape[:-1]
+        qpos = states[..., self._qpos0:self._qpos0 + self._model.nq]
+        qvel = states[..., self._qvel0:self._qvel0 + self._model.nv]
+        k = len(self.scene.objects)
+        pos = np.empty((*lead, k, 3))
+        quat = np.empty((*lead, k, 4))
+        lin = np.zeros((*lead, k, 3))
+        ang = np.zeros((*lead, k, 3))
+        for i, o in enumerate(self.scene.objects):
+            a, v = self._obj_qpos[i], self._obj_qvel[i]
+            if a < 0:  # fixed object: its pose is the model's
+                bid = self._model.body(f"obj_{o.name}").id
+                pos[..., i, :] = self._model.body_pos[bid]
+                quat[..., i, :] = self._model.body_quat[bid]
+                continue
+            pos[..., i, :] = qpos[..., a:a + 3]
+            quat[..., i, :] = qpos[..., a + 3:a + 7]
+            lin[..., i, :] = qvel[..., v:v + 3]
+            ang[..., i, :] = qvel[..., v + 3:v + 6]
+        quat /= np.linalg.norm(quat, axis=-1, keepdims=True)
+        ang = _rotate(quat, ang)  # free-joint angular velocity is body-local in MuJoCo
+        n = self._n_joints
+        return Observation(qpos[..., :n].copy(), qvel[..., :n].copy(), pos, quat, lin, ang)
+
+    def set_from_observation(self, obs: Observation) -> None:
+        m, d = self._model, self._data
+        mujoco.mj_resetData(m, d)
+        n = self._n_joints
+        d.qpos[:n] = obs.joints
+        d.qvel[:n] = obs.joint_velocities
+        d.act[:n] = obs.joints
+        d.ctrl[:n] = obs.joint_velocities
+        d.ctrl[n:2 * n] = obs.joint_velocities
+        quat = np.asarray(obs.quaternions, dtype=float)
+        quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
+        local_ang = _rotate(quat, np.asarray(obs.angular_velocities), inverse=True)
+        for i in range(len(self.scene.objects)):
+            a, v = self._obj_qpos[i], self._obj_qvel[i]
+            if a < 0:
+                continue
+            d.qpos[a:a + 3] = obs.positions[i]
+            d.qpos[a + 3:a + 7] = quat[i]
+            d.qvel[v:v + 3] = obs.linear_velocities[i]
+            d.qvel[v + 3:v + 6] = local_ang[i]
+        mujoco.mj_forward(m, d)
+
+    def _step(self, u: np.ndarray) -> bool:
+        m, d = self._model, self._data
+        n = self._n_joints
+        d.ctrl[:n] = u
+        d.ctrl[n:2 * n] = u
+        contact = False
+        for _ in range(self.scene.task.substeps):
+            mujoco.mj_step(m, d)
+            contact |= d.sensordata[self._sensor] > 0
+        return bool(contact)
+
+    # -- batched rollouts ------------------------------------------------------------------
+
+    def _threads(self) -> int:
+        return max(1, self.workers or os.cpu_count() or 1)
+
+    def _rollout(self, batch: RolloutBatch) -> RolloutResult:
+        """All rollouts in one ``mujoco.rollout`` call: one model per world, one thread per
+        core, a persistent thread pool."""
+        b, n = batch.size, batch.horizon
+        sub = self.scene.task.substeps
+        models = [self._world_model(w) for w in batch.worlds]
+        per_row = [models[int(i)] for i in batch.world_index]
+        threads = self._threads()
+        while len(self._datas) < threads:
+            self._datas.append(mujoco.MjData(self._model))
+        if self._pool is None:
+            self._pool = mujoco.rollout.Rollout(nthread=threads)
+        control = np.repeat(batch.controls, sub, axis=1)  # (B, N*sub, n_joints)
+        control = np.concatenate([control, control], axis=2)
+        try:
+            states, sensors = self._pool.rollout(
+                per_row, self._datas[:threads], batch.initial_states[:, self._full_idx],
+                control, nstep=n * sub,
+                initial_warmstart=batch.initial_states[:, self._warm_idx])
+        except Exception as e:  # the engine's own validation errors
+            raise BackendError(f"mujoco: batched rollout failed: {e}") from None
+        at_steps = states[:, sub - 1::sub]  # state after each control step, (B, N, nstate)
+        full = np.concatenate([batch.initial_states[:, None, self._full_idx], at_steps], axis=1)
+        obs = self._observe_states(full)
+        contact = sensors[:, :, self._sensor].reshape(b, n, sub).max(axis=2) > 0
+        sane = obs.is_finite()  # (B, N+1)
+        blown = ~sane.all(axis=1)
+        if blown.any():
+            obs = _hold_last_sane(obs, sane)
+            contact &= np.cumprod(sane[:, 1:], axis=1).astype(bool)
+        return RolloutResult(obs, contact, blown, b * n * sub)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
+        self._datas.clear()
+        super().close()
+
+
+def _rotate(quat: np.ndarray, v: np.ndarray, inverse: bool = False) -> np.ndarray:
+    """Rotate vectors ``v`` (..., 3) by unit quaternions ``quat`` (..., 4), wxyz."""
+    w = quat[..., :1]
+    xyz = -quat[..., 1:] if inverse else quat[..., 1:]
+    t = 2 * np.cross(xyz, v)
+    return v + w * t + np.cross(xyz, t)
+
+
+def _hold_last_sane(obs: Observation, sane: np.ndarray) -> Observation:
+    """Replace every observation after a rollout's first insane one by its last sane one."""
+    ok = np.cumprod(sane, axis=1).astype(bool)  # (B, N+1)
+    last = np.maximum(ok.sum(axis=1) - 1, 0)  # index of the last sane observation
+    idx = np.where(ok, np.arange(ok.shape[1])[None], last[:, None])
+    rows = np.arange(ok.shape[0])[:, None]
+    return obs[rows, idx]

@@ -1,0 +1,425 @@
+"""The backend contract: the only door between OCL's core and a physics engine.
+
+One :class:`PhysicsBackend` instance holds one *live* world (one set of physical
+parameters, :class:`WorldParams`) that can be stepped, observed, saved and restored, and it
+rolls out *batches* of (initial state, control sequence) pairs over any number of worlds in
+one call. An engine adapter implements a handful of primitives; validation, the sequential
+reference rollout, blow-up detection and the registry live here, once.
+
+Conventions at the boundary, identical in every backend (conversions live in the adapters):
+quaternions are ``(w, x, y, z)``; positions are those of body frames (the geometric centre of
+boxes and cylinders), not centres of mass; linear and angular velocities are world-frame;
+joints are in :attr:`ocl.scene.Robot.joint_names` order.
+
+Registration: engines are found through the entry-point group ``ocl.backends``
+(``name = "package.module:Class"``); OCL's own MuJoCo and PyBullet adapters are registered
+exactly that way, so a third-party engine plugs in with three lines of ``pyproject.toml``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.metadata
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+from types import TracebackType
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ocl.errors import BackendError, SceneError
+from ocl.scene import Scene
+
+ENTRY_POINT_GROUP = "ocl.backends"
+
+BLOWUP_POSITION = 50.0
+"""|position| in metres past which a world counts as blown up."""
+BLOWUP_VELOCITY = 100.0
+"""|velocity| in m/s or rad/s past which a world counts as blown up."""
+
+
+# ----------------------------------------------------------------------------------- values
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    """Physical parameters of one world, one entry per scene object (scene order).
+
+    ``mass`` in kg, ``friction`` the sliding coefficient of the object's contacts with the
+    shelf and the robot, ``size_scale`` a uniform scale of the object's geometry.
+    """
+
+    mass: tuple[float, ...]
+    friction: tuple[float, ...]
+    size_scale: tuple[float, ...]
+
+    @classmethod
+    def nominal(cls, scene: Scene) -> WorldParams:
+        """The scene's own values: the planner's nominal model ``f``."""
+        return cls(tuple(o.mass for o in scene.objects),
+                   tuple(o.friction for o in scene.objects),
+                   tuple(1.0 for _ in scene.objects))
+
+    def validate(self, scene: Scene) -> WorldParams:
+        k = len(scene.objects)
+        for name in ("mass", "friction", "size_scale"):
+            v = getattr(self, name)
+            if len(v) != k:
+                raise SceneError(f"world parameters: {name} has {len(v)} entries, the scene "
+                                 f"{scene.name!r} has {k} objects")
+            if not all(np.isfinite(x) and x > 0 for x in v):
+                raise SceneError(f"world parameters: {name} must be positive and finite, "
+                                 f"got {list(v)}")
+        return self
+
+    def to_dict(self) -> dict[str, list[float]]:
+        return {k: list(v) for k, v in dataclasses.asdict(self).items()}
+
+
+def draw_world_params(scene: Scene, rng: np.random.Generator, n: int = 1
+                      ) -> tuple[WorldParams, ...]:
+    """Draw ``n`` worlds uniformly within the scene's model bounds (the paper's ``N_w``).
+
+    Every movable object gets an independent mass in ``[m_l, m_u]``, friction in
+    ``[mu_l, mu_u]`` and size scale in ``[s_l, s_u]``; fixed objects keep their nominal
+    values. The draw order is fixed, so the same generator state gives the same worlds.
+    """
+    u = scene.uncertainty
+    movable = np.array(scene.movable_mask)
+    nominal = WorldParams.nominal(scene)
+    out = []
+    for _ in range(n):
+        k = len(scene.objects)
+        mass = rng.uniform(*u.mass, size=k)
+        friction = rng.uniform(*u.friction, size=k)
+        scale = rng.uniform(*u.size_scale, size=k)
+        out.append(WorldParams(
+            tuple(np.where(movable, mass, nominal.mass).tolist()),
+            tuple(np.where(movable, friction, nominal.friction).tolist()),
+            tuple(np.where(movable, scale, 1.0).tolist()),
+        ))
+    return tuple(out)
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """What a world shows, in engine-independent terms. Arrays may carry leading batch axes
+    ``(...)``: one observation has none, a rollout result has ``(B, N+1)``.
+
+    joints: (..., n_q)             robot joint values (m, rad)
+    joint_velocities: (..., n_q)
+    positions: (..., K, 3)         object body-frame positions (m)
+    quaternions: (..., K, 4)       object orientations, (w, x, y, z)
+    linear_velocities: (..., K, 3) world frame (m/s)
+    angular_velocities: (..., K, 3) world frame (rad/s)
+    """
+
+    joints: np.ndarray
+    joint_velocities: np.ndarray
+    positions: np.ndarray
+    quaternions: np.ndarray
+    linear_velocities: np.ndarray
+    angular_velocities: np.ndarray
+
+    FIELDS: ClassVar[tuple[str, ...]] = ("joints", "joint_velocities", "positions",
+                                         "quaternions", "linear_velocities",
+                                         "angular_velocities")
+
+    def __getitem__(self, index: Any) -> Observation:
+        """Index the leading batch axes of every field at once."""
+        return Observation(*(getattr(self, f)[index] for f in self.FIELDS))
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        return self.joints.shape[:-1]
+
+    def replace(self, **changes: np.ndarray) -> Observation:
+        return dataclasses.replace(self, **changes)
+
+    def at_rest(self) -> Observation:
+        """The same poses with every velocity zeroed."""
+        return self.replace(joint_velocities=np.zeros_like(self.joint_velocities),
+                            linear_velocities=np.zeros_like(self.linear_velocities),
+                            angular_velocities=np.zeros_like(self.angular_velocities))
+
+    def to_dict(self) -> dict[str, list]:
+        return {f: getattr(self, f).tolist() for f in self.FIELDS}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Observation:
+        return cls(*(np.asarray(d[f], dtype=float) for f in cls.FIELDS))
+
+    @classmethod
+    def stack(cls, items: Sequence[Observation], axis: int = 0) -> Observation:
+        return cls(*(np.stack([getattr(o, f) for o in items], axis=axis) for f in cls.FIELDS))
+
+    def is_finite(self) -> np.ndarray:
+        """(...,) bool: every value finite and within the blow-up limits."""
+        ok = np.ones(self.batch_shape, dtype=bool)
+        for f in self.FIELDS:
+            a = getattr(self, f)
+            limit = BLOWUP_POSITION if f in ("joints", "positions") else BLOWUP_VELOCITY
+            if f == "quaternions":
+                limit = 1.5
+            lead = a.reshape(*self.batch_shape, -1)
+            ok &= np.all(np.isfinite(lead) & (np.abs(lead) < limit), axis=-1)
+        return ok
+
+
+@dataclass(frozen=True, eq=False)
+class RolloutBatch:
+    """``B`` rollouts over ``W`` worlds, handed to a backend in one call.
+
+    worlds: (W,) the distinct worlds of the batch
+    world_index: (B,) int, which world each rollout runs in
+    initial_states: (B, n_state) full states (from :meth:`PhysicsBackend.get_state` or
+        :meth:`PhysicsBackend.state_from_observation`)
+    controls: (B, N, m) joint velocities, each held for one control duration ``dt``
+    """
+
+    worlds: tuple[WorldParams, ...]
+    world_index: np.ndarray
+    initial_states: np.ndarray
+    controls: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return int(self.controls.shape[0])
+
+    @property
+    def horizon(self) -> int:
+        return int(self.controls.shape[1])
+
+
+@dataclass(frozen=True, eq=False)
+class RolloutResult:
+    """The outcome of a :class:`RolloutBatch`.
+
+    observations: arrays (B, N+1, ...): the initial observation, then one after every
+        control step
+    static_contact: (B, N) bool, the robot touched a static obstacle during step t
+    blown_up: (B,) bool, the simulation diverged (non-finite or absurd values); such a
+        rollout's later observations repeat its last sane one and it is infeasible
+    physics_steps: physics steps simulated for the whole batch
+    """
+
+    observations: Observation
+    static_contact: np.ndarray
+    blown_up: np.ndarray
+    physics_steps: int
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """Events of one :meth:`PhysicsBackend.step`."""
+
+    static_contact: bool
+    blown_up: bool
+
+
+# ---------------------------------------------------------------------------------- backend
+
+
+class PhysicsBackend(ABC):
+    """One physics engine holding one live world; see the module docstring.
+
+    An adapter implements the primitives marked abstract. :meth:`rollout` has a sequential
+    reference implementation built on the primitives, which adapters override with a
+    parallel one (and which the conformance suite compares them against).
+    """
+
+    name: ClassVar[str] = "abstract"
+
+    def __init__(self, scene: Scene, params: WorldParams | None = None, *,
+                 workers: int | None = None) -> None:
+        self.scene = scene
+        self.workers = workers
+        self._params = (params or WorldParams.nominal(scene)).validate(scene)
+        self._closed = False
+
+    # -- primitives ------------------------------------------------------------------------
+
+    @classmethod
+    @abstractmethod
+    def engine_version(cls) -> str:
+        """The engine's name and version, e.g. ``"MuJoCo 4.0.1"``."""
+
+    @abstractmethod
+    def _apply_params(self, params: WorldParams) -> None:
+        """Rebuild the live world with ``params``; its state becomes the scene's initial one."""
+
+    @abstractmethod
+    def get_state(self) -> np.ndarray:
+        """The full state of the live world as a flat float array (opaque)."""
+
+    @abstractmethod
+    def set_state(self, state: np.ndarray) -> None:
+        """Restore a state from :meth:`get_state` (any world of this scene)."""
+
+    @abstractmethod
+    def observe(self) -> Observation:
+        """The live world's observation (no batch axes)."""
+
+    @abstractmethod
+    def set_from_observation(self, obs: Observation) -> None:
+        """Put the live world into the state ``obs`` describes (robot held at its joints)."""
+
+    @abstractmethod
+    def _step(self, u: np.ndarray) -> bool:
+        """Hold joint velocities ``u`` for one control duration; return static contact."""
+
+    # -- owned by the base -----------------------------------------------------------------
+
+    @property
+    def params(self) -> WorldParams:
+        return self._params
+
+    def set_params(self, params: WorldParams) -> None:
+        """Switch the live world to new physical parameters (state: the scene's initial)."""
+        self._params = params.validate(self.scene)
+        self._apply_params(self._params)
+
+    def step(self, u: Sequence[float] | np.ndarray) -> StepInfo:
+        """Hold joint velocities ``u`` (clipped to nothing: the caller owns the bounds)."""
+        u = self._check_controls(np.asarray(u, dtype=float)[None, None])[0, 0]
+        contact = self._step(u)
+        return StepInfo(bool(contact), not bool(self.observe().is_finite()))
+
+    def state_from_observation(self, obs: Observation,
+                               params: WorldParams | None = None) -> np.ndarray:
+        """A full state, valid in world ``params`` (default: the live one), that puts the
+        world where ``obs`` says. The live world is left as it was."""
+        saved_params, saved_state = self._params, self.get_state()
+        try:
+            if params is not None and params != self._params:
+                self.set_params(params)
+            self.set_from_observation(obs)
+            return self.get_state()
+        finally:
+            if self._params != saved_params:
+                self.set_params(saved_params)
+            self.set_state(saved_state)
+
+    def rollout(self, batch: RolloutBatch) -> RolloutResult:
+        """Roll out every (initial state, controls) pair of ``batch`` in its world."""
+        self._check_batch(batch)
+        return self._rollout(batch)
+
+    def _rollout(self, batch: RolloutBatch) -> RolloutResult:
+        """Sequential reference: set world, restore state, step, observe. Adapters override
+        this with a parallel version that must return the same result."""
+        saved_params, saved_state = self._params, self.get_state()
+        b, n = batch.size, batch.horizon
+        obs: list[list[Observation]] = []
+        contact = np.zeros((b, n), dtype=bool)
+        blown = np.zeros(b, dtype=bool)
+        try:
+            order = np.argsort(batch.world_index, kind="stable")
+            rows: dict[int, list[Observation]] = {}
+            for i in order:
+                world = batch.worlds[int(batch.world_index[i])]
+                if world != self._params:
+                    self.set_params(world)
+                self.set_state(batch.initial_states[i])
+                traj = [self.observe()]
+                for t in range(n):
+                    if not blown[i]:
+                        contact[i, t] = self._step(batch.controls[i, t])
+                        o = self.observe()
+                        if not bool(o.is_finite()):
+                            blown[i] = True
+                            o = traj[-1]
+                    traj.append(o if not blown[i] else traj[-1])
+                rows[int(i)] = traj
+            obs = [rows[i] for i in range(b)]
+        finally:
+            if self._params != saved_params:
+                self.set_params(saved_params)
+            self.set_state(saved_state)
+        stacked = Observation.stack([Observation.stack(t) for t in obs])
+        return RolloutResult(stacked, contact, blown, b * n * self.scene.task.substeps)
+
+    def close(self) -> None:
+        """Release engine resources (worker processes, clients). Idempotent."""
+        self._closed = True
+
+    def __enter__(self) -> PhysicsBackend:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+    # -- validation ------------------------------------------------------------------------
+
+    def _check_controls(self, controls: np.ndarray) -> np.ndarray:
+        m = self.scene.robot.n_joints
+        if controls.ndim != 3 or controls.shape[2] != m:
+            raise BackendError(f"{self.name}: controls must have shape (B, N, {m}), got "
+                               f"{controls.shape}")
+        if not np.all(np.isfinite(controls)):
+            raise BackendError(f"{self.name}: controls contain non-finite values")
+        return controls
+
+    def _check_batch(self, batch: RolloutBatch) -> None:
+        self._check_controls(batch.controls)
+        b = batch.size
+        idx = np.asarray(batch.world_index)
+        if idx.shape != (b,) or (b and (idx.min() < 0 or idx.max() >= len(batch.worlds))):
+            raise BackendError(f"{self.name}: world_index must be (B,) = ({b},) with values in "
+                               f"[0, {len(batch.worlds)}), got shape {idx.shape}")
+        n_state = self.get_state().shape[0]
+        if batch.initial_states.shape != (b, n_state):
+            raise BackendError(f"{self.name}: initial_states must have shape (B, n_state) = "
+                               f"({b}, {n_state}), got {batch.initial_states.shape}")
+        for w in batch.worlds:
+            w.validate(self.scene)
+
+
+# --------------------------------------------------------------------------------- registry
+
+
+def _entry_points() -> dict[str, importlib.metadata.EntryPoint]:
+    return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def available_backends() -> list[str]:
+    """Names of every registered backend (installed or not), sorted."""
+    return sorted(_entry_points())
+
+
+def backend_class(name: str) -> type[PhysicsBackend]:
+    """The backend class registered as ``name``; a clear error if unknown or not installed."""
+    eps = _entry_points()
+    if name not in eps:
+        known = ", ".join(sorted(eps)) or "none"
+        raise BackendError(
+            f"unknown physics backend {name!r}; available: {known} (a third-party engine "
+            f"registers a PhysicsBackend under the entry-point group {ENTRY_POINT_GROUP!r})")
+    try:
+        cls = eps[name].load()
+    except ImportError as e:
+        raise BackendError(
+            f"physics backend {name!r} is registered but its engine is not installed "
+            f"({e}); install it with: pip install {e.name or name}") from None
+    if not (isinstance(cls, type) and issubclass(cls, PhysicsBackend)):
+        raise BackendError(f"entry point {name!r} ({eps[name].value}) is not a PhysicsBackend")
+    return cls
+
+
+def create_backend(name: str, scene: Scene, params: WorldParams | None = None,
+                   **kwargs: Any) -> PhysicsBackend:
+    """Build the backend ``name`` for ``scene`` with world ``params`` (default: nominal)."""
+    return backend_class(name)(scene, params, **kwargs)
+
+
+def backend_versions() -> dict[str, str]:
+    """``{name: engine version or the reason it cannot load}`` for every registered backend."""
+    out = {}
+    for name in available_backends():
+        try:
+            out[name] = backend_class(name).engine_version()
+        except BackendError as e:
+            out[name] = f"unavailable: {e}"
+    return out

@@ -1,0 +1,1 @@
+"""Scenes shipped with OCL, installed as the package data folder ``ocl.scenes``."""

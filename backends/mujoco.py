@@ -352,6 +352,11 @@ class MuJoCoBackend(PhysicsBackend):
         obs = self._observe_states(full)
         contact = sensors[:, :, self._sensor].reshape(b, n, sub).max(axis=2) > 0
         sane = obs.is_finite()  # (B, N+1)
+        # MuJoCo resets a diverging simulation and mujoco.rollout then pads it with its last
+        # state: time stops advancing. Catch that as well as non-finite or absurd values.
+        t0 = batch.initial_states[:, :1]
+        expected = t0 + self.scene.task.dt * np.arange(1, n + 1)[None]
+        sane[:, 1:] &= np.abs(at_steps[:, :, 0] - expected) < 0.5 * self.scene.task.timestep
         blown = ~sane.all(axis=1)
         if blown.any():
             obs = _hold_last_sane(obs, sane)

@@ -400,9 +400,12 @@ def backend_class(name: str) -> type[PhysicsBackend]:
     try:
         cls = eps[name].load()
     except ImportError as e:
+        missing = (e.name or "").split(".")[0]
+        hint = (f"; install it with: pip install {missing}" if missing and missing != "ocl"
+                else "; reinstall OCL or the package that registered it")
         raise BackendError(
-            f"physics backend {name!r} is registered but its engine is not installed "
-            f"({e}); install it with: pip install {e.name or name}") from None
+            f"physics backend {name!r} is registered ({eps[name].value}) but cannot be "
+            f"imported: {e}{hint}") from None
     if not (isinstance(cls, type) and issubclass(cls, PhysicsBackend)):
         raise BackendError(f"entry point {name!r} ({eps[name].value}) is not a PhysicsBackend")
     return cls

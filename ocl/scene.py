@@ -398,7 +398,7 @@ def _interval(v: Any, f: _Field, *, positive: bool = True) -> tuple[float, float
     if positive and lo <= 0:
         raise f.fail("a positive lower bound [l, u]", list(v))
     if lo > hi:
-        raise f.fail(f"bounds [l, u] with l <= u (inverted: {lo} > {hi})")
+        raise f.fail(f"expected bounds [l, u] with l <= u, got inverted bounds [{lo}, {hi}]")
     return (lo, hi)
 
 
@@ -561,8 +561,8 @@ def _parse_task(v: Any, f: _Field) -> Task:
     ratio = task.dt / task.timestep
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise (f / "dt").fail(
-            f"a whole multiple of timestep={task.timestep} (got dt={task.dt}, "
-            f"ratio {ratio:.4g})")
+            f"expected a whole multiple of timestep={task.timestep}, got dt={task.dt} "
+            f"(ratio {ratio:.4g})")
     return task
 
 

@@ -1,0 +1,161 @@
+"""Benchmarks (not tests): physics throughput and memory, printed as JSON by ``ocl bench``.
+
+Numbers depend on the machine and its load (±15% on the 2-core reference machine); tests
+never assert them. Each timing is the best of ``repeats`` runs after one warm-up.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ocl.backend import (
+    RolloutBatch,
+    WorldParams,
+    available_backends,
+    backend_class,
+    create_backend,
+    draw_world_params,
+)
+from ocl.errors import ConfigError
+from ocl.scene import load
+
+BATCH = 84
+"""Rollouts per batch: one RobustSTO iteration at Table I values, S (1 + N_c (N_w + 1))."""
+WORLDS = 5
+"""Worlds per batch: the nominal model and N_w = 4 randomised ones."""
+
+
+def _rss_kib(pid: int, field: str) -> int:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    except (OSError, ValueError):
+        pass
+    return 0
+
+
+def _descendants(pid: int) -> list[int]:
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            tasks = list(Path(f"/proc/{p}/task").iterdir())
+        except OSError:
+            continue
+        for t in tasks:
+            try:
+                kids = [int(k) for k in (t / "children").read_text().split()]
+            except (OSError, ValueError):
+                kids = []
+            out.extend(kids)
+            todo.extend(kids)
+    return out
+
+
+def peak_memory_mib() -> float:
+    """Peak resident memory (VmHWM) of this process plus its live descendants, in MiB.
+
+    Call it before shutting worker processes down: a dead worker's peak is gone. Falls back
+    to ``resource.getrusage`` where ``/proc`` is unavailable.
+    """
+    pid = os.getpid()
+    total = _rss_kib(pid, "VmHWM")
+    if total == 0:
+        import resource
+
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    total += sum(_rss_kib(c, "VmHWM") for c in _descendants(pid))
+    return total / 1024
+
+
+def _best(fn: Any, repeats: int) -> float:
+    fn()  # warm-up: worker start, model compilation, thread pool
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def bench_backend(name: str, scene_name: str = "default", repeats: int = 3) -> dict[str, Any]:
+    """Physics steps/s of a single-core stepping loop and of one batched rollout call."""
+    scene = load(scene_name)
+    rng = np.random.default_rng(0)
+    worlds = (WorldParams.nominal(scene), *draw_world_params(scene, rng, WORLDS - 1))
+    n, sub = scene.task.horizon, scene.task.substeps
+    lo, hi = np.array(scene.robot.velocity_lower), np.array(scene.robot.velocity_upper)
+    controls = rng.uniform(0.2 * lo, 0.8 * hi, size=(BATCH, n, len(lo)))
+
+    with create_backend(name, scene, workers=1) as single:
+        s0 = single.get_state()
+
+        def loop() -> None:
+            for i in range(4):
+                single.set_state(s0)
+                for u in controls[i]:
+                    single.step(u)
+
+        t_single = _best(loop, repeats)
+        steps_single = 4 * n * sub
+
+    with create_backend(name, scene, workers=1) as one:
+        s0 = one.get_state()
+        batch = RolloutBatch(worlds, np.arange(BATCH) % WORLDS, np.tile(s0, (BATCH, 1)),
+                             controls)
+        t_batch_one = _best(lambda: one.rollout(batch), repeats)
+
+    with create_backend(name, scene) as batched:
+        s0 = batched.get_state()
+        batch = RolloutBatch(worlds, np.arange(BATCH) % WORLDS, np.tile(s0, (BATCH, 1)),
+                             controls)
+        t_batch = _best(lambda: batched.rollout(batch), repeats)
+        steps_batch = BATCH * n * sub
+        memory = peak_memory_mib()
+        cores = batched.workers or os.cpu_count()
+
+    single_rate = steps_single / t_single
+    batch_rate = steps_batch / t_batch
+    return {
+        "engine": backend_class(name).engine_version(),
+        "single_core_steps_per_s": round(single_rate),
+        "batched_steps_per_s": round(batch_rate),
+        "batched_over_single": round(batch_rate / single_rate, 3),
+        "batched_one_worker_steps_per_s": round(steps_batch / t_batch_one),
+        "batched_over_one_worker": round(t_batch_one / t_batch, 3),
+        "batch": {"rollouts": BATCH, "worlds": WORLDS, "control_steps": n,
+                  "physics_steps_each": n * sub, "parallel": cores},
+        "peak_memory_mib": round(memory, 1),
+    }
+
+
+def run(what: str, scene: str = "default", repeats: int = 3) -> dict[str, Any]:
+    if repeats < 1:
+        raise ConfigError(f"--repeats must be >= 1, got {repeats}")
+    if what != "backends":
+        raise ConfigError(f"unknown benchmark {what!r}; available: backends")
+    result: dict[str, Any] = {
+        "benchmark": "backends", "scene": scene, "cpu_count": os.cpu_count(),
+        "machine": platform.machine(), "python": platform.python_version(), "backends": {}}
+    for name in available_backends():
+        result["backends"][name] = bench_backend(name, scene, repeats)
+    result["peak_memory_mib"] = round(peak_memory_mib(), 1)
+    return result
+
+
+def format_result(result: dict[str, Any]) -> str:
+    lines = [f"benchmark {result['benchmark']} on scene {result['scene']!r} "
+             f"({result['cpu_count']} cores)"]
+    for name, r in result["backends"].items():
+        lines.append(f"  {name:<9} single core {r['single_core_steps_per_s']:>8} steps/s   "
+                     f"batched {r['batched_steps_per_s']:>8} steps/s   "
+                     f"x{r['batched_over_single']:.2f}   peak {r['peak_memory_mib']} MiB")
+    lines.append(f"  peak memory of the whole run: {result['peak_memory_mib']} MiB")
+    return "\n".join(lines)

@@ -1,0 +1,399 @@
+"""The backend conformance suite: one set of checks for every physics engine.
+
+A third-party engine author runs ``check_backend(MyBackend)`` (or ``check_backend("name")``)
+and gets a :class:`Report` of every check with the value it measured and the tolerance it
+was held to. OCL's own test suite runs the same checks, parametrised over every registered
+backend (``tests/test_conformance.py``).
+
+Tolerances are data, each with its reason. Where an engine is intentionally less exact than
+another (PyBullet cannot restore contact caches bit for bit), the difference is written in
+:data:`ENGINE_TOLERANCES` with the measured value, not hidden in a skip.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ocl.backend import (
+    Observation,
+    PhysicsBackend,
+    RolloutBatch,
+    WorldParams,
+    backend_class,
+    draw_world_params,
+)
+from ocl.events import toppled
+from ocl.scene import Scene, from_dict
+
+G = 9.81
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    value: float
+    reason: str
+
+
+TOLERANCES: dict[str, Tolerance] = {
+    "state_round_trip": Tolerance(0.0, "get_state after set_state must return the same array"),
+    "replay": Tolerance(0.0, "restore-then-replay must reproduce the trajectory"),
+    "batch_matches_sequential": Tolerance(
+        0.0, "a parallel rollout must equal the sequential reference built on the primitives"),
+    "free_fall_velocity": Tolerance(
+        0.005, "semi-implicit Euler gives v = g t exactly; 0.5% allows the contact solver's "
+               "last touch of the released box"),
+    "free_fall_position": Tolerance(
+        0.01, "drop within 1% of the discrete-time value g h² n(n+1)/2, which exceeds "
+              "0.5 g t² by 1/n"),
+    "rest": Tolerance(1e-3, "a settled object on the shelf drifts < 1 mm over 2 s"),
+    "velocity_tracking": Tolerance(
+        2e-3, "the gripper tracks constant joint velocities in free space within 2 mm "
+              "(0.002 rad for yaw)"),
+    "push_moves_box": Tolerance(0.01, "a box in the gripper's path moves by more than 1 cm"),
+    "sliding_distance": Tolerance(
+        0.05, "a box sliding from 0.5 m/s stops within 5% of v²/(2 μ g) (elliptic cone / "
+              "Coulomb; the 5% covers one contact step of onset and soft contact)"),
+    "observation_round_trip": Tolerance(
+        1e-6, "set_from_observation then observe returns the observation (velocities "
+              "included)"),
+}
+
+ENGINE_TOLERANCES: dict[tuple[str, str], Tolerance] = {
+    ("pybullet", "replay"): Tolerance(
+        1e-9, "set_state rebuilds PyBullet's contact caches from scratch; measured bit-exact "
+              "on primitives, 1e-9 allows round-off in the reset* calls"),
+    ("pybullet", "batch_matches_sequential"): Tolerance(
+        1e-9, "worker processes replay from freshly cleared contact caches, as set_state does"),
+    ("pybullet", "rest"): Tolerance(
+        1e-3, "PyBullet boxes creep 10-45 µm/s on a flat surface (ENGINE_NOTES), well inside 1 mm"),
+}
+
+
+def tolerance(backend: str, check: str) -> Tolerance:
+    """The tolerance ``check`` holds ``backend`` to (an engine-specific one if written)."""
+    return ENGINE_TOLERANCES.get((backend, check), TOLERANCES[check])
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    name: str
+    passed: bool
+    measured: float
+    tolerance: float
+    detail: str
+
+
+@dataclass(frozen=True)
+class Report:
+    backend: str
+    results: tuple[CheckResult, ...] = field(default_factory=tuple)
+
+    @property
+    def passed(self) -> bool:
+        return all(r.passed for r in self.results)
+
+    def __str__(self) -> str:
+        lines = [f"conformance of backend {self.backend!r}: "
+                 f"{sum(r.passed for r in self.results)}/{len(self.results)} passed"]
+        for r in self.results:
+            mark = "ok  " if r.passed else "FAIL"
+            lines.append(f"  {mark} {r.name:<26} measured {r.measured:.3g} "
+                         f"(tolerance {r.tolerance:.3g}) {r.detail}")
+        return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- tiny scenes
+
+
+def tiny_scene(objects: list[dict[str, Any]] | None = None, *, initial=(-0.12, 0.0, 0.0),
+               **task: Any) -> Scene:
+    """A small shelf (0.4 x 0.6 m, walls) for checks; ``objects`` as in a scene file."""
+    objects = objects if objects is not None else [
+        {"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.04],
+         "pose": [0.15, 0.0, 0.0], "mass": 0.6, "friction": 0.3}]
+    return from_dict({
+        "name": "conformance",
+        "robot": {"initial": list(initial)},
+        "static": {"shelf": {"x_min": 0.0, "depth": 0.4, "width": 0.6}},
+        "objects": objects,
+        "target": objects[0]["name"],
+        "task": {"timestep": 0.005, "dt": 0.2, "horizon": 5, **task},
+    }, source="<conformance scene>")
+
+
+def _far_box_scene() -> Scene:
+    """One box far from the robot's path, for free-space checks."""
+    return tiny_scene([{"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.04],
+                        "pose": [0.35, 0.25, 0.0]}])
+
+
+# ----------------------------------------------------------------------------------- checks
+
+Factory = Callable[..., PhysicsBackend]
+Check = Callable[[Factory], tuple[float, str]]
+
+
+def _roll(be: PhysicsBackend, controls: np.ndarray) -> list[Observation]:
+    out = [be.observe()]
+    for u in controls:
+        be.step(u)
+        out.append(be.observe())
+    return out
+
+
+def _obs_diff(a: Observation, b: Observation) -> float:
+    return max(float(np.max(np.abs(getattr(a, f) - getattr(b, f)))) for f in a.FIELDS)
+
+
+def check_state_round_trip(make: Factory) -> tuple[float, str]:
+    with make(tiny_scene()) as be:
+        be.step([0.3, 0.0, 0.0])
+        s = be.get_state()
+        be.step([0.0, 0.2, 0.5])
+        be.set_state(s)
+        return float(np.max(np.abs(be.get_state() - s))), f"state of {s.size} floats"
+
+
+def check_replay(make: Factory) -> tuple[float, str]:
+    """Restore a state mid-push, replay, compare with the first replay from it."""
+    with make(tiny_scene()) as be:
+        be.step([0.4, 0.0, 0.0])  # gripper reaches the box: contacts are live
+        s = be.get_state()
+        u = np.array([[0.4, 0.05, 0.2]] * 3)
+        first = _roll(be, u)
+        be.set_state(s)
+        second = _roll(be, u)
+        return max(_obs_diff(a, b) for a, b in zip(first, second, strict=True)), "mid-push"
+
+
+def check_batch_matches_sequential(make: Factory) -> tuple[float, str]:
+    scene = tiny_scene()
+    with make(scene, workers=2) as be:
+        rng = np.random.default_rng(7)
+        worlds = (WorldParams.nominal(scene), *draw_world_params(scene, rng, 2))
+        b = 6
+        s0 = be.get_state()
+        controls = rng.uniform([0.1, -0.2, -1.0], [0.5, 0.2, 1.0], size=(b, 3, 3))
+        batch = RolloutBatch(worlds, np.arange(b) % len(worlds), np.tile(s0, (b, 1)), controls)
+        fast = be.rollout(batch)
+        slow = PhysicsBackend._rollout(be, batch)
+        diff = _obs_diff(fast.observations, slow.observations)
+        if not np.array_equal(fast.static_contact, slow.static_contact) or not np.array_equal(
+                fast.blown_up, slow.blown_up):
+            diff = math.inf
+        return diff, f"{b} rollouts over {len(worlds)} worlds"
+
+
+def _dropped_box(make: Factory) -> tuple[PhysicsBackend, Observation, float]:
+    scene = _far_box_scene()
+    be = make(scene)
+    obs = be.observe()
+    z0 = float(obs.positions[0, 2]) + 1.0
+    pos = obs.positions.copy()
+    pos[0, 2] = z0
+    be.set_from_observation(obs.replace(positions=pos).at_rest())
+    return be, be.observe(), z0
+
+
+def check_free_fall_velocity(make: Factory) -> tuple[float, str]:
+    be, _, _ = _dropped_box(make)
+    with be:
+        be.step([0, 0, 0])
+        be.step([0, 0, 0])
+        t = 2 * be.scene.task.dt
+        vz = float(be.observe().linear_velocities[0, 2])
+        return abs(vz + G * t) / (G * t), f"v_z = {vz:.4f} m/s after {t:g} s"
+
+
+def check_free_fall_position(make: Factory) -> tuple[float, str]:
+    be, _, z0 = _dropped_box(make)
+    with be:
+        be.step([0, 0, 0])
+        be.step([0, 0, 0])
+        h, n = be.scene.task.timestep, 2 * be.scene.task.substeps
+        expected = G * h * h * n * (n + 1) / 2
+        drop = z0 - float(be.observe().positions[0, 2])
+        return abs(drop - expected) / expected, f"dropped {drop:.4f} m, expected {expected:.4f}"
+
+
+def check_rest(make: Factory) -> tuple[float, str]:
+    scene = tiny_scene([
+        {"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.04],
+         "pose": [0.2, 0.1, 0.3]},
+        {"name": "cyl", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
+         "pose": [0.2, -0.1, 0.0]}])
+    with make(scene) as be:
+        for _ in range(5):  # settle into the soft contact first (1 s)
+            be.step([0, 0, 0])
+        p0 = be.observe().positions
+        for _ in range(10):
+            be.step([0, 0, 0])
+        return float(np.max(np.linalg.norm(be.observe().positions - p0, axis=1))), "2 s"
+
+
+def check_velocity_tracking(make: Factory) -> tuple[float, str]:
+    with make(_far_box_scene()) as be:
+        q0 = be.observe().joints
+        u = np.array([[0.2, 0.1, 0.8], [0.2, -0.1, -0.4], [0.1, 0.0, 0.0]])
+        _roll(be, u)
+        expected = q0 + u.sum(axis=0) * be.scene.task.dt
+        err = np.abs(be.observe().joints - expected)
+        return float(err.max()), f"joint errors {np.round(err, 5).tolist()}"
+
+
+def check_push_moves_box(make: Factory) -> tuple[float, str]:
+    with make(tiny_scene()) as be:
+        p0 = be.observe().positions[0]
+        _roll(be, np.array([[0.4, 0.0, 0.0]] * 4))
+        moved = float(be.observe().positions[0, 0] - p0[0])
+        return moved, f"box moved {moved:.3f} m along x"
+
+
+def _slide(make: Factory, mu: float) -> float:
+    scene = tiny_scene([{"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.03],
+                         "pose": [0.1, 0.0, 0.0], "friction": mu}])
+    with make(scene) as be:
+        be.step([0, 0, 0])  # settle
+        obs = be.observe()
+        lin = obs.linear_velocities.copy()
+        lin[0, 0] = 0.5
+        be.set_from_observation(obs.replace(linear_velocities=lin))
+        x0 = float(be.observe().positions[0, 0])
+        for _ in range(3):
+            be.step([0, 0, 0])
+        return float(be.observe().positions[0, 0]) - x0
+
+
+def check_sliding_distance(make: Factory) -> tuple[float, str]:
+    d_lo, d_hi = _slide(make, 0.2), _slide(make, 0.4)
+    err = max(abs(d - 0.25 / (2 * mu * G)) / (0.25 / (2 * mu * G))
+              for d, mu in ((d_lo, 0.2), (d_hi, 0.4)))
+    if not d_lo > d_hi:
+        err = math.inf  # higher friction must shorten the slide
+    return err, f"slid {d_lo:.4f} m at mu=0.2, {d_hi:.4f} m at mu=0.4"
+
+
+def check_observation_round_trip(make: Factory) -> tuple[float, str]:
+    with make(tiny_scene()) as be:
+        obs = be.observe()
+        lin = obs.linear_velocities.copy()
+        ang = obs.angular_velocities.copy()
+        lin[0] = [0.1, -0.05, 0.0]
+        ang[0] = [0.0, 0.0, 0.7]
+        pos = obs.positions.copy()
+        pos[0, :2] += [0.01, -0.02]
+        yaw = 0.4
+        quat = obs.quaternions.copy()
+        quat[0] = [math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]
+        want = Observation(np.array([-0.1, 0.05, 0.3]), np.array([0.1, 0.0, -0.2]), pos, quat,
+                           lin, ang)
+        be.set_from_observation(want)
+        return _obs_diff(be.observe(), want), "pose, velocities and joints"
+
+
+SIMPLE_CHECKS: dict[str, Check] = {
+    "state_round_trip": check_state_round_trip,
+    "replay": check_replay,
+    "batch_matches_sequential": check_batch_matches_sequential,
+    "free_fall_velocity": check_free_fall_velocity,
+    "free_fall_position": check_free_fall_position,
+    "rest": check_rest,
+    "velocity_tracking": check_velocity_tracking,
+    "sliding_distance": check_sliding_distance,
+    "observation_round_trip": check_observation_round_trip,
+}
+"""Checks that measure a deviation: pass when ``measured <= tolerance``."""
+
+
+def _boolean_checks(make: Factory) -> dict[str, tuple[bool, str]]:
+    """Checks with a yes/no outcome: events, randomisation, the push."""
+    out: dict[str, tuple[bool, str]] = {}
+    moved, detail = check_push_moves_box(make)
+    out["push_moves_box"] = (moved > TOLERANCES["push_moves_box"].value, detail)
+
+    scene = tiny_scene()
+    a = draw_world_params(scene, np.random.default_rng(3), 2)
+    b = draw_world_params(scene, np.random.default_rng(3), 2)
+    with make(scene, a[0]) as w0, make(scene, a[1]) as w1:
+        z0 = float(w0.observe().positions[0, 2])
+        z1 = float(w1.observe().positions[0, 2])
+        want0 = scene.resting_z(scene.objects[0], a[0].size_scale[0])
+        same = a == b
+        out["randomisation"] = (
+            same and a[0] != a[1] and abs(z0 - want0) < 1e-3 and abs(z0 - z1) > 1e-5,
+            f"same seed same worlds: {same}; resting z {z0:.4f} vs {z1:.4f} m")
+
+    wall = tiny_scene(initial=(0.2, 0.15, 0.0))  # gripper inside the shelf, near the left wall
+    with make(wall) as be:
+        hits = [be.step([0.0, 0.5, 0.0]).static_contact for _ in range(3)]
+        out["static_contact_event"] = (any(hits), f"contact per step {hits}")
+    with make(tiny_scene()) as be:
+        hits = [be.step([0.05, 0.0, 0.0]).static_contact for _ in range(2)]
+        out["no_false_static_contact"] = (not any(hits), f"contact per step {hits}")
+
+    # A pole released tilted 20° on its edge falls over under gravity: the toppling rule
+    # must see it (a pushed pole's fate is a bifurcation the engines disagree on).
+    tall = tiny_scene([{"name": "pole", "shape": "box", "half_extents": [0.015, 0.015, 0.1],
+                        "pose": [0.25, 0.0, 0.0], "friction": 0.9}])
+    with make(tall) as be:
+        th = math.radians(20)
+        obs = be.observe()
+        pos = obs.positions.copy()
+        pos[0, 2] = tall.shelf.surface_z + 0.1 * math.cos(th) + 0.015 * math.sin(th) + 1e-3
+        quat = np.array([[math.cos(th / 2), 0.0, math.sin(th / 2), 0.0]])
+        be.set_from_observation(obs.replace(positions=pos, quaternions=quat))
+        for _ in range(5):
+            be.step([0.0, 0.0, 0.0])
+        top = bool(toppled(tall, be.observe().quaternions)[0])
+        out["topple_event"] = (top, "a pole released at 20° tilt falls over")
+
+    with make(tiny_scene()) as be:
+        s0 = be.get_state()
+        obs = be.observe()
+        lin = obs.linear_velocities.copy()
+        lin[0] = [1e6, 0, 0]
+        bad = be.state_from_observation(obs.replace(linear_velocities=lin))
+        batch = RolloutBatch((be.params,), np.zeros(2, dtype=int), np.stack([s0, bad]),
+                             np.zeros((2, 2, 3)))
+        res = be.rollout(batch)
+        finite = bool(np.all(res.observations[0].is_finite()))
+        out["blow_up_marked"] = (
+            bool(res.blown_up[1]) and not bool(res.blown_up[0]) and finite,
+            f"blown_up {res.blown_up.tolist()}, sane rollout untouched: {finite}")
+    return out
+
+
+def check_backend(backend: str | type[PhysicsBackend], **kwargs: Any) -> Report:
+    """Run every conformance check on ``backend`` (a registered name or a class).
+
+    ``kwargs`` are passed to the backend's constructor (e.g. ``workers=2``). Never raises
+    for a failing check: read :attr:`Report.passed` and print the report.
+    """
+    cls = backend_class(backend) if isinstance(backend, str) else backend
+    name = cls.name
+
+    def make(scene: Scene, params: WorldParams | None = None, **kw: Any) -> PhysicsBackend:
+        return cls(scene, params, **{**kwargs, **kw})
+
+    results = []
+    for check, fn in SIMPLE_CHECKS.items():
+        tol = tolerance(name, check)
+        try:
+            measured, detail = fn(make)
+            results.append(CheckResult(check, measured <= tol.value, measured, tol.value,
+                                       detail))
+        except Exception as e:  # a crashing check is a failed check, reported as such
+            results.append(CheckResult(check, False, math.inf, tol.value,
+                                       f"raised {type(e).__name__}: {e}"))
+    try:
+        for check, (ok, detail) in _boolean_checks(make).items():
+            results.append(CheckResult(check, ok, float(ok), 1.0, detail))
+    except Exception as e:
+        results.append(CheckResult("events", False, math.inf, 1.0,
+                                   f"raised {type(e).__name__}: {e}"))
+    return Report(name, tuple(results))

@@ -1,0 +1,120 @@
+"""Top-down figures of scenes (and, later, of plans and episodes), drawn with matplotlib.
+
+Figures are drawn on the Agg backend (no display needed) and written atomically: a figure is
+saved to a temporary name and renamed, so a crash never leaves a half-written PNG behind.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
+
+from ocl.robot import gripper_footprint, gripper_point  # noqa: E402
+from ocl.scene import Box, Cylinder, Scene  # noqa: E402
+
+STATIC_COLOR = "#b89a72"
+
+
+def _yaw_of(quat: np.ndarray) -> float:
+    w, x, y, z = quat
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def draw_objects(ax: Axes, scene: Scene, positions: np.ndarray | None = None,
+                 quaternions: np.ndarray | None = None, *, alpha: float = 1.0,
+                 outline_only: bool = False, label: bool = True) -> None:
+    """Draw every object's footprint at the scene poses or at observed ``positions`` (K, 3)
+    and ``quaternions`` (K, 4)."""
+    for k, o in enumerate(scene.objects):
+        if positions is None:
+            x, y, yaw = o.pose.x, o.pose.y, o.pose.yaw
+        else:
+            x, y = positions[k, :2]
+            yaw = _yaw_of(quaternions[k]) if quaternions is not None else 0.0
+        style = dict(alpha=alpha, lw=1.2 if o.name == scene.target else 0.8)
+        if outline_only:
+            style.update(fill=False, ec=o.color[:3])
+        else:
+            style.update(fc=o.color[:3], ec="black")
+        if isinstance(o.shape, Box):
+            hx, hy = o.shape.half_extents[:2]
+            c, s = math.cos(yaw), math.sin(yaw)
+            pts = [(x + c * px - s * py, y + s * px + c * py)
+                   for px, py in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))]
+            ax.add_patch(Polygon(pts, closed=True, **style))
+        else:
+            r = o.shape.radius if isinstance(o.shape, Cylinder) else o.shape.footprint_radius
+            ax.add_patch(Circle((x, y), r, **style))
+        if label and not outline_only:
+            ax.annotate(o.name, (x, y), fontsize=6, ha="center", va="center", color="black")
+
+
+def draw_static(ax: Axes, scene: Scene) -> None:
+    """Shelf surface (light) and walls and obstacles (dark)."""
+    sh = scene.shelf
+    ax.add_patch(Rectangle((sh.x_min, sh.y_min), sh.depth, sh.width, fc="#efe6d8",
+                           ec="#8a7355", lw=0.8, zorder=0))
+    for b in scene.static_boxes[1:]:
+        hx, hy = b.half_extents[:2]
+        ax.add_patch(Rectangle((b.pos[0] - hx, b.pos[1] - hy), 2 * hx, 2 * hy,
+                               angle=math.degrees(b.yaw), rotation_point="center",
+                               fc=STATIC_COLOR, ec="#6b5535", lw=0.8))
+
+
+def draw_robot(ax: Axes, scene: Scene, joints: np.ndarray, *, alpha: float = 1.0,
+               color: str = "#444a55") -> None:
+    """The gripper's boxes at joint values ``joints`` and its gripper point G."""
+    for corners in gripper_footprint(scene, joints):
+        ax.add_patch(Polygon(corners, closed=True, fc=color, ec="black", lw=0.6, alpha=alpha))
+    g, _ = gripper_point(scene, np.asarray(joints))
+    ax.plot(g[0], g[1], marker="+", color="white" if alpha > 0.5 else color, ms=5)
+
+
+def setup_axes(ax: Axes, scene: Scene, title: str | None = None) -> None:
+    sh = scene.shelf
+    pad = 0.05
+    x0 = min(sh.x_min, scene.robot.initial[0] - 0.08) - pad
+    ax.set_xlim(x0, sh.x_max + sh.wall_thickness + pad)
+    ax.set_ylim(sh.y_min - sh.wall_thickness - pad, sh.y_max + sh.wall_thickness + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m), into the shelf")
+    ax.set_ylabel("y (m)")
+    if title:
+        ax.set_title(title, fontsize=9)
+
+
+def save_figure(fig: plt.Figure, path: str | Path, dpi: int = 150) -> Path:
+    """Save atomically (temporary name, then rename) and close the figure."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    try:
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
+        tmp.replace(path)
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def scene_figure(scene: Scene, path: str | Path) -> Path:
+    """A top-down PNG of ``scene``: shelf, walls, objects (target outlined), robot."""
+    fig, ax = plt.subplots(figsize=(6, 7))
+    draw_static(ax, scene)
+    draw_objects(ax, scene)
+    draw_robot(ax, scene, np.array(scene.robot.initial))
+    t = scene.object(scene.target)
+    ax.add_patch(Circle((t.pose.x, t.pose.y), t.shape.footprint_radius + 0.012, fill=False,
+                        ec="green", ls="--", lw=1.0))
+    setup_axes(ax, scene, f"scene {scene.name!r}: {len(scene.objects)} objects, "
+                          f"target {scene.target!r} (dashed)")
+    return save_figure(fig, path)

@@ -1,0 +1,116 @@
+"""Robustness strategies: how per-world metrics are combined (ocl.risk)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from ocl.errors import ConfigError, MetricsError
+from ocl.risk import CVaR, Mean, WorldCombination, WorstCase, get_combination
+
+VALUES = np.array([1.0, 4.0, 2.0, 3.0])
+finite = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+def test_known_values() -> None:
+    assert WorstCase().combine(VALUES) == 4.0
+    assert Mean().combine(VALUES) == 2.5
+    assert CVaR(0.25).combine(VALUES) == 4.0  # worst ceil(0.25 * 4) = 1 world
+    assert CVaR(0.5).combine(VALUES) == 3.5  # worst 2 worlds: 4, 3
+    assert CVaR(0.6).combine(VALUES) == 3.0  # ceil(2.4) = 3 worlds: 4, 3, 2
+    assert CVaR(1.0).combine(VALUES) == 2.5
+
+
+def test_cvar_tail_size_is_not_fooled_by_round_off() -> None:
+    # 0.28 * 25 == 7.000000000000001 in floats; a naive ceil would average 8 worlds.
+    assert CVaR(0.28).tail_size(25) == 7
+    assert CVaR(0.29).tail_size(25) == 8
+    assert CVaR(1e-6).tail_size(5) == 1
+    assert CVaR(1.0).tail_size(7) == 7
+
+
+def test_combine_along_an_axis() -> None:
+    values = np.array([[1.0, 5.0], [3.0, 2.0], [2.0, 0.0]])  # 3 worlds on axis 0
+    np.testing.assert_array_equal(WorstCase().combine(values, axis=0), [3.0, 5.0])
+    np.testing.assert_array_equal(WorstCase().combine(values.T, axis=1), [3.0, 5.0])
+    np.testing.assert_array_equal(CVaR(0.5).combine(values, axis=0), [2.5, 3.5])
+    np.testing.assert_array_equal(CVaR(0.5).combine(values.T, axis=-1), [2.5, 3.5])
+
+
+@given(arrays(float, st.tuples(st.integers(1, 9), st.integers(1, 3)), elements=finite))
+def test_ordering_and_limits(values: np.ndarray) -> None:
+    worst = WorstCase().combine(values)
+    mean = Mean().combine(values)
+    tol = 1e-9 * (1 + np.abs(values).max())
+    for alpha in (1e-9, 0.1, 0.25, 0.5, 0.9, 1.0):
+        cvar = CVaR(alpha).combine(values)
+        assert np.all(worst >= cvar - tol)
+        assert np.all(cvar >= mean - tol)
+    np.testing.assert_allclose(CVaR(1.0).combine(values), mean, rtol=1e-12, atol=tol)
+    np.testing.assert_array_equal(CVaR(1.0 / values.shape[0]).combine(values), worst)
+
+
+def test_get_combination_names() -> None:
+    assert get_combination(None) == WorstCase()
+    assert get_combination("worst") == WorstCase()
+    assert get_combination(" Mean ") == Mean()
+    assert get_combination("cvar:0.25") == CVaR(0.25)
+    strategy = CVaR(0.3)
+    assert get_combination(strategy) is strategy
+    for s in (WorstCase(), Mean(), CVaR(0.25)):
+        assert get_combination(s.spec) == s
+
+
+def test_user_strategy_is_accepted() -> None:
+    class Median(WorldCombination):
+        def combine(self, values: np.ndarray, axis: int = 0) -> np.ndarray:
+            return np.median(values, axis=axis)
+
+        @property
+        def spec(self) -> str:
+            return "median"
+
+    assert get_combination(Median()).combine(VALUES) == 2.5
+
+
+@pytest.mark.parametrize(
+    ("name", "message"),
+    [
+        ("max", "unknown world combination 'max'; valid: worst, mean, cvar:ALPHA"),
+        ("cvar", "valid: worst, mean, cvar:ALPHA"),
+        ("cvar:x", "CVaR alpha must be a number in (0, 1]; got 'x'"),
+        ("cvar:0", "CVaR alpha must be in (0, 1]; got 0.0"),
+        ("cvar:1.5", "CVaR alpha must be in (0, 1]"),
+        ("cvar:nan", "CVaR alpha must be in (0, 1]"),
+        (3, "must be a name or a WorldCombination; got int 3"),
+    ],
+)
+def test_bad_names(name: object, message: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        get_combination(name)  # type: ignore[arg-type]
+    assert message in str(info.value)
+
+
+def test_bad_alpha_and_values() -> None:
+    with pytest.raises(ConfigError, match="alpha must be a number"):
+        CVaR(True)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="alpha must be in"):
+        CVaR(-0.1)
+    with pytest.raises(MetricsError, match="at least one world on axis 0; got shape"):
+        WorstCase().combine(np.zeros((0, 3)))
+    with pytest.raises(MetricsError, match="out of range"):
+        Mean().combine(VALUES, axis=1)
+    with pytest.raises(MetricsError, match="worlds axis"):
+        CVaR(0.5).combine(np.float64(2.0))
+
+
+def test_strategies_are_frozen() -> None:
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        CVaR(0.5).alpha = 0.1  # type: ignore[misc]
+    assert math.isclose(CVaR(np.float32(0.5)).combine(VALUES), 3.5)

@@ -286,6 +286,13 @@ class PhysicsBackend(ABC):
         contact = self._step(u)
         return StepInfo(bool(contact), not bool(self.observe().is_finite()))
 
+    def settle(self, duration: float = 1.0) -> None:
+        """Step the live world with zero joint velocities for ``duration`` seconds, so that
+        objects sink into their resting contacts once, before anything is measured."""
+        zero = np.zeros(self.scene.robot.n_joints)
+        for _ in range(max(1, round(duration / self.scene.task.dt))):
+            self.step(zero)
+
     def state_from_observation(self, obs: Observation,
                                params: WorldParams | None = None) -> np.ndarray:
         """A full state, valid in world ``params`` (default: the live one), that puts the
@@ -296,6 +303,24 @@ class PhysicsBackend(ABC):
                 self.set_params(params)
             self.set_from_observation(obs)
             return self.get_state()
+        finally:
+            if self._params != saved_params:
+                self.set_params(saved_params)
+            self.set_state(saved_state)
+
+    def states_from_observations(self, observations: Sequence[Observation],
+                                 params: WorldParams | None = None) -> np.ndarray:
+        """(n, n_state): :meth:`state_from_observation` for many observations of one world,
+        switching the live world once."""
+        saved_params, saved_state = self._params, self.get_state()
+        try:
+            if params is not None and params != self._params:
+                self.set_params(params)
+            out = []
+            for obs in observations:
+                self.set_from_observation(obs)
+                out.append(self.get_state())
+            return np.array(out)
         finally:
             if self._params != saved_params:
                 self.set_params(saved_params)

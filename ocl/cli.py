@@ -8,6 +8,7 @@ import json
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from ocl.errors import OCLError
 
@@ -78,6 +79,69 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+PLAN_METHODS = {"ol": "sto", "rol": "robust", "cp": "cp"}
+
+
+def _config(args: argparse.Namespace, scene) -> Any:  # noqa: ANN001
+    from ocl.config import resolve_config
+
+    return resolve_config(scene.planner_overrides(), args.config, args.set,
+                          scene_source=str(scene.source), seed=args.seed)
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from ocl import scene as scenes
+    from ocl.backend import create_backend
+    from ocl.planner import Planner
+    from ocl.progress import PlanProgress
+
+    scene = scenes.load(args.scene)
+    config = _config(args, scene)
+    with create_backend(args.backend, scene) as backend:
+        backend.settle()
+        planner = Planner(backend, config, PLAN_METHODS[args.method])
+        with PlanProgress(f"{args.method.upper()} on {args.backend}", config.i_max,
+                          enabled=not args.json) as bar:
+            result = planner.plan(backend.observe(), progress=bar.update)
+    if args.json:
+        out = result.to_dict()
+        out.update(scene=scene.name, backend=args.backend, method=args.method, seed=config.seed)
+        print(json.dumps(out, indent=2))
+    else:
+        print(describe_plan(result, args.method))
+    return 0
+
+
+def describe_plan(result, method: str) -> str:  # noqa: ANN001 - PlanResult
+    lines = [f"{method.upper()} plan: {'feasible' if result.feasible else 'NOT feasible'}, "
+             f"J = {result.J:.3g}, L_N = {result.terminal_cost:.3g} (alpha "
+             f"{result.config.alpha:g}), J < beta {result.config.beta:g}: "
+             f"{result.config.beta > result.J}"]
+    if result.segment_metrics is not None:
+        lines.append(f"  E^r_e = {result.E_e:.3f}, E^r_m = {result.E_m:.3f}, J_R = "
+                     f"{result.J_R:.3g}; robust (E^r_e <= {result.config.threshold:g}): "
+                     f"{result.robust}")
+        segs = ", ".join(f"{s.start}-{s.end} {'robust' if s.robust else 'non-robust'}"
+                         for s in result.segments())
+        lines.append(f"  segments: {segs}")
+    lines.append("  controls (joint velocities, m/s and rad/s, one row per control step):")
+    for t, u in enumerate(result.controls):
+        lines.append(f"    t={t}: " + "  ".join(f"{v:+.3f}" for v in u))
+    it = result.iterations
+    accepted = sum(s.accepted for s in it[1:])
+    lines.append(f"  {len(it) - 1} iterations ({accepted} accepted), {result.physics_steps} "
+                 f"physics steps in {result.planning_time:.2f} s "
+                 f"({result.physics_steps / max(result.planning_time, 1e-9):,.0f} steps/s)")
+    return "\n".join(lines)
+
+
+def _add_config_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seed", type=int, help="seed of every random draw (default: config, 0)")
+    p.add_argument("--config", help="YAML/JSON file of planner parameters")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override one planner parameter (repeatable), e.g. --set n_c=8")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ocl",
@@ -95,6 +159,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene", help="a scene file (YAML/JSON) or a shipped scene name")
     p.add_argument("--out", help="PNG path (default: scene_<name>.png)")
     p.set_defaults(handler=_cmd_scene_show)
+
+    p = sub.add_parser("plan", help="plan once with STO/RobustSTO and print the plan")
+    p.add_argument("--scene", default="default", help="scene name or file (default: default)")
+    p.add_argument("--backend", default="mujoco", help="physics backend (default: mujoco)")
+    p.add_argument("--method", default="rol", choices=list(PLAN_METHODS),
+                   help="ol: STO on J; rol: RobustSTO on J_R; cp: RobustSTO with the "
+                        "nominal-model metrics only (default: rol)")
+    p.add_argument("--json", action="store_true", help="print the plan as JSON")
+    _add_config_options(p)
+    p.set_defaults(handler=_cmd_plan)
 
     p = sub.add_parser("bench", help="benchmarks (not tests): physics throughput, memory")
     p.add_argument("what", choices=["backends"], help="what to measure")

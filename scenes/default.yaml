@@ -1,7 +1,8 @@
 # The default OCL scene, modelled on the paper's shelf (Agboh & Dogar, Sec. VII):
 # a shelf with back and side walls, the planar gripper in front of it, eight movable
-# boxes and cylinders, and a green target cylinder behind a box, so that a straight
-# reach along +x is blocked and the gripper must push its way in.
+# boxes and cylinders, and a green target cylinder behind a box that overlaps the straight
+# line to it, so that a straight reach along +x is blocked and the gripper must push its way
+# in (the box is off-centre, so a push can move it aside).
 #
 # Timing: the paper's N = 5 control steps of dt = 0.2 s (one second of motion). The gripper
 # starts with its finger tips at the shelf's front edge and G 0.44 m from the target, which
@@ -21,7 +22,7 @@ static:
 objects:
   - {name: target, shape: cylinder, radius: 0.03, half_height: 0.06, pose: [0.38, 0.0, 0.0],
      mass: 0.65, friction: 0.3, color: [0.1, 0.75, 0.2, 1.0]}
-  - {name: box_front, shape: box, half_extents: [0.03, 0.035, 0.06], pose: [0.23, 0.01, 0.0],
+  - {name: box_front, shape: box, half_extents: [0.03, 0.035, 0.06], pose: [0.24, -0.05, 0.0],
      mass: 0.65, friction: 0.3, color: [0.85, 0.35, 0.2, 1.0]}
   - {name: cyl_left, shape: cylinder, radius: 0.035, half_height: 0.06, pose: [0.26, 0.13, 0.0],
      mass: 0.65, friction: 0.3, color: [0.2, 0.4, 0.85, 1.0]}

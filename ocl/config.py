@@ -1,0 +1,212 @@
+"""Planner and executor parameters: one frozen value with the paper's Table I as defaults.
+
+Every parameter can be set, in increasing priority, in the scene file's ``planner:``
+section, in a config file (YAML/JSON mapping), and on the command line
+(``--set name=value``). Invalid names or values raise :class:`~ocl.errors.ConfigError`
+naming the parameter, where it came from and what is valid.
+
+Units (SPEC §7): the goal cost is ``||r_GO||²`` in **cm²** plus ``w_φ φ²`` with φ in
+**degrees**, so Table I's ``alpha = 10`` means "within about 3 cm and 15°" and
+``beta = 50`` is exceeded by a single static collision (``v_c = 200``) or topple
+(``v_y = 200``). The disturbance cost is in **m²** per step, as in the paper.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ocl.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """All parameters of STO/RobustSTO, the robustness graph and the executor.
+
+    Robustness graph: ``c_ro``, ``c_nr``; ``threshold`` τ on ``E^r_e`` (1.2, not the paper's
+    strict "< 1", which round-off decides in free space: see :mod:`ocl.graph`).
+    Divergence metrics: ``n_c`` = N_c perturbed initial states per world, ``n_w`` = N_w
+    randomised worlds, ``combine`` how worlds are combined (``worst`` — the paper's max —,
+    ``mean``, ``cvar:A``), ``metric_mode`` (``active``/``all`` objects),
+    ``active_threshold`` (m), ``metric_joints``, ``metric_orientation_scale`` (m per rad).
+    Planning: ``alpha``, ``beta`` (feasibility: ``L_N <= alpha`` and ``J < beta``), ``s`` =
+    S samples per iteration, ``i_max`` = I_max iterations, ``sampling_scale`` sets the
+    sampling standard deviation ν of every joint to this fraction of its velocity bound
+    (``sampling_std``, if given, sets ν per joint instead), weights ``v_e, v_m, v_j`` of
+    ``J_R`` and ``v_a, v_c, v_d, v_y, w_phi, v_f`` of ``J``.
+    ``v_f = 1``: Table I lists it without a value; with 1, a goal cost at the edge of the
+    terminal set (``alpha = 10``) uses a fifth of the feasibility budget ``beta = 50``,
+    leaving the rest to the running costs, and one collision or topple exceeds it alone.
+    Execution: ``mpc_iterations`` (STO iterations per MPC step), ``cc_step_budget``
+    (most CC actions, as a multiple of N), ``obs_position_noise`` (m) and
+    ``obs_yaw_noise`` (rad), the executor's observation noise (uniform, per object).
+    ``seed`` seeds every random draw of a planning call.
+    """
+
+    c_ro: float = 1.0
+    c_nr: float = 1000.0
+    threshold: float = 1.2
+    n_c: int = 4
+    n_w: int = 4
+    combine: str = "worst"
+    metric_mode: str = "active"
+    active_threshold: float = 1e-3
+    metric_joints: bool = False
+    metric_orientation_scale: float | None = None
+    alpha: float = 10.0
+    beta: float = 50.0
+    s: int = 4
+    i_max: int = 10
+    sampling_scale: float = 0.25
+    sampling_std: tuple[float, ...] | None = None
+    v_e: float = 2.0
+    v_m: float = 0.5
+    v_j: float = 1.0
+    v_a: float = 0.001
+    v_c: float = 200.0
+    v_d: float = 1000.0
+    v_y: float = 200.0
+    w_phi: float = 0.019
+    v_f: float = 1.0
+    mpc_iterations: int = 3
+    cc_step_budget: float = 2.0
+    obs_position_noise: float = 0.003
+    obs_yaw_noise: float = 0.03
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            _check_value(f.name, getattr(self, f.name), "value")
+        if self.c_ro >= self.c_nr:
+            raise ConfigError(f"c_ro must be smaller than c_nr, got c_ro={self.c_ro}, "
+                              f"c_nr={self.c_nr}")
+        from ocl.risk import get_combination
+
+        get_combination(self.combine)
+
+    def replace(self, **changes: Any) -> PlannerConfig:
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        if d["sampling_std"] is not None:
+            d["sampling_std"] = list(d["sampling_std"])
+        return d
+
+    @classmethod
+    def from_sources(cls, *layers: tuple[str, Mapping[str, Any]]) -> PlannerConfig:
+        """Defaults, overridden by each ``(source name, mapping)`` layer in turn."""
+        values: dict[str, Any] = {}
+        for source, mapping in layers:
+            for key, raw in mapping.items():
+                values[key] = _parse(key, raw, source)
+        return cls(**values)
+
+
+_POSITIVE = {"c_ro", "c_nr", "threshold", "alpha", "beta", "sampling_scale", "cc_step_budget",
+             "active_threshold"}
+_NONNEG = {"v_e", "v_m", "v_j", "v_a", "v_c", "v_d", "v_y", "w_phi", "v_f",
+           "obs_position_noise", "obs_yaw_noise"}
+_COUNTS = {"n_c": 1, "n_w": 0, "s": 1, "i_max": 0, "mpc_iterations": 1, "seed": 0}
+_CHOICES = {"metric_mode": ("active", "all")}
+_FIELDS = {f.name: f for f in dataclasses.fields(PlannerConfig)}
+
+
+def _check_value(name: str, v: Any, source: str) -> None:
+    def bad(expected: str) -> ConfigError:
+        return ConfigError(f"{source}: planner parameter {name}: expected {expected}, "
+                           f"got {v!r}")
+
+    if name in _COUNTS:
+        if isinstance(v, bool) or not isinstance(v, int) or v < _COUNTS[name]:
+            raise bad(f"an integer >= {_COUNTS[name]}")
+    elif name in _POSITIVE or name in _NONNEG:
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise bad("a finite number")
+        if name in _POSITIVE and v <= 0:
+            raise bad("a positive number")
+        if v < 0:
+            raise bad("a non-negative number")
+    elif name in _CHOICES:
+        if v not in _CHOICES[name]:
+            raise bad(f"one of {', '.join(_CHOICES[name])}")
+    elif name == "metric_joints":
+        if not isinstance(v, bool):
+            raise bad("true or false")
+    elif name == "metric_orientation_scale":
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float) or v <= 0):
+            raise bad("a positive number or null")
+    elif name == "sampling_std":
+        if v is not None and (not isinstance(v, tuple) or not v or any(
+                isinstance(x, bool) or not isinstance(x, int | float) or not x > 0 for x in v)):
+            raise bad("a list of positive numbers, one per joint, or null")
+    elif name == "combine" and not isinstance(v, str):
+        raise bad("'worst', 'mean' or 'cvar:A'")
+
+
+def _parse(key: str, raw: Any, source: str) -> Any:
+    """Turn a raw value (from YAML or a ``name=value`` string) into the field's type."""
+    if key not in _FIELDS:
+        close = [k for k in _FIELDS if k.startswith(key[:2])]
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        raise ConfigError(f"{source}: unknown planner parameter {key!r}{hint}; valid: "
+                          f"{', '.join(_FIELDS)}")
+    if isinstance(raw, str) and key != "combine" and key not in _CHOICES:
+        try:
+            raw = yaml.safe_load(raw)
+        except yaml.YAMLError:
+            raise ConfigError(f"{source}: planner parameter {key}: cannot parse {raw!r}") from None
+    if key == "sampling_std" and isinstance(raw, list):
+        raw = tuple(raw)
+    if key in _POSITIVE | _NONNEG and isinstance(raw, int) and not isinstance(raw, bool):
+        raw = float(raw)
+    _check_value(key, raw, source)
+    return raw
+
+
+def parse_assignments(items: list[str] | None, source: str = "--set") -> dict[str, Any]:
+    """``["n_c=8", "combine=mean"]`` -> ``{"n_c": "8", "combine": "mean"}`` (raw strings)."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"{source} {item!r}: expected NAME=VALUE")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def load_config_file(path: str | Path) -> dict[str, Any]:
+    """A YAML/JSON mapping of planner parameters (a top-level ``planner:`` key is allowed)."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as e:
+        raise ConfigError(f"{p}: cannot read config file ({e.strerror})") from None
+    try:
+        data = json.loads(text) if p.suffix == ".json" else yaml.safe_load(text)
+    except (yaml.YAMLError, json.JSONDecodeError) as e:
+        raise ConfigError(f"{p}: malformed config file: {str(e).splitlines()[0]}") from None
+    if isinstance(data, Mapping) and set(data) == {"planner"}:
+        data = data["planner"]
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{p}: expected a mapping of planner parameters")
+    return dict(data)
+
+
+def resolve_config(scene_overrides: Mapping[str, Any], config_file: str | Path | None = None,
+                   assignments: list[str] | None = None, *, scene_source: str = "scene",
+                   **explicit: Any) -> PlannerConfig:
+    """Defaults < scene ``planner:`` < config file < ``--set`` < explicit keyword values."""
+    layers: list[tuple[str, Mapping[str, Any]]] = [(f"{scene_source}: planner", scene_overrides)]
+    if config_file is not None:
+        layers.append((str(config_file), load_config_file(config_file)))
+    layers.append(("--set", parse_assignments(assignments)))
+    layers.append(("command line", {k: v for k, v in explicit.items() if v is not None}))
+    return PlannerConfig.from_sources(*layers)

@@ -1,0 +1,142 @@
+"""Cost terms on hand-built states (no engine)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ocl.backend import Observation
+from ocl.config import PlannerConfig
+from ocl.costs import DesiredState, evaluate, feasible, goal_cost, robust_objective
+from ocl.robot import gripper_point_offset
+from ocl.scene import load
+
+SCENE = load("default")
+CFG = PlannerConfig()
+K = len(SCENE.objects)
+
+
+def rest_obs(n_steps: int = 3, batch: int = 1) -> Observation:
+    pos = np.array([[o.pose.x, o.pose.y, SCENE.resting_z(o)] for o in SCENE.objects])
+    quat = np.tile([1.0, 0, 0, 0], (K, 1))
+    joints = np.array(SCENE.robot.initial)
+    one = Observation(joints, np.zeros(3), pos, quat, np.zeros((K, 3)), np.zeros((K, 3)))
+    return Observation(*(np.broadcast_to(getattr(one, f), (batch, n_steps + 1,
+                                                            *getattr(one, f).shape)).copy()
+                         for f in one.FIELDS))
+
+
+def at_pregrasp(obs: Observation) -> Observation:
+    o = obs.positions[..., SCENE.target_index, :]
+    joints = obs.joints.copy()
+    joints[..., 0] = o[..., 0] - gripper_point_offset(SCENE.robot.gripper)
+    joints[..., 1] = o[..., 1]
+    joints[..., 2] = 0.0
+    return obs.replace(joints=joints)
+
+
+def costs_of(obs, contact=None, controls=None):
+    b, n1 = obs.joints.shape[:2]
+    contact = np.zeros((b, n1 - 1), bool) if contact is None else contact
+    controls = np.zeros((b, n1 - 1, 3)) if controls is None else controls
+    return evaluate(SCENE, obs, contact, np.zeros(b, bool), controls, np.zeros(3), CFG)
+
+
+def test_goal_cost_is_zero_at_the_pregrasp_pose() -> None:
+    obs = at_pregrasp(rest_obs())
+    assert goal_cost(SCENE, obs[0, -1], CFG) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_goal_cost_units_are_cm_and_degrees() -> None:
+    obs = at_pregrasp(rest_obs())[0, -1]
+    j = obs.joints.copy()
+    j[0] -= 0.03  # 3 cm short, still facing the target
+    assert goal_cost(SCENE, obs.replace(joints=j), CFG) == pytest.approx(9.0)
+    j = obs.joints.copy()
+    j[2] = math.radians(10)  # turned 10 degrees in place: G moves, phi ~ 10 deg
+    c = goal_cost(SCENE, obs.replace(joints=j), CFG)
+    off = gripper_point_offset(SCENE.robot.gripper) * 100
+    r2 = (off * (1 - math.cos(math.radians(10)))) ** 2 + (off * math.sin(math.radians(10))) ** 2
+    assert c == pytest.approx(r2 + 0.019 * 100, rel=1e-6)
+
+
+def test_collision_costs_exactly_v_c() -> None:
+    obs = at_pregrasp(rest_obs())
+    contact = np.zeros((1, 3), bool)
+    base = costs_of(obs, contact).total[0]
+    contact[0, 1] = True
+    hit = costs_of(obs, contact)
+    assert hit.total[0] - base == pytest.approx(CFG.v_c)
+    assert hit.terms["c_c"].tolist() == [[0, 1, 0]]
+
+
+def test_toppled_object_costs_v_y_per_step() -> None:
+    obs = at_pregrasp(rest_obs())
+    base = costs_of(obs).total[0]
+    quat = obs.quaternions.copy()
+    quat[0, 3:, 2] = [math.cos(0.6), math.sin(0.6), 0, 0]  # tilted 69 degrees at the last step
+    toppled = costs_of(obs.replace(quaternions=quat))
+    assert toppled.total[0] - base == pytest.approx(CFG.v_y)
+    assert toppled.terms["c_y"].tolist() == [[0, 0, 1]]
+
+
+def test_dropped_object_counts_as_toppling() -> None:
+    obs = at_pregrasp(rest_obs())
+    pos = obs.positions.copy()
+    pos[0, 2:, 3, 2] = -0.5
+    c = costs_of(obs.replace(positions=pos))
+    assert c.terms["c_y"][0].tolist() == [0, 1, 1]
+
+
+def test_disturbance_and_acceleration() -> None:
+    obs = at_pregrasp(rest_obs())
+    pos = obs.positions.copy()
+    pos[0, 2:, 1, 0] += 0.1  # one object moved 10 cm during step 1
+    controls = np.zeros((1, 3, 3))
+    controls[0, 1] = [0.3, 0.0, 0.0]
+    c = costs_of(obs.replace(positions=pos), controls=controls)
+    assert c.terms["c_d"][0] == pytest.approx([0.0, 0.01, 0.0])
+    assert c.terms["c_a"][0] == pytest.approx([0.0, 0.09, 0.09])
+    expected = CFG.v_d * 0.01 + CFG.v_a * 0.18 + CFG.v_f * c.terminal[0]
+    assert c.total[0] == pytest.approx(expected)
+
+
+def test_blown_up_rollout_is_infinitely_expensive_and_infeasible() -> None:
+    obs = at_pregrasp(rest_obs(batch=2))
+    c = evaluate(SCENE, obs, np.zeros((2, 3), bool), np.array([False, True]),
+                 np.zeros((2, 3, 3)), np.zeros(3), CFG)
+    assert np.isfinite(c.total[0]) and np.isinf(c.total[1])
+    ok = feasible(c, np.zeros((2, 3, 3)), -np.ones(3), np.ones(3), CFG)
+    assert ok.tolist() == [True, False]
+
+
+def test_feasibility_rules() -> None:
+    obs = at_pregrasp(rest_obs())
+    c = costs_of(obs)
+    lo, hi = -np.ones(3), np.ones(3)
+    assert feasible(c, np.zeros((1, 3, 3)), lo, hi, CFG)[0]
+    assert not feasible(c, np.full((1, 3, 3), 1.5), lo, hi, CFG)[0]  # out of bounds
+    contact = np.zeros((1, 3), bool)
+    contact[0, 0] = True
+    assert not feasible(costs_of(obs, contact), np.zeros((1, 3, 3)), lo, hi, CFG)[0]
+    far = obs.joints.copy()
+    far[..., 0] -= 0.05  # 5 cm short: L_N = 25 > alpha
+    assert not feasible(costs_of(obs.replace(joints=far)), np.zeros((1, 3, 3)), lo, hi, CFG)[0]
+
+
+def test_desired_state_cost_zero_at_the_desired_state() -> None:
+    obs = rest_obs()[0, -1]
+    d = DesiredState.of(obs)
+    from ocl.costs import desired_state_cost
+
+    assert desired_state_cost(SCENE, obs, d, CFG) == pytest.approx(0.0)
+    moved = obs.positions.copy()
+    moved[2, 1] += 0.02
+    assert desired_state_cost(SCENE, obs.replace(positions=moved), d, CFG) == pytest.approx(4.0)
+
+
+def test_robust_objective() -> None:
+    assert robust_objective(np.array([10.0]), np.array([1.5]), np.array([2.0]), CFG)[0] == (
+        pytest.approx(2 * 2.25 + 0.5 * 4 + 10))

@@ -1,0 +1,145 @@
+"""STO / RobustSTO / CP on real engines, on tiny scenes with small budgets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocl.backend import PhysicsBackend, available_backends, create_backend
+from ocl.config import PlannerConfig
+from ocl.conformance import tiny_scene
+from ocl.errors import PlanningError
+from ocl.planner import Planner, straight_candidate
+
+BACKENDS = available_backends()
+
+
+def clutter_scene():
+    """A target behind a box, slightly off the straight line: planning has work to do."""
+    return tiny_scene([
+        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
+         "pose": [0.28, 0.0, 0.0]},
+        {"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
+         "pose": [0.15, -0.04, 0.0]},
+        {"name": "far", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
+         "pose": [0.3, 0.22, 0.0]},
+    ], initial=(-0.05, 0.0, 0.0))
+
+
+def free_scene():
+    """The target in free space, straight ahead, nothing in the way."""
+    return tiny_scene([
+        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
+         "pose": [0.2, 0.0, 0.0]},
+        {"name": "far", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
+         "pose": [0.3, 0.22, 0.0]},
+    ], initial=(-0.05, 0.0, 0.0))
+
+
+SMALL = PlannerConfig(n_c=2, n_w=2, s=3, i_max=3, seed=11)
+
+
+class CountingBackend:
+    """Wraps a backend and records every rollout batch it is handed."""
+
+    def __init__(self, inner: PhysicsBackend) -> None:
+        self.inner = inner
+        self.batches = []
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def rollout(self, batch):
+        self.batches.append(batch)
+        return self.inner.rollout(batch)
+
+
+@pytest.fixture(params=BACKENDS)
+def backend(request):
+    with create_backend(request.param, clutter_scene(), workers=2) as be:
+        be.settle()
+        yield be
+
+
+def test_one_batch_per_iteration_of_the_paper_size(backend) -> None:
+    counting = CountingBackend(backend)
+    result = Planner(counting, SMALL, "robust").plan(backend.observe())
+    assert len(counting.batches) == len(result.iterations)
+    c = SMALL
+    assert counting.batches[0].size == 1 + c.n_c * (c.n_w + 1)
+    for b in counting.batches[1:]:
+        assert b.size == c.s * (1 + c.n_c * (c.n_w + 1))
+        assert len(b.worlds) == c.n_w + 1
+    # worlds are drawn once per planning call, not per iteration
+    assert all(b.worlds == counting.batches[0].worlds for b in counting.batches)
+
+
+def test_cp_ignores_randomised_worlds(backend) -> None:
+    counting = CountingBackend(backend)
+    Planner(counting, SMALL, "cp").plan(backend.observe())
+    for b in counting.batches:
+        assert b.worlds == (backend.params,)
+        assert np.all(b.world_index == 0)
+    assert counting.batches[-1].size == SMALL.s * (1 + SMALL.n_c)
+
+
+def test_accepted_cost_never_increases_and_controls_in_bounds(backend) -> None:
+    result = Planner(backend, SMALL.replace(i_max=4), "robust").plan(backend.observe())
+    costs = [s.cost for s in result.iterations]
+    assert all(b <= a for a, b in zip(costs, costs[1:], strict=False))
+    lo, hi = backend.scene.robot.velocity_lower, backend.scene.robot.velocity_upper
+    assert np.all(result.controls >= lo) and np.all(result.controls <= hi)
+    for s in result.iterations[1:]:
+        assert s.accepted == (s.best_sample_cost < costs[s.iteration - 1])
+
+
+def test_same_seed_same_plan_bit_for_bit(backend) -> None:
+    obs = backend.observe()
+    a = Planner(backend, SMALL, "robust").plan(obs)
+    b = Planner(backend, SMALL, "robust").plan(obs)
+    c = Planner(backend, SMALL.replace(seed=12), "robust").plan(obs)
+    assert np.array_equal(a.controls, b.controls)
+    assert np.array_equal(a.segment_metrics, b.segment_metrics, equal_nan=True)
+    assert not np.array_equal(a.controls, c.controls)
+
+
+def test_planning_leaves_the_live_world_alone(backend) -> None:
+    s0 = backend.get_state()
+    Planner(backend, SMALL, "robust").plan(backend.observe())
+    assert np.array_equal(backend.get_state(), s0)
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_free_space_target_gives_a_feasible_fully_robust_plan(name) -> None:
+    with create_backend(name, free_scene()) as be:
+        be.settle()
+        result = Planner(be, SMALL, "robust").plan(be.observe())
+    assert result.feasible and result.robust
+    assert result.E_e == pytest.approx(1.0, abs=1e-3)
+    assert [tuple(s) for s in result.segments()] == [(0, be.scene.task.horizon, True)]
+
+
+def test_sto_plan_and_errors(backend) -> None:
+    result = Planner(backend, SMALL, "sto").plan(backend.observe())
+    assert result.segment_metrics is None and np.isnan(result.E_e)
+    with pytest.raises(PlanningError, match="no divergence metrics"):
+        result.segments()
+    with pytest.raises(PlanningError, match="unknown planner method"):
+        Planner(backend, SMALL, "greedy")
+    with pytest.raises(PlanningError, match="at least 1 step"):
+        Planner(backend, SMALL, "sto").plan(backend.observe(), horizon=0)
+    with pytest.raises(PlanningError, match=r"initial controls must have shape \(5, 3\)"):
+        Planner(backend, SMALL, "sto").plan(backend.observe(), np.zeros((5, 2)))
+
+
+def test_straight_candidate_reaches_the_target_in_free_space() -> None:
+    scene = free_scene()
+    with create_backend("mujoco", scene) as be:
+        obs = be.observe()
+        u = straight_candidate(scene, obs, scene.task.horizon)
+        assert np.allclose(u, u[0]) and u[0, 0] > 0 and abs(u[0, 1]) < 1e-12
+        for step in u:
+            be.step(step)
+        from ocl.costs import goal_cost
+
+        assert goal_cost(scene, be.observe(), PlannerConfig()) < 1.0

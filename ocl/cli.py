@@ -142,11 +142,53 @@ def _add_config_options(p: argparse.ArgumentParser) -> None:
                    help="override one planner parameter (repeatable), e.g. --set n_c=8")
 
 
+def _run_main_job(args: argparse.Namespace) -> int:
+    from ocl import scene as scenes
+    from ocl.backend import backend_class
+    from ocl.executor import OTHER_ENGINE, Episode
+    from ocl.progress import EpisodeProgress
+
+    scene = scenes.load(args.scene)
+    backend_class(args.plan_backend)
+    exec_backend = args.exec_backend or OTHER_ENGINE.get(args.plan_backend, args.plan_backend)
+    backend_class(exec_backend)
+    config = _config(args, scene)
+    out = Path(args.out) if args.out else None
+    with EpisodeProgress(args.method, enabled=not args.json) as bar:
+        episode = Episode(scene, args.method, plan_backend=args.plan_backend,
+                          exec_backend=exec_backend, seed=config.seed, config=config,
+                          progress=bar.update)
+        report = episode.run()
+    if out is not None:
+        from ocl.viz import episode_figure
+
+        out.mkdir(parents=True, exist_ok=True)
+        episode_figure(scene, report, out / "episode.png")
+        report.save(out / "report.json")
+    print(report.to_json() if args.json else report.summary())
+    if out is not None and not args.json:
+        print(f"  wrote       {out / 'report.json'}, {out / 'episode.png'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ocl",
         description="Robust physics-based manipulation by interleaving open and "
-                    "closed-loop execution.")
+                    "closed-loop execution. Without a COMMAND, runs one episode: plan in "
+                    "--plan-backend, execute in --exec-backend.")
+    parser.add_argument("--scene", default="default",
+                        help="scene name or file for the main job (default: default)")
+    parser.add_argument("--plan-backend", default="mujoco",
+                        help="engine the robot plans in (default: mujoco)")
+    parser.add_argument("--exec-backend", default=None,
+                        help="engine that plays the real world (default: the other engine)")
+    parser.add_argument("--method", default="ocl", choices=["ol", "rol", "cp", "cc", "ocl"],
+                        help="execution method (default: ocl)")
+    parser.add_argument("--out", help="folder for report.json and episode.png")
+    parser.add_argument("--json", action="store_true", help="print the episode report as JSON")
+    _add_config_options(parser)
+    parser.set_defaults(handler=_run_main_job)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     p = sub.add_parser("backends", help="list the registered physics engines")

@@ -34,7 +34,10 @@ class PlannerConfig:
     strict "< 1", which round-off decides in free space: see :mod:`ocl.graph`).
     Divergence metrics: ``n_c`` = N_c perturbed initial states per world, ``n_w`` = N_w
     randomised worlds, ``combine`` how worlds are combined (``worst`` — the paper's max —,
-    ``mean``, ``cvar:A``), ``metric_mode`` (``active``/``all`` objects),
+    ``mean``, ``cvar:A``), ``world_nominal`` what world ``j``'s samples are compared with
+    (``per_world``: the nominal controls rolled out from the observed state in world ``j``,
+    ``x̄^j`` of SPEC §5, the default; ``shared``: the nominal model's trajectory ``x̄`` for
+    every world, the paper's cost count ``S (1 + N_c (N_w + 1))``), ``metric_mode`` (``active``/``all`` objects),
     ``active_threshold`` (m), ``metric_joints``, ``metric_orientation_scale`` (m per rad).
     Planning: ``alpha``, ``beta`` (feasibility: ``L_N <= alpha`` and ``J < beta``), ``s`` =
     S samples per iteration, ``i_max`` = I_max iterations, ``sampling_scale`` sets the
@@ -56,6 +59,7 @@ class PlannerConfig:
     n_c: int = 4
     n_w: int = 4
     combine: str = "worst"
+    world_nominal: str = "per_world"
     metric_mode: str = "active"
     active_threshold: float = 1e-3
     metric_joints: bool = False
@@ -75,7 +79,7 @@ class PlannerConfig:
     v_y: float = 200.0
     w_phi: float = 0.019
     v_f: float = 1.0
-    mpc_iterations: int = 3
+    mpc_iterations: int = 10
     cc_step_budget: float = 2.0
     obs_position_noise: float = 0.003
     obs_yaw_noise: float = 0.03
@@ -115,7 +119,7 @@ _POSITIVE = {"c_ro", "c_nr", "threshold", "alpha", "beta", "sampling_scale", "cc
 _NONNEG = {"v_e", "v_m", "v_j", "v_a", "v_c", "v_d", "v_y", "w_phi", "v_f",
            "obs_position_noise", "obs_yaw_noise"}
 _COUNTS = {"n_c": 1, "n_w": 0, "s": 1, "i_max": 0, "mpc_iterations": 1, "seed": 0}
-_CHOICES = {"metric_mode": ("active", "all")}
+_CHOICES = {"metric_mode": ("active", "all"), "world_nominal": ("per_world", "shared")}
 _FIELDS = {f.name: f for f in dataclasses.fields(PlannerConfig)}
 
 

@@ -12,14 +12,17 @@ One planning call:
 3. stops when the plan is feasible (and, for RobustSTO, ``E^r_e <= threshold``) or after
    ``I_max`` sampling iterations.
 
-**One batch per iteration.** Each sample needs its nominal rollout (nominal model, observed
-state) and ``N_c`` rollouts in each of the ``N_w + 1`` worlds, so an iteration hands
-``S (1 + N_c (N_w + 1))`` rollouts to the backend in a single call, as in the paper's time
-complexity (Sec. VI-C). The metrics of world ``j`` compare its ``N_c`` sample trajectories
-with the nominal trajectory ``x̄`` of the plan: the samples evolve under ``f + w_j`` and are
-measured against what the plan expects under ``f`` (the paper's ``E^{f+w}``), so a push
-whose outcome depends on the true friction or mass diverges, and one that funnels the object
-regardless contracts.
+**One batch per iteration.** Every rollout a sample needs goes to the backend in the
+iteration's single call. By default (``world_nominal = "per_world"``, SPEC §5) world ``j``'s
+metric compares its ``N_c`` perturbed rollouts with its own nominal trajectory ``x̄^j`` (the
+nominal controls rolled out from the observed state in world ``j``): ``(N_w + 1)(1 + N_c)``
+rollouts per sample, ``S (N_w + 1)(1 + N_c)`` per iteration (100 at Table I values). This
+is the definition the spec's threshold of 1.2 was calibrated on: within every world,
+*contraction* of the state uncertainty is measured. ``world_nominal = "shared"`` compares
+every world's samples with the nominal model's ``x̄`` instead — the paper's cost count
+``S (1 + N_c (N_w + 1))`` (84) —, which also charges the offset between a world's outcome
+and the plan's; measured on the default scene it puts nearly every push above 1.5, so it is
+an option, not the default.
 """
 
 from __future__ import annotations
@@ -146,6 +149,22 @@ def straight_candidate(scene: Any, obs: Observation, horizon: int) -> np.ndarray
 Progress = Callable[[IterationStats], None]
 
 
+@dataclass(frozen=True, eq=False)
+class _Layout:
+    """The rollouts one sample needs: their initial states (per_sample, n_state), the world
+    of each (per_sample,), the row of each world's nominal trajectory (W,) and of its
+    ``N_c`` perturbed rollouts (W, N_c). Row 0 is always the nominal model's nominal."""
+
+    states: np.ndarray
+    world_of: np.ndarray
+    nominal_rows: np.ndarray
+    sample_rows: np.ndarray
+
+    @property
+    def per_sample(self) -> int:
+        return int(self.states.shape[0])
+
+
 class Planner:
     """STO (``method="sto"``), RobustSTO (``"robust"``) or the CP variant (``"cp"``) on one
     backend. The backend's live world is not changed by planning."""
@@ -178,45 +197,51 @@ class Planner:
         return (nominal,)
 
     def _initial_states(self, obs0: Observation, worlds: tuple[WorldParams, ...],
-                        rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """The nominal state (n_state,) and the sample states (W, N_c, n_state)."""
-        x0 = self.backend.states_from_observations([obs0], worlds[0])[0]
+                        rng: np.random.Generator) -> _Layout:
+        """Initial states of every rollout a sample needs, and where each one sits."""
         if self.method == "sto":
-            return x0, np.empty((0, 0, x0.size))
-        perturbed = perturb(self.scene, obs0, rng, self.config.n_c)
-        per_world = [self.backend.states_from_observations(
-            [rest_in_world(self.scene, p, w) for p in perturbed], w) for w in worlds]
-        return x0, np.stack(per_world)
+            x0 = self.backend.states_from_observations([obs0], worlds[0])
+            return _Layout(x0, np.zeros(1, dtype=int), np.zeros(1, dtype=int),
+                           np.zeros((0, 0), dtype=int))
+        n_c = self.config.n_c
+        perturbed = perturb(self.scene, obs0, rng, n_c)
+        shared = self.config.world_nominal == "shared"
+        states, world_of, nominal_rows, sample_rows = [], [], [], []
+        for j, w in enumerate(worlds):
+            starts = [] if shared and j > 0 else [obs0]
+            starts += perturbed
+            block = self.backend.states_from_observations(
+                [rest_in_world(self.scene, o, w) for o in starts], w)
+            first = len(world_of)
+            nominal_rows.append(0 if shared else first)
+            sample_rows.append(first + len(starts) - n_c + np.arange(n_c))
+            states.append(block)
+            world_of += [j] * len(starts)
+        return _Layout(np.concatenate(states), np.array(world_of), np.array(nominal_rows),
+                       np.stack(sample_rows))
 
     # ---------------------------------------------------------------------------- scoring
 
-    def _evaluate(self, samples: np.ndarray, x0: np.ndarray, xs: np.ndarray,
-                  worlds: tuple[WorldParams, ...], u_prev: np.ndarray,
-                  desired: DesiredState | None) -> dict[str, Any]:
-        """Roll out ``samples`` (S, N, m) in one batch and score every one."""
+    def _evaluate(self, samples: np.ndarray, layout: _Layout, worlds: tuple[WorldParams, ...],
+                  u_prev: np.ndarray, desired: DesiredState | None) -> dict[str, Any]:
+        """Roll out ``samples`` (S, N, m) with every rollout they need in one batch and
+        score every sample."""
         s_count, n, _ = samples.shape
-        w_count = len(worlds)
-        n_c = xs.shape[1] if self.method != "sto" else 0
-        per = 1 + w_count * n_c
-        states = np.empty((s_count, per, x0.size))
-        states[:, 0] = x0
-        world_index = np.zeros((s_count, per), dtype=int)
-        if n_c:
-            states[:, 1:] = xs.reshape(w_count * n_c, -1)
-            world_index[:, 1:] = np.repeat(np.arange(w_count), n_c)
+        per = layout.per_sample
+        states = np.tile(layout.states, (s_count, 1))
+        world_index = np.tile(layout.world_of, s_count)
         controls = np.repeat(samples, per, axis=0)
-        batch = RolloutBatch(worlds, world_index.reshape(-1), states.reshape(-1, x0.size),
-                             controls)
+        batch = RolloutBatch(worlds, world_index, states, controls)
         result = self.backend.rollout(batch)
         obs = result.observations
-        rows = np.arange(s_count) * per
+        rows = np.arange(s_count) * per  # row 0 of each block: nominal model, observed state
         nominal = obs[rows]
         costs = evaluate(self.scene, nominal, result.static_contact[rows],
                          result.blown_up[rows], samples, u_prev, self.config, desired)
         ok = feasible(costs, samples, self.lower, self.upper, self.config)
         out: dict[str, Any] = {"costs": costs, "feasible": ok, "nominal": nominal,
                                "physics_steps": result.physics_steps, "rollouts": batch.size}
-        if not n_c:
+        if self.method == "sto":
             out.update(cost=costs.total, E_e=np.full(s_count, np.nan),
                        E_m=np.full(s_count, np.nan), matrices=[None] * s_count,
                        samples=[None] * s_count)
@@ -225,13 +250,10 @@ class Planner:
         e_mats, m_mats, sample_obs = [], [], []
         for s in range(s_count):
             sub = obs[rows[s]:rows[s] + per]
-            mats = self._metrics(sub, w_count, n_c)
-            e_mats.append(mats[0])
-            m_mats.append(mats[1])
-            rest = sub[1:]
-            sample_obs.append(Observation(*(getattr(rest, f).reshape(w_count, n_c,
-                                                                    *getattr(rest, f).shape[1:])
-                                            for f in Observation.FIELDS)))
+            e, m = self._metrics(sub, layout)
+            e_mats.append(e)
+            m_mats.append(m)
+            sample_obs.append(sub[layout.sample_rows])  # (W, N_c, N+1)
         e_e = np.array([m[0, n] for m in e_mats])
         e_m = np.array([m[0, n] for m in m_mats])
         # A blown-up metric rollout makes the sample's robustness unknowable: infeasible.
@@ -243,18 +265,14 @@ class Planner:
                    samples=sample_obs)
         return out
 
-    def _metrics(self, sub: Observation, w_count: int, n_c: int
-                 ) -> tuple[np.ndarray, np.ndarray]:
-        """``E^r_e`` and ``E^r_m`` matrices (N+1, N+1) of one sample's rollouts.
-
-        sub: Observation (1 + W N_c, N+1): the nominal rollout, then world-major samples.
-        """
+    def _metrics(self, sub: Observation, layout: _Layout) -> tuple[np.ndarray, np.ndarray]:
+        """``E^r_e`` and ``E^r_m`` matrices (N+1, N+1) of one sample's rollouts ``sub``
+        (arrays (per_sample, N+1, ...)), per world, combined over worlds."""
         c = self.config
         movable = np.array(self.scene.movable_mask)
         per_world_e, per_world_m = [], []
-        for j in range(w_count):
-            idx = np.concatenate([[0], 1 + j * n_c + np.arange(n_c)])
-            part = sub[idx]
+        for j in range(layout.sample_rows.shape[0]):
+            part = sub[np.concatenate([[layout.nominal_rows[j]], layout.sample_rows[j]])]
             states, _ = metric_states(
                 part.positions, object_quats=part.quaternions, joints=part.joints,
                 movable_mask=movable, mode=c.metric_mode, active_threshold=c.active_threshold,
@@ -300,12 +318,12 @@ class Planner:
         u_prev = np.asarray(obs0.joint_velocities, dtype=float)
 
         worlds = self._worlds(rng)
-        x0, xs = self._initial_states(obs0, worlds, rng)
+        layout = self._initial_states(obs0, worlds, rng)
         stats: list[IterationStats] = []
         steps = 0
 
         t = time.perf_counter()
-        best = self._evaluate(u[None], x0, xs, worlds, u_prev, desired)
+        best = self._evaluate(u[None], layout, worlds, u_prev, desired)
         steps += best["physics_steps"]
         cur = _pick(best, 0)
         stats.append(self._stats(0, cur, cur["cost"], True, t, best))
@@ -317,7 +335,7 @@ class Planner:
             t = time.perf_counter()
             noise = rng.normal(0.0, 1.0, size=(self.config.s, *u.shape)) * self.nu
             samples = np.clip(u[None] + noise, self.lower, self.upper)
-            ev = self._evaluate(samples, x0, xs, worlds, u_prev, desired)
+            ev = self._evaluate(samples, layout, worlds, u_prev, desired)
             steps += ev["physics_steps"]
             k = int(np.argmin(ev["cost"]))
             cand = _pick(ev, k)

@@ -36,3 +36,46 @@ class PlanProgress:
         metrics = "" if stats.E_e != stats.E_e else f" E^r_e {stats.E_e:.3f}"
         info = f"cost {stats.cost:.3g}{metrics}{' feasible' if stats.feasible else ''}"
         self._progress.update(self._task, completed=stats.iteration, info=info)
+
+
+class EpisodeProgress:
+    """Planning iterations, then segments and actions of one episode."""
+
+    def __init__(self, method: str, *, enabled: bool = True) -> None:
+        self.enabled = enabled and sys.stderr.isatty()
+        self.console = Console(stderr=True)
+        self.method = method
+        self._progress = Progress(TextColumn("{task.description}"), BarColumn(),
+                                  TextColumn("{task.completed}/{task.total}"),
+                                  TextColumn("{task.fields[info]}"), TimeElapsedColumn(),
+                                  console=self.console, transient=True,
+                                  disable=not self.enabled)
+        self._plan = self._progress.add_task(f"{method.upper()} planning", total=None, info="")
+        self._act: Any = None
+
+    def __enter__(self) -> EpisodeProgress:
+        self._progress.__enter__()
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self._progress.__exit__(exc_type, exc, tb)
+
+    def update(self, event: Any) -> None:
+        """Called with each :class:`ocl.executor.Event`."""
+        d = event.data
+        if event.kind == "plan_iteration" and d["stage"] == "plan":
+            s = d["stats"]
+            metrics = "" if s.E_e != s.E_e else f" E^r_e {s.E_e:.3f}"
+            self._progress.update(self._plan, completed=s.iteration,
+                                  total=s.iteration if s.feasible else None,
+                                  info=f"cost {s.cost:.3g}{metrics}")
+        elif event.kind == "segments":
+            segs = ", ".join(f"{a}-{b} {'open-loop' if r else 'MPC'}"
+                             for a, b, r in d["segments"])
+            if self.enabled:
+                self.console.print(f"segments: {segs}")
+            self._act = self._progress.add_task("executing", total=None, info="")
+        elif event.kind == "action" and self._act is not None:
+            mode = "open-loop" if d["open_loop"] else "MPC"
+            self._progress.update(self._act, advance=1, info=f"step {d['k']} ({mode})")

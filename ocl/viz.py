@@ -118,3 +118,48 @@ def scene_figure(scene: Scene, path: str | Path) -> Path:
     setup_axes(ax, scene, f"scene {scene.name!r}: {len(scene.objects)} objects, "
                           f"target {scene.target!r} (dashed)")
     return save_figure(fig, path)
+
+
+ROBUST_COLOR = "#d62728"
+"""Robust (open-loop) segments in red, non-robust (MPC) in blue, as in the paper's Fig. 3."""
+NON_ROBUST_COLOR = "#1f77b4"
+
+
+def episode_figure(scene: Scene, report: object, path: str | Path) -> Path:
+    """Top-down figure of an episode: the plan's gripper path coloured by segment, the
+    executed path, the sampled object positions of the metric computation, and the objects
+    at the start (faded) and the end (solid) of execution."""
+    r = report
+    fig, ax = plt.subplots(figsize=(7, 7.5))
+    draw_static(ax, scene)
+    pos = np.array(r.executed_positions)
+    quat = np.array(r.executed_quaternions)
+    draw_objects(ax, scene, pos[0], quat[0], alpha=0.25, label=False)
+    if r.metric_samples is not None:
+        samples = np.array(r.metric_samples)  # (W, N_c, N+1, K, 3)
+        moved = np.linalg.norm(samples - samples[:, :, :1], axis=-1).max(axis=(0, 1, 2)) > 1e-3
+        cmap = plt.get_cmap("viridis", samples.shape[0])
+        for w in range(samples.shape[0]):
+            pts = samples[w][:, :, moved].reshape(-1, 3)
+            ax.scatter(pts[:, 0], pts[:, 1], s=3, color=cmap(w), alpha=0.6, zorder=3,
+                       label="sampled object positions (metrics)" if w == 0 else None)
+    draw_objects(ax, scene, pos[-1], quat[-1], alpha=0.95)
+    plan_g, _ = gripper_point(scene, np.array(r.plan_joints))
+    for a, b, robust in r.segments:
+        ax.plot(plan_g[a:b + 1, 0], plan_g[a:b + 1, 1], lw=3, zorder=4,
+                color=ROBUST_COLOR if robust else NON_ROBUST_COLOR, solid_capstyle="round")
+    ax.plot(plan_g[:, 0], plan_g[:, 1], "o", ms=3, color="black", zorder=5)
+    exec_g, _ = gripper_point(scene, np.array(r.executed_joints))
+    ax.plot(exec_g[:, 0], exec_g[:, 1], "--", color="black", lw=1.2, zorder=6,
+            label="executed gripper path (G)")
+    draw_robot(ax, scene, np.array(r.executed_joints[0]), alpha=0.3)
+    draw_robot(ax, scene, np.array(r.executed_joints[-1]), alpha=0.9)
+    ax.plot([], [], lw=3, color=ROBUST_COLOR, label="plan: robust segment (open-loop)")
+    ax.plot([], [], lw=3, color=NON_ROBUST_COLOR, label="plan: non-robust segment (MPC)")
+    outcome = "success" if r.success else "failure: " + "; ".join(r.failures)
+    setup_axes(ax, scene, f"{r.method.upper()} on {r.scene!r}, planned in {r.plan_backend}, "
+                          f"executed in {r.exec_backend}, seed {r.seed}\n{outcome}; "
+                          f"E^r_e = {r.E_e:.2f}, {r.open_loop_actions}/{r.actions} actions "
+                          f"open-loop")
+    ax.legend(loc="lower left", fontsize=7, framealpha=0.9)
+    return save_figure(fig, path)

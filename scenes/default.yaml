@@ -5,13 +5,13 @@
 # in (the box is off-centre, so a push can move it aside).
 #
 # Timing: the paper's N = 5 control steps of dt = 0.2 s (one second of motion). The gripper
-# starts with its finger tips at the shelf's front edge and G 0.44 m from the target, which
-# the 0.5 m/s bound covers in 0.9 s: a reach within the horizon is physically possible but
-# leaves little slack, as in the paper.
+# starts with its finger tips just inside the shelf's front edge and G 0.38 m from the
+# target, which the 0.5 m/s bound covers in 0.75 s: a reach within the horizon is possible,
+# with a little slack for pushing the blocking box aside.
 name: default
 robot:
   type: planar_gripper
-  initial: [-0.12, 0.0, 0.0]
+  initial: [-0.06, 0.0, 0.0]
   velocity_bounds:
     lower: [-0.5, -0.5, -3.141592653589793]
     upper: [0.5, 0.5, 3.141592653589793]
@@ -22,7 +22,7 @@ static:
 objects:
   - {name: target, shape: cylinder, radius: 0.03, half_height: 0.06, pose: [0.38, 0.0, 0.0],
      mass: 0.65, friction: 0.3, color: [0.1, 0.75, 0.2, 1.0]}
-  - {name: box_front, shape: box, half_extents: [0.03, 0.035, 0.06], pose: [0.24, -0.05, 0.0],
+  - {name: box_front, shape: box, half_extents: [0.03, 0.035, 0.06], pose: [0.22, -0.05, 0.0],
      mass: 0.65, friction: 0.3, color: [0.85, 0.35, 0.2, 1.0]}
   - {name: cyl_left, shape: cylinder, radius: 0.035, half_height: 0.06, pose: [0.26, 0.13, 0.0],
      mass: 0.65, friction: 0.3, color: [0.2, 0.4, 0.85, 1.0]}

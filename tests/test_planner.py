@@ -66,9 +66,9 @@ def test_one_batch_per_iteration_of_the_paper_size(backend) -> None:
     result = Planner(counting, SMALL, "robust").plan(backend.observe())
     assert len(counting.batches) == len(result.iterations)
     c = SMALL
-    assert counting.batches[0].size == 1 + c.n_c * (c.n_w + 1)
+    assert counting.batches[0].size == (1 + c.n_c) * (c.n_w + 1)
     for b in counting.batches[1:]:
-        assert b.size == c.s * (1 + c.n_c * (c.n_w + 1))
+        assert b.size == c.s * (1 + c.n_c) * (c.n_w + 1)
         assert len(b.worlds) == c.n_w + 1
     # worlds are drawn once per planning call, not per iteration
     assert all(b.worlds == counting.batches[0].worlds for b in counting.batches)

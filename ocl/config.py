@@ -37,7 +37,8 @@ class PlannerConfig:
     ``mean``, ``cvar:A``), ``world_nominal`` what world ``j``'s samples are compared with
     (``per_world``: the nominal controls rolled out from the observed state in world ``j``,
     ``x̄^j`` of SPEC §5, the default; ``shared``: the nominal model's trajectory ``x̄`` for
-    every world, the paper's cost count ``S (1 + N_c (N_w + 1))``), ``metric_mode`` (``active``/``all`` objects),
+    every world, the paper's cost count ``S (1 + N_c (N_w + 1))``), ``metric_mode``
+    (``active``/``all`` objects),
     ``active_threshold`` (m), ``metric_joints``, ``metric_orientation_scale`` (m per rad).
     Planning: ``alpha``, ``beta`` (feasibility: ``L_N <= alpha`` and ``J < beta``), ``s`` =
     S samples per iteration, ``i_max`` = I_max iterations, ``sampling_scale`` sets the

@@ -97,10 +97,11 @@ class EpisodeReport:
 
     def summary(self) -> str:
         segs = ", ".join(f"{a}-{b} {'open-loop' if r else 'MPC'}" for a, b, r in self.segments)
+        outcome = "SUCCESS" if self.success else "FAILURE: " + "; ".join(self.failures)
         lines = [
             f"{self.method.upper()} on {self.scene!r}: planned in {self.plan_backend}, "
             f"executed in {self.exec_backend} (seed {self.seed})",
-            f"  result      {'SUCCESS' if self.success else 'FAILURE: ' + '; '.join(self.failures)}",
+            f"  result      {outcome}",
             f"  goal cost   {self.terminal_cost:.3g} (pre-grasp region: <= "
             f"{self.config['alpha']:g})",
             f"  plan        feasible {self.plan_feasible}, E^r_e {self.E_e:.3f}, E^r_m "

@@ -39,11 +39,11 @@ import numpy as np
 from ocl.backend import Observation, PhysicsBackend, WorldParams, create_backend, draw_world_params
 from ocl.config import PlannerConfig
 from ocl.costs import DesiredState, goal_cost
+from ocl.episode import EpisodeReport
 from ocl.errors import ExecutionError
 from ocl.events import dropped, toppled
 from ocl.graph import Segment
-from ocl.planner import PlanResult, Planner
-from ocl.episode import EpisodeReport
+from ocl.planner import Planner, PlanResult
 from ocl.scene import Scene, footprints_overlap
 from ocl.uncertainty import perturb, rest_in_world, robot_footprint_objects
 

@@ -1,0 +1,127 @@
+"""Episodes end to end: every method in both directions, failure reasons, reports."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ocl.config import PlannerConfig
+from ocl.conformance import tiny_scene
+from ocl.episode import EpisodeReport
+from ocl.errors import ExecutionError
+from ocl.executor import METHODS, run_episode
+from ocl.scene import from_dict, to_dict
+
+TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=2, mpc_iterations=2, cc_step_budget=1.4)
+
+
+def reach_scene():
+    return tiny_scene([
+        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
+         "pose": [0.25, 0.0, 0.0]},
+        {"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
+         "pose": [0.12, -0.06, 0.0]},
+    ], initial=(-0.05, 0.0, 0.0))
+
+
+def free_scene():
+    return tiny_scene([
+        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
+         "pose": [0.2, 0.0, 0.0]},
+        {"name": "far", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
+         "pose": [0.3, 0.22, 0.0]},
+    ], initial=(-0.05, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("direction", [("mujoco", "pybullet"), ("pybullet", "mujoco")])
+@pytest.mark.parametrize("method", METHODS)
+def test_every_method_runs_in_both_directions(method, direction) -> None:
+    plan, execute = direction
+    r = run_episode(reach_scene(), method, plan_backend=plan, exec_backend=execute, seed=3,
+                    config=TINY)
+    assert r.method == method and (r.plan_backend, r.exec_backend) == direction
+    assert r.actions >= 1 and len(r.executed_joints) == r.actions + 1
+    assert r.execution_time == pytest.approx(r.motion_time + r.replanning_time)
+    assert r.motion_time == pytest.approx(r.actions * 0.2)
+    assert r.success == (not r.failures)
+    if method in ("ol", "rol", "cp"):
+        assert r.open_loop_fraction == 1.0 and r.replanning_time == 0.0
+    if method == "cc":
+        assert r.open_loop_actions == 0
+    covered = [(a, b) for a, b, _ in r.segments]
+    assert covered[0][0] == 0 and covered[-1][1] == 5
+    assert all(b1 == a2 for (_, b1), (a2, _) in zip(covered, covered[1:], strict=False))
+
+
+def test_all_robust_plan_executes_no_mpc_step() -> None:
+    r = run_episode(free_scene(), "ocl", plan_backend="mujoco", exec_backend="mujoco",
+                    seed=1, config=TINY)
+    assert r.segments == ((0, 5, True),)
+    assert r.open_loop_actions == r.actions == 5 and r.replanning_time == 0.0
+    assert r.success, r.failures
+
+
+def test_all_non_robust_plan_makes_ocl_behave_like_mpc() -> None:
+    # A threshold below 1 makes even free-space motion (E = 1 exactly) non-robust.
+    r = run_episode(free_scene(), "ocl", plan_backend="mujoco", exec_backend="mujoco",
+                    seed=1, config=TINY.replace(threshold=0.5))
+    assert r.segments == ((0, 5, False),)
+    assert r.open_loop_actions == 0 and r.actions == 5 and r.replanning_time > 0
+
+
+def _straight(scene, method="ol", **kw):
+    """Execute the straight candidate unoptimised (I_max = 0)."""
+    return run_episode(scene, method, plan_backend="mujoco", exec_backend="mujoco", seed=0,
+                       config=TINY.replace(i_max=0, obs_position_noise=0.0,
+                                           obs_yaw_noise=0.0), **kw)
+
+
+def test_driving_into_a_static_obstacle_is_a_collision() -> None:
+    d = to_dict(free_scene())
+    d["static"]["obstacles"] = [{"name": "post", "pos": [0.09, 0.0, 0.05],
+                                 "half_extents": [0.015, 0.015, 0.05]}]
+    r = _straight(from_dict(d))
+    assert "robot hit a static obstacle" in r.failures and not r.success
+
+
+def test_pushing_an_object_off_the_shelf_is_a_drop() -> None:
+    d = to_dict(tiny_scene([
+        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
+         "pose": [0.35, 0.0, 0.0]},
+        # wider than the gripper's opening: the finger tips push it ahead of them
+        {"name": "plank", "shape": "box", "half_extents": [0.03, 0.08, 0.05],
+         "pose": [0.2, 0.0, 0.0]}], initial=(-0.05, 0.0, 0.0)))
+    d["static"]["shelf"].update(depth=0.38, walls=["left", "right"])
+    r = _straight(from_dict(d))
+    assert "object dropped" in r.failures
+
+
+def test_knocking_over_a_tall_thin_object_is_a_topple() -> None:
+    d = to_dict(tiny_scene([
+        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
+         "pose": [0.3, 0.0, 0.0]},
+        {"name": "pole", "shape": "box", "half_extents": [0.015, 0.03, 0.12],
+         "pose": [0.12, 0.0, 0.0]}], initial=(-0.05, 0.0, 0.0)))
+    d["robot"]["gripper"]["clearance"] = 0.15  # the gripper passes over the target's height
+    r = _straight(from_dict(d))
+    assert "object toppled" in r.failures
+
+
+def test_report_json_round_trip_and_same_seed_same_report() -> None:
+    kw = dict(plan_backend="mujoco", exec_backend="pybullet", seed=4, config=TINY)
+    a = run_episode(reach_scene(), "ocl", **kw)
+    b = run_episode(reach_scene(), "ocl", **kw)
+    again = EpisodeReport.from_json(a.to_json())
+    assert again.to_dict() == a.to_dict()
+    assert json.loads(a.to_json())["method"] == "ocl"
+    assert a.without_wall_times() == b.without_wall_times()
+    c = run_episode(reach_scene(), "ocl", **{**kw, "seed": 5})
+    assert c.without_wall_times() != a.without_wall_times()
+
+
+def test_bad_input() -> None:
+    with pytest.raises(ExecutionError, match="unknown method 'mpc'; valid: ol, rol"):
+        run_episode(reach_scene(), "mpc")
+    with pytest.raises(ExecutionError, match="the robot cannot start .* overlaps object 'box'"):
+        run_episode(tiny_scene(initial=(0.12, 0.0, 0.0)), "ol")

@@ -22,7 +22,9 @@ from ocl.backend import (
     create_backend,
     draw_world_params,
 )
+from ocl.config import PlannerConfig
 from ocl.errors import ConfigError
+from ocl.planner import Planner, PlanResult
 from ocl.scene import load
 
 BATCH = 84
@@ -136,16 +138,118 @@ def bench_backend(name: str, scene_name: str = "default", repeats: int = 3) -> d
     }
 
 
-def run(what: str, scene: str = "default", repeats: int = 3) -> dict[str, Any]:
+class _Recorder:
+    """A backend wrapper that keeps every batch the planner hands it."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.batches: list[RolloutBatch] = []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+    def rollout(self, batch: RolloutBatch) -> Any:
+        self.batches.append(batch)
+        return self.inner.rollout(batch)
+
+
+def _robust_plan(name: str, scene: Any, config: PlannerConfig, workers: int | None,
+                 method: str = "robust", replay: bool = False
+                 ) -> tuple[PlanResult, float, float, float]:
+    """One planning call: (plan, wall s, peak memory MiB of the process tree, and with
+    ``replay`` the wall time of the engine's own batched calls on exactly the same batches)."""
+    with create_backend(name, scene, workers=workers) as be:
+        be.settle()
+        obs = be.observe()
+        Planner(be, config.replace(i_max=1), method).plan(obs)  # warm-up: pools, models
+        rec = _Recorder(be)
+        t = time.perf_counter()
+        plan = Planner(rec, config, method).plan(obs)  # type: ignore[arg-type]
+        wall = time.perf_counter() - t
+        memory = peak_memory_mib()
+        engine = 0.0
+        if replay:
+            t = time.perf_counter()
+            for b in rec.batches:
+                be.rollout(b)
+            engine = time.perf_counter() - t
+    return plan, wall, memory, engine
+
+
+def bench_planner(name: str, scene_name: str = "default", repeats: int = 1,
+                  scaling: bool = True) -> dict[str, Any]:
+    """Planner efficiency against the engine's own batched limit, method times, scaling.
+
+    The limit is measured by replaying, straight through ``backend.rollout``, the very
+    batches the RobustSTO call handed the engine (contact-rich samples cost more than
+    free-space ones, so any other batch would measure a different workload).
+    """
+    scene = load(scene_name)
+    base = PlannerConfig(seed=0)
+    # (b) a full RobustSTO call; the stop rule is off (threshold 0) so that it runs all
+    # I_max iterations and measures a steady state.
+    full = base.replace(threshold=1e-9)
+    plan, wall, memory, engine = _robust_plan(name, scene, full, None, replay=True)
+    effective = plan.physics_steps / wall
+    limit = plan.physics_steps / engine
+    per_iter = max(s.rollouts for s in plan.iterations)
+    out: dict[str, Any] = {
+        "engine": backend_class(name).engine_version(),
+        "batched_limit_steps_per_s": round(limit),
+        "planner_effective_steps_per_s": round(effective),
+        "efficiency": round(effective / limit, 3),
+        "robust_sto": {"wall_s": round(wall, 3), "iterations": len(plan.iterations) - 1,
+                       "rollouts_per_iteration": per_iter,
+                       "physics_steps": plan.physics_steps},
+        "planning_time_s": {},
+    }
+    # (d) ol vs rol vs cp at the defaults (their own stop rules).
+    for label, method in (("ol", "sto"), ("rol", "robust"), ("cp", "cp")):
+        p, w, _, _ = _robust_plan(name, scene, base, None, method)
+        out["planning_time_s"][label] = round(w, 3)
+    if scaling:
+        # (e) seconds per RobustSTO iteration over N_c, N_w and 1 vs all workers.
+        table = []
+        short = base.replace(threshold=1e-9, alpha=1e-9, i_max=2)
+        for workers in (1, None):
+            for n_c in (2, 4, 8):
+                for n_w in (2, 4, 8):
+                    cfg = short.replace(n_c=n_c, n_w=n_w)
+                    p, w, mem, _ = _robust_plan(name, scene, cfg, workers)
+                    rows = p.iterations[-1].rollouts
+                    table.append({"workers": workers or os.cpu_count(), "n_c": n_c, "n_w": n_w,
+                                  "rollouts_per_iteration": rows,
+                                  "s_per_iteration": round(w / (len(p.iterations) - 0.75), 3),
+                                  "peak_memory_mib": round(mem, 1)})
+        out["scaling"] = table
+        one = {(r["n_c"], r["n_w"]): r["s_per_iteration"] for r in table if r["workers"] == 1}
+        two = {(r["n_c"], r["n_w"]): r["s_per_iteration"] for r in table if r["workers"] != 1}
+        out["speedup_all_workers_over_1"] = round(
+            float(np.mean([one[k] / two[k] for k in one])), 3)
+        out["peak_memory_mib_nc8_nw8"] = max(r["peak_memory_mib"] for r in table
+                                             if (r["n_c"], r["n_w"]) == (8, 8))
+    out["peak_memory_mib"] = round(memory, 1)
+    return out
+
+
+BENCHMARKS = ("backends", "planner")
+
+
+def run(what: str, scene: str = "default", repeats: int = 3,
+        backends: list[str] | None = None) -> dict[str, Any]:
     if repeats < 1:
         raise ConfigError(f"--repeats must be >= 1, got {repeats}")
-    if what != "backends":
-        raise ConfigError(f"unknown benchmark {what!r}; available: backends")
+    if what not in BENCHMARKS:
+        raise ConfigError(f"unknown benchmark {what!r}; available: {', '.join(BENCHMARKS)}")
+    names = backends or available_backends()
+    for n in names:
+        backend_class(n)
     result: dict[str, Any] = {
-        "benchmark": "backends", "scene": scene, "cpu_count": os.cpu_count(),
+        "benchmark": what, "scene": scene, "cpu_count": os.cpu_count(),
         "machine": platform.machine(), "python": platform.python_version(), "backends": {}}
-    for name in available_backends():
-        result["backends"][name] = bench_backend(name, scene, repeats)
+    for name in names:
+        result["backends"][name] = (bench_backend(name, scene, repeats) if what == "backends"
+                                    else bench_planner(name, scene, repeats))
     result["peak_memory_mib"] = round(peak_memory_mib(), 1)
     return result
 
@@ -153,6 +257,13 @@ def run(what: str, scene: str = "default", repeats: int = 3) -> dict[str, Any]:
 def format_result(result: dict[str, Any]) -> str:
     lines = [f"benchmark {result['benchmark']} on scene {result['scene']!r} "
              f"({result['cpu_count']} cores)"]
+    if result["benchmark"] == "planner":
+        for name, r in result["backends"].items():
+            lines.append(f"  {name:<9} batched limit {r['batched_limit_steps_per_s']:>8} "
+                         f"steps/s, RobustSTO {r['planner_effective_steps_per_s']:>8} steps/s, "
+                         f"efficiency {r['efficiency']:.2f}; planning time "
+                         + ", ".join(f"{k} {v:.2f} s" for k, v in r["planning_time_s"].items()))
+        return "\n".join(lines)
     for name, r in result["backends"].items():
         lines.append(f"  {name:<9} single core {r['single_core_steps_per_s']:>8} steps/s   "
                      f"batched {r['batched_steps_per_s']:>8} steps/s   "

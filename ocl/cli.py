@@ -74,7 +74,8 @@ def describe_scene(scene) -> str:  # noqa: ANN001 - Scene, imported lazily
 def _cmd_bench(args: argparse.Namespace) -> int:
     from ocl import bench
 
-    result = bench.run(args.what, scene=args.scene, repeats=args.repeats)
+    backends = args.backend.split(",") if args.backend else None
+    result = bench.run(args.what, scene=args.scene, repeats=args.repeats, backends=backends)
     print(json.dumps(result, indent=2) if args.json else bench.format_result(result))
     return 0
 
@@ -171,8 +172,15 @@ def _run_main_job(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with OCL's error format: one line on stderr, exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="ocl",
         description="Robust physics-based manipulation by interleaving open and "
                     "closed-loop execution. Without a COMMAND, runs one episode: plan in "
@@ -213,7 +221,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(handler=_cmd_plan)
 
     p = sub.add_parser("bench", help="benchmarks (not tests): physics throughput, memory")
-    p.add_argument("what", choices=["backends"], help="what to measure")
+    p.add_argument("what", choices=["backends", "planner"],
+                   help="backends: physics steps/s single-core vs batched; planner: RobustSTO "
+                        "efficiency against the batched limit, ol/rol/cp planning times, "
+                        "N_c x N_w x workers scaling, peak memory")
+    p.add_argument("--backend", help="comma-separated backends (default: every registered)")
     p.add_argument("--scene", default="default", help="scene name or file")
     p.add_argument("--repeats", type=int, default=3, help="timing repeats (best is kept)")
     p.add_argument("--json", action="store_true", help="print JSON")

@@ -51,3 +51,63 @@ def test_unknown_command_exits_2() -> None:
     with pytest.raises(SystemExit) as e:
         main(["frobnicate"])
     assert e.value.code == 2
+
+
+TINY_SET = ["--set", "n_c=2", "--set", "n_w=1", "--set", "s=2", "--set", "i_max=1",
+            "--set", "mpc_iterations=1"]
+
+
+def _tiny_scene_file(tmp_path: Path, **robot) -> Path:
+    from ocl.conformance import tiny_scene
+    from ocl.scene import save
+
+    scene = tiny_scene([
+        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
+         "pose": [0.25, 0.0, 0.0]},
+        {"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
+         "pose": [0.12, -0.06, 0.0]}], **robot)
+    return save(scene, tmp_path / "tiny.yaml")
+
+
+def test_main_job_writes_report_and_figure(tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    scene = _tiny_scene_file(tmp_path, initial=(-0.05, 0.0, 0.0))
+    out = tmp_path / "ep"
+    assert main(["--scene", str(scene), "--seed", "1", "--out", str(out), *TINY_SET]) == 0
+    text = capsys.readouterr().out
+    assert "OCL on 'conformance': planned in mujoco, executed in pybullet" in text
+    report = json.loads((out / "report.json").read_text())
+    assert report["method"] == "ocl" and report["exec_backend"] == "pybullet"
+    assert (out / "episode.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_main_job_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scene = _tiny_scene_file(tmp_path, initial=(-0.05, 0.0, 0.0))
+    assert main(["--scene", str(scene), "--method", "cc", "--plan-backend", "pybullet",
+                 "--json", *TINY_SET]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["method"] == "cc" and report["exec_backend"] == "mujoco"
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--method", "mpc"], "invalid choice: 'mpc'"),
+    (["--plan-backend", "havok"], "unknown physics backend 'havok'"),
+    (["--exec-backend", "havok"], "unknown physics backend 'havok'"),
+])
+def test_main_job_bad_options(argv, message) -> None:
+    proc = subprocess.run([sys.executable, "-m", "ocl.cli", *argv], capture_output=True,
+                          text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and message in proc.stderr
+
+
+def test_main_job_bad_scenes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    overlapping = _tiny_scene_file(tmp_path, initial=(0.1, -0.06, 0.0))
+    out = tmp_path / "never"
+    assert main(["--scene", str(overlapping), "--out", str(out)]) == 2
+    assert "the robot cannot start" in capsys.readouterr().err
+    assert not out.exists()
+    zero = tmp_path / "zero.yaml"
+    zero.write_text(overlapping.read_text().replace("horizon: 5", "horizon: 0"))
+    assert main(["--scene", str(zero)]) == 2
+    assert "task.horizon: expected an integer >= 1, got 0" in capsys.readouterr().err

@@ -1,0 +1,68 @@
+"""Planner configuration: Table I defaults, layered sources, clear errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from ocl.cli import main
+from ocl.config import PlannerConfig, load_config_file, parse_assignments, resolve_config
+from ocl.errors import ConfigError
+
+
+def test_table_one_defaults() -> None:
+    c = PlannerConfig()
+    assert (c.c_ro, c.c_nr, c.n_c, c.n_w, c.alpha, c.beta) == (1, 1000, 4, 4, 10, 50)
+    assert (c.s, c.i_max, c.v_e, c.v_m, c.v_j) == (4, 10, 2, 0.5, 1)
+    assert (c.v_a, c.v_c, c.v_d, c.v_y, c.w_phi) == (0.001, 200, 1000, 200, 0.019)
+    assert c.threshold == 1.2 and c.combine == "worst"
+
+
+def test_layers_in_priority_order(tmp_path: Path) -> None:
+    f = tmp_path / "c.yaml"
+    f.write_text("planner: {n_c: 6, n_w: 3, combine: mean}\n")
+    c = resolve_config({"n_c": 5, "i_max": 7, "alpha": 12}, f, ["n_w=2", "s=8"], seed=9)
+    assert (c.n_c, c.n_w, c.i_max, c.alpha, c.s, c.seed, c.combine) == (6, 2, 7, 12.0, 8, 9,
+                                                                         "mean")
+    assert isinstance(c.alpha, float)
+
+
+@pytest.mark.parametrize(("items", "message"), [
+    (["n_c=0"], "n_c: expected an integer >= 1, got 0"),
+    (["threshold=-1"], "threshold: expected a positive number"),
+    (["combine=median"], "median"),
+    (["metric_mode=some"], "metric_mode: expected one of active, all"),
+    (["sampling_std=[0.1, -1]"], "sampling_std: expected a list of positive numbers"),
+    (["n_cc=3"], "unknown planner parameter 'n_cc' (did you mean n_c"),
+    (["n_c"], "expected NAME=VALUE"),
+    (["c_ro=2000"], "c_ro must be smaller than c_nr"),
+])
+def test_bad_values_are_named(items, message) -> None:
+    with pytest.raises(ConfigError) as e:
+        resolve_config({}, None, items)
+    assert message in str(e.value)
+
+
+def test_scene_section_errors_name_the_scene() -> None:
+    with pytest.raises(ConfigError, match=r"^myscene: planner: planner parameter beta"):
+        resolve_config({"beta": "x"}, scene_source="myscene")
+
+
+def test_config_file_errors(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="cannot read config file"):
+        load_config_file(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("[1, 2]\n")
+    with pytest.raises(ConfigError, match="expected a mapping"):
+        load_config_file(bad)
+
+
+def test_parse_assignments() -> None:
+    assert parse_assignments(["a=1", " b = x=y "]) == {"a": "1", "b": "x=y"}
+
+
+def test_cli_reports_bad_config_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", "--set", "i_max=-2"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "i_max: expected an integer >= 0" in err

@@ -89,6 +89,9 @@ class MuJoCoBackend(PhysicsBackend):
         self._spec = self._build_spec()
         self._models: OrderedDict[WorldParams, mujoco.MjModel] = OrderedDict()
         self._pool: mujoco.rollout.Rollout | None = None
+        self._renderer: mujoco.Renderer | None = None
+        self._renderer_size: tuple[int, int] = (0, 0)
+        self._renderer_model: mujoco.MjModel | None = None
         self._datas: list[mujoco.MjData] = []
         self._model = self._world_model(self._params)
         self._data = mujoco.MjData(self._model)
@@ -111,6 +114,10 @@ class MuJoCoBackend(PhysicsBackend):
         opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         opt.gravity = [0, 0, -9.81]
 
+        spec.worldbody.add_light(name="key", pos=[-0.6, 0.0, 1.5], dir=[0.5, 0.0, -1.0],
+                                 diffuse=[0.8, 0.8, 0.8])
+        spec.worldbody.add_light(name="fill", pos=[0.3, 0.0, 2.0], dir=[0.0, 0.0, -1.0],
+                                 diffuse=[0.4, 0.4, 0.4])
         static = spec.worldbody.add_body(name="static")
         for b in scene.static_boxes:
             static.add_geom(name=b.name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(b.pos),
@@ -316,10 +323,34 @@ class MuJoCoBackend(PhysicsBackend):
         d.ctrl[:n] = u
         d.ctrl[n:2 * n] = u
         contact = False
-        for _ in range(self.scene.task.substeps):
+        hook = self.substep_callback
+        for i in range(self.scene.task.substeps):
             mujoco.mj_step(m, d)
             contact |= d.sensordata[self._sensor] > 0
+            if hook is not None:
+                hook(i)
         return bool(contact)
+
+    def render(self, width: int = 320, height: int = 240) -> np.ndarray:
+        """Offscreen rendering (set ``MUJOCO_GL=egl`` before MuJoCo is imported on a machine
+        without a display; the CLI does)."""
+        if self._renderer is None or self._renderer_size != (width, height) or \
+                self._renderer_model is not self._model:
+            if self._renderer is not None:
+                self._renderer.close()
+            try:
+                self._renderer = mujoco.Renderer(self._model, height, width)
+            except Exception as e:  # no OpenGL context on this machine
+                raise BackendError(f"mujoco: cannot render ({e}); on a headless machine set "
+                                   f"MUJOCO_GL=egl before starting") from None
+            self._renderer_size, self._renderer_model = (width, height), self._model
+        sh = self.scene.shelf
+        cam = mujoco.MjvCamera()
+        cam.lookat[:] = [sh.x_min + sh.depth * 0.45, sh.y_center, sh.surface_z]
+        cam.distance = 1.25 * max(sh.depth, sh.width)
+        cam.elevation, cam.azimuth = -55.0, 0.0  # from behind the robot, looking along +x
+        self._renderer.update_scene(self._data, cam)
+        return self._renderer.render().copy()
 
     # -- batched rollouts ------------------------------------------------------------------
 
@@ -364,6 +395,9 @@ class MuJoCoBackend(PhysicsBackend):
         return RolloutResult(obs, contact, blown, b * n * sub)
 
     def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
         if self._pool is not None:
             self._pool.close()
             self._pool = None

@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.metadata
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from types import TracebackType
 from typing import Any, ClassVar
@@ -268,6 +268,15 @@ class PhysicsBackend(ABC):
     @abstractmethod
     def _step(self, u: np.ndarray) -> bool:
         """Hold joint velocities ``u`` for one control duration; return static contact."""
+
+    def render(self, width: int = 320, height: int = 240) -> np.ndarray:
+        """An RGB image (height, width, 3) uint8 of the live world from a fixed camera in
+        front of and above the shelf. Optional: the default says the engine cannot."""
+        raise BackendError(f"{self.name}: this backend cannot render images")
+
+    substep_callback: Callable[[int], None] | None = None
+    """If set, :meth:`step` calls it with the physics substep index after every physics
+    step (not during batched rollouts); the executor uses it to record video frames."""
 
     # -- owned by the base -----------------------------------------------------------------
 

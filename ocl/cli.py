@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -158,7 +159,7 @@ def _run_main_job(args: argparse.Namespace) -> int:
     with EpisodeProgress(args.method, enabled=not args.json) as bar:
         episode = Episode(scene, args.method, plan_backend=args.plan_backend,
                           exec_backend=exec_backend, seed=config.seed, config=config,
-                          progress=bar.update)
+                          progress=bar.update, video=args.video)
         report = episode.run()
     if out is not None:
         from ocl.viz import episode_figure
@@ -169,6 +170,8 @@ def _run_main_job(args: argparse.Namespace) -> int:
     print(report.to_json() if args.json else report.summary())
     if out is not None and not args.json:
         print(f"  wrote       {out / 'report.json'}, {out / 'episode.png'}")
+    if args.video and not args.json:
+        print(f"  video       {args.video}")
     return 0
 
 
@@ -195,6 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="execution method (default: ocl)")
     parser.add_argument("--out", help="folder for report.json and episode.png")
     parser.add_argument("--json", action="store_true", help="print the episode report as JSON")
+    parser.add_argument("--video", metavar="PATH.gif",
+                        help="record the execution world as an animated GIF (25 fps)")
     _add_config_options(parser)
     parser.set_defaults(handler=_run_main_job)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -234,6 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    # MuJoCo picks its OpenGL backend when first imported; EGL renders without a display.
+    os.environ.setdefault("MUJOCO_GL", "egl")
     parser = build_parser()
     args = parser.parse_args(argv)
     handler: Handler | None = getattr(args, "handler", None)

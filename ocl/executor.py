@@ -102,6 +102,18 @@ class ExecutionWorld:
         self.blown_up = False
         self.actions = 0
         self.trajectory: list[Observation] = [backend.observe()]
+        self.frames: list[np.ndarray] | None = None
+
+    def record(self, fps: float = 25.0, size: tuple[int, int] = (320, 240)) -> None:
+        """Render a video frame every ``1 / fps`` seconds of simulated time from now on."""
+        every = max(1, round(1.0 / (fps * self.scene.task.timestep)))
+        self.frames = [self.backend.render(*size)]
+
+        def on_substep(i: int) -> None:
+            if (i + 1) % every == 0 and self.frames is not None:
+                self.frames.append(self.backend.render(*size))
+
+        self.backend.substep_callback = on_substep
 
     def observe(self) -> Observation:
         """The true state plus observation noise on every object's position and yaw."""
@@ -131,7 +143,7 @@ class Episode:
     def __init__(self, scene: Scene, method: str = "ocl", *, plan_backend: str = "mujoco",
                  exec_backend: str | None = None, seed: int = 0,
                  config: PlannerConfig | None = None, progress: Progress | None = None,
-                 workers: int | None = None) -> None:
+                 workers: int | None = None, video: str | None = None) -> None:
         if method not in METHODS:
             raise ExecutionError(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
         self.scene = scene
@@ -142,6 +154,10 @@ class Episode:
         self.config = (config or PlannerConfig()).replace(seed=seed)
         self.progress = progress or (lambda e: None)
         self.workers = workers
+        self.video = video
+        if video is not None and not str(video).lower().endswith(".gif"):
+            raise ExecutionError(f"--video {video}: only GIF videos are written (name the "
+                                 f"file *.gif)")
         check_robot_start(scene)
 
     # --------------------------------------------------------------------------------- run
@@ -156,7 +172,12 @@ class Episode:
             pb.settle(SETTLE)
             observed = pb.observe()
             world = ExecutionWorld(eb, observed, noise_rng, self.config)
-            return self._run(pb, world, observed, plan_rng, true_params)
+            if self.video is not None:
+                world.record()
+            report = self._run(pb, world, observed, plan_rng, true_params)
+            if self.video is not None and world.frames:
+                save_gif(world.frames, self.video, 1.0 / 25.0)
+            return report
 
     def _planner(self, backend: PhysicsBackend, kind: str) -> Planner:
         return Planner(backend, self.config, kind)  # type: ignore[arg-type]
@@ -290,6 +311,21 @@ class Episode:
             executed_joints=traj.joints.tolist(), executed_positions=traj.positions.tolist(),
             executed_quaternions=traj.quaternions.tolist(),
             true_params=true_params.to_dict(), config=self.config.to_dict())
+
+
+def save_gif(frames: list[np.ndarray], path: str, frame_time: float) -> None:
+    """Write RGB frames as an animated GIF (atomically: a temporary name, then rename)."""
+    from pathlib import Path
+
+    from PIL import Image
+
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(f".{target.stem}.tmp.gif")
+    images = [Image.fromarray(f) for f in frames]
+    images[0].save(tmp, save_all=True, append_images=images[1:],
+                   duration=round(1000 * frame_time), loop=0)
+    tmp.replace(target)
 
 
 def run_episode(scene: Scene, method: str = "ocl", **kwargs: Any) -> EpisodeReport:

@@ -125,3 +125,21 @@ def test_bad_input() -> None:
         run_episode(reach_scene(), "mpc")
     with pytest.raises(ExecutionError, match="the robot cannot start .* overlaps object 'box'"):
         run_episode(tiny_scene(initial=(0.12, 0.0, 0.0)), "ol")
+
+
+@pytest.mark.parametrize("execute", ["pybullet", "mujoco"])
+def test_video_of_the_execution_world(tmp_path, execute) -> None:
+    from PIL import Image
+
+    path = tmp_path / "run.gif"
+    r = run_episode(free_scene(), "ol", plan_backend="mujoco", exec_backend=execute, seed=1,
+                    config=TINY, video=str(path))
+    with Image.open(path) as im:
+        # 25 frames per simulated second plus the first one
+        assert im.n_frames == round(r.motion_time * 25) + 1
+        assert im.size == (320, 240)
+
+
+def test_video_must_be_a_gif() -> None:
+    with pytest.raises(ExecutionError, match="only GIF videos"):
+        run_episode(free_scene(), "ol", video="run.mp4")

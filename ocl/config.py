@@ -14,7 +14,6 @@ Units (SPEC §7): the goal cost is ``||r_GO||²`` in **cm²** plus ``w_φ φ²``
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -189,15 +188,10 @@ def parse_assignments(items: list[str] | None, source: str = "--set") -> dict[st
 
 def load_config_file(path: str | Path) -> dict[str, Any]:
     """A YAML/JSON mapping of planner parameters (a top-level ``planner:`` key is allowed)."""
+    from ocl.scene import read_data_file
+
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as e:
-        raise ConfigError(f"{p}: cannot read config file ({e.strerror})") from None
-    try:
-        data = json.loads(text) if p.suffix == ".json" else yaml.safe_load(text)
-    except (yaml.YAMLError, json.JSONDecodeError) as e:
-        raise ConfigError(f"{p}: malformed config file: {str(e).splitlines()[0]}") from None
+    data = read_data_file(p, "config file", ConfigError)
     if isinstance(data, Mapping) and set(data) == {"planner"}:
         data = data["planner"]
     if not isinstance(data, Mapping):

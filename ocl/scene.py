@@ -24,7 +24,7 @@ from typing import Any, Literal
 
 import yaml
 
-from ocl.errors import SceneError
+from ocl.errors import OCLError, SceneError
 
 
 def shipped_scenes_dir() -> Path:
@@ -702,20 +702,27 @@ def resolve(name_or_path: str | Path) -> Path:
                      f"(shipped: {', '.join(names)})")
 
 
-def load(name_or_path: str | Path) -> Scene:
-    """Load and validate a scene from a YAML/JSON file or a shipped scene name."""
-    path = resolve(name_or_path)
+def read_data_file(path: Path, what: str, error: type[OCLError] = SceneError) -> Any:
+    """Parse a YAML (or, for ``.json``, JSON) file; unreadable or malformed files raise
+    ``error`` naming the file, the line and column where known, and what is wrong."""
     try:
         text = path.read_text()
     except OSError as e:
-        raise SceneError(f"{path}: cannot read scene file ({e.strerror})") from None
+        raise error(f"{path}: cannot read {what} ({e.strerror})") from None
     try:
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+        return json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
     except (yaml.YAMLError, json.JSONDecodeError) as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         msg = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise SceneError(f"{path}: malformed {path.suffix[1:].upper()}{where}: {msg}") from None
+        kind = "JSON" if path.suffix == ".json" else "YAML"
+        raise error(f"{path}: malformed {kind}{where}: {msg}") from None
+
+
+def load(name_or_path: str | Path) -> Scene:
+    """Load and validate a scene from a YAML/JSON file or a shipped scene name."""
+    path = resolve(name_or_path)
+    data = read_data_file(path, "scene file")
     return from_dict(data, source=str(path), base_dir=path.parent)
 
 

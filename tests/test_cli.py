@@ -58,14 +58,15 @@ TINY_SET = ["--set", "n_c=2", "--set", "n_w=1", "--set", "s=2", "--set", "i_max=
 
 
 def _tiny_scene_file(tmp_path: Path, **robot) -> Path:
-    from ocl.conformance import tiny_scene
+    from _scenes import reach_scene
+
     from ocl.scene import save
 
-    scene = tiny_scene([
-        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
-         "pose": [0.25, 0.0, 0.0]},
-        {"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
-         "pose": [0.12, -0.06, 0.0]}], **robot)
+    scene = reach_scene()
+    if robot:
+        scene = scene.replace(robot=scene.robot.__class__(
+            scene.robot.type, tuple(robot["initial"]), scene.robot.velocity_lower,
+            scene.robot.velocity_upper, scene.robot.gripper))
     return save(scene, tmp_path / "tiny.yaml")
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
+from _scenes import free_scene, reach_scene
 
 from ocl.config import PlannerConfig
 from ocl.conformance import tiny_scene
@@ -14,24 +15,6 @@ from ocl.executor import METHODS, run_episode
 from ocl.scene import from_dict, to_dict
 
 TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=2, mpc_iterations=2, cc_step_budget=1.4)
-
-
-def reach_scene():
-    return tiny_scene([
-        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
-         "pose": [0.25, 0.0, 0.0]},
-        {"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
-         "pose": [0.12, -0.06, 0.0]},
-    ], initial=(-0.05, 0.0, 0.0))
-
-
-def free_scene():
-    return tiny_scene([
-        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
-         "pose": [0.2, 0.0, 0.0]},
-        {"name": "far", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
-         "pose": [0.3, 0.22, 0.0]},
-    ], initial=(-0.05, 0.0, 0.0))
 
 
 @pytest.mark.parametrize("direction", [("mujoco", "pybullet"), ("pybullet", "mujoco")])

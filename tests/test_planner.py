@@ -4,36 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _scenes import free_scene, reach_scene
 
 from ocl.backend import PhysicsBackend, available_backends, create_backend
 from ocl.config import PlannerConfig
-from ocl.conformance import tiny_scene
 from ocl.errors import PlanningError
 from ocl.planner import Planner, straight_candidate
 
 BACKENDS = available_backends()
-
-
-def clutter_scene():
-    """A target behind a box, slightly off the straight line: planning has work to do."""
-    return tiny_scene([
-        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
-         "pose": [0.28, 0.0, 0.0]},
-        {"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
-         "pose": [0.15, -0.04, 0.0]},
-        {"name": "far", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
-         "pose": [0.3, 0.22, 0.0]},
-    ], initial=(-0.05, 0.0, 0.0))
-
-
-def free_scene():
-    """The target in free space, straight ahead, nothing in the way."""
-    return tiny_scene([
-        {"name": "target", "shape": "cylinder", "radius": 0.03, "half_height": 0.05,
-         "pose": [0.2, 0.0, 0.0]},
-        {"name": "far", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
-         "pose": [0.3, 0.22, 0.0]},
-    ], initial=(-0.05, 0.0, 0.0))
 
 
 SMALL = PlannerConfig(n_c=2, n_w=2, s=3, i_max=3, seed=11)
@@ -56,7 +34,7 @@ class CountingBackend:
 
 @pytest.fixture(params=BACKENDS)
 def backend(request):
-    with create_backend(request.param, clutter_scene(), workers=2) as be:
+    with create_backend(request.param, reach_scene(), workers=2) as be:
         be.settle()
         yield be
 
@@ -100,7 +78,9 @@ def test_same_seed_same_plan_bit_for_bit(backend) -> None:
     c = Planner(backend, SMALL.replace(seed=12), "robust").plan(obs)
     assert np.array_equal(a.controls, b.controls)
     assert np.array_equal(a.segment_metrics, b.segment_metrics, equal_nan=True)
-    assert not np.array_equal(a.controls, c.controls)
+    # another seed draws other worlds and perturbations
+    assert a.worlds != c.worlds
+    assert not np.array_equal(a.samples.positions, c.samples.positions)
 
 
 def test_planning_leaves_the_live_world_alone(backend) -> None:

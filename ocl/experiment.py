@@ -32,6 +32,8 @@ each alone, and the one that kills its worker again is recorded as an error.
 
 Local executor: ``workers`` processes (``spawn``; each episode gets ``workers=1`` so that N
 parallel episodes use N cores without oversubscription), or in-process for one worker.
+Episodes run scene by scene, and within a scene the longest methods first
+(:data:`LONGEST_FIRST`), so that the workers finish together.
 Ray executor: the same episodes as Ray tasks (``ray.init(address=$RAY_ADDRESS)``, else a
 local instance; the cluster's nodes need OCL installed), collected with ``ray.wait``.
 """
@@ -70,6 +72,11 @@ CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 """
 RESUME_KEYS = ("plan_backend", "exec_backend", "difficulty", "objects", "config")
 """Settings a resume must share with the run it continues."""
+
+LONGEST_FIRST = ("ocl", "rol", "cc", "cp", "ol")
+"""Methods by typical episode length, longest first: within each scene the runner starts
+the long episodes first, so that parallel workers finish an experiment together instead of
+one of them running a long last episode alone."""
 
 Key = tuple[str, str, int]
 
@@ -217,13 +224,14 @@ class ResultStore:
 
 @dataclass(frozen=True)
 class Tick:
-    """Progress after one stored episode: counts of this session's episodes."""
+    """Progress: counts of this session's episodes, after each stored one (``last``), and
+    once before the first (``last`` None)."""
 
     done: int
     errors: int
     total: int
     skipped: int
-    last: EpisodeOutcome
+    last: EpisodeOutcome | None
 
 
 # -------------------------------------------------------------------------------- executors
@@ -354,6 +362,14 @@ class ExperimentResult:
     errors: int
 
 
+def _union(old: Sequence[str], new: Sequence[str]) -> list[str]:
+    return list(old) + [x for x in new if x not in old]
+
+
+def _length_rank(method: str) -> int:
+    return LONGEST_FIRST.index(method) if method in LONGEST_FIRST else len(LONGEST_FIRST)
+
+
 def _check_count(name: str, v: Any) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < 1:
         raise ConfigError(f"experiment: {name} must be an integer >= 1, got {v!r}")
@@ -423,6 +439,10 @@ def run_experiment(out_dir: str | Path, *, scenes: int | Sequence[Scene] = 20,
         raise ConfigError(f"experiment: methods must be distinct names from "
                           f"{', '.join(METHODS)}, got {', '.join(methods) or 'none'}")
     _check_count("seeds", seeds)
+    if isinstance(scenes, int | bool):
+        _check_count("scenes", scenes)
+    elif not scenes:
+        raise ConfigError("experiment: no scenes given")
     if executor not in ("local", "ray"):
         raise ConfigError(f"experiment: executor must be local or ray, got {executor!r}")
     if workers is not None:
@@ -460,12 +480,16 @@ def run_experiment(out_dir: str | Path, *, scenes: int | Sequence[Scene] = 20,
             names = [s.name for s in scene_list]
             if len(set(names)) != len(names):
                 raise ConfigError(f"experiment: scene names must be distinct, got {names}")
-            store.set_meta({**settings, "methods": list(methods), "seeds": seeds,
-                            "scenes": names, "created": old.get("created", time.time())})
+            # What the folder holds over all its runs (a resume may add scenes or methods).
+            store.set_meta({**settings, "created": old.get("created", time.time()),
+                            "methods": _union(old.get("methods", []), methods),
+                            "scenes": _union(old.get("scenes", []), names),
+                            "seeds": max(seeds, old.get("seeds", 0))})
             tasks = [EpisodeTask(s, m, seed, plan_backend, exec_backend,
                                  config if config is not None else resolve_config(
                                      s.planner_overrides(), scene_source=s.name))
-                     for seed in range(seeds) for s in scene_list for m in methods]
+                     for seed in range(seeds) for s in scene_list
+                     for m in sorted(methods, key=_length_rank)]
             finished = store.keys("ok") if retry_errors else store.keys()
             todo = [t for t in tasks if t.key not in finished]
             counts = {"done": 0, "errors": 0}
@@ -478,6 +502,8 @@ def run_experiment(out_dir: str | Path, *, scenes: int | Sequence[Scene] = 20,
                     progress(Tick(counts["done"], counts["errors"], len(todo),
                                   len(tasks) - len(todo), o))
 
+            if progress is not None:
+                progress(Tick(0, 0, len(todo), len(tasks) - len(todo), None))
             if executor == "ray":
                 run_ray(todo, workers, sink)
             else:

@@ -124,8 +124,10 @@ class Interval:
     n: int
 
 
-def mean_interval(values: Sequence[float], level: float = 0.95) -> Interval:
-    """Mean with the Student-t interval ``x̄ ± t_{(1+level)/2, n-1} s / √n``."""
+def mean_interval(values: Sequence[float], level: float = 0.95,
+                  bounds: tuple[float, float] = (-math.inf, math.inf)) -> Interval:
+    """Mean with the Student-t interval ``x̄ ± t_{(1+level)/2, n-1} s / √n``, clipped to
+    ``bounds``, the values' possible range (a share cannot exceed 100%)."""
     n = len(values)
     if n == 0:
         return Interval(math.nan, math.nan, math.nan, 0)
@@ -134,7 +136,7 @@ def mean_interval(values: Sequence[float], level: float = 0.95) -> Interval:
         return Interval(mean, math.nan, math.nan, 1)
     s = math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (n - 1))
     half = t_quantile((1 + level) / 2, n - 1) * s / math.sqrt(n)
-    return Interval(mean, mean - half, mean + half, n)
+    return Interval(mean, max(bounds[0], mean - half), min(bounds[1], mean + half), n)
 
 
 # ------------------------------------------------------------------------------- summaries
@@ -175,10 +177,10 @@ def summarize(rows: Sequence[StoredEpisode]) -> list[MethodSummary]:
         out.append(MethodSummary(
             m, len(ok), sum(r.method == m and r.status != "ok" for r in rows), wins,
             Interval(wins / len(ok) if ok else math.nan, lo, hi, len(ok)),
-            mean_interval([float(r["planning_time"]) for r in ok]),
-            mean_interval([float(r["execution_time"]) for r in ok]),
-            mean_interval([float(r["open_loop_fraction"]) for r in ok]),
-            mean_interval(e_e)))
+            mean_interval([float(r["planning_time"]) for r in ok], bounds=(0, math.inf)),
+            mean_interval([float(r["execution_time"]) for r in ok], bounds=(0, math.inf)),
+            mean_interval([float(r["open_loop_fraction"]) for r in ok], bounds=(0, 1)),
+            mean_interval(e_e, bounds=(0, math.inf))))
     return out
 
 
@@ -228,7 +230,7 @@ def summary_markdown(rows: Sequence[StoredEpisode], meta: dict[str, Any],
     seeds = sorted({r.seed for r in rows})
     out = ["# OCL experiment summary", "",
            f"{len(rows)} episodes stored ({len(rows) - len(errors)} ok, {len(errors)} errors) "
-           f"over {len(scenes)} scenes × {len(stats)} methods × {len(seeds)} seeds; planned "
+           f"over {len(scenes)} scenes × {len(stats)} methods × {len(seeds)} seed(s); planned "
            f"in {meta.get('plan_backend', '?')}, executed in {meta.get('exec_backend', '?')}; "
            f"scene difficulty {meta.get('difficulty') or 'given scenes'}.", "",
            "Success rate with its Wilson 95% interval; times and shares as means with their "
@@ -302,8 +304,8 @@ def _bars(ax: Any, stats: list[MethodSummary], field: str, scale: float = 1.0) -
 
 def _draw_success(ax: Any, stats: list[MethodSummary]) -> None:
     _bars(ax, stats, "success_rate", 100)
-    for i, s in enumerate(s for s in stats if s.episodes):
-        ax.annotate(f"{s.successes}/{s.episodes}", (i, 2), ha="center", fontsize=8)
+    shown = [s for s in stats if s.episodes]
+    ax.set_xticks(range(len(shown)), [f"{s.label}\n{s.successes}/{s.episodes}" for s in shown])
     ax.set_ylim(0, 105)
     ax.set_ylabel("success rate (%)")
     ax.set_title("Success rate (95% Wilson interval)", fontsize=10)
@@ -351,12 +353,11 @@ def write_figures(stats: list[MethodSummary], out_dir: Path) -> list[str]:
     _draw_time(fig.subplots(), stats, "execution_time", "Execution time: motion + "
                                                         "re-planning during execution")
     names += _save(fig, out_dir, "execution_time")
-    fig = Figure(figsize=(12.5, 3.6))
+    fig = Figure(figsize=(12.5, 3.8), layout="constrained")
     a, b, c = fig.subplots(1, 3)
     _draw_success(a, stats)
     _draw_time(b, stats, "planning_time", "Planning time")
     _draw_time(c, stats, "execution_time", "Execution time")
-    fig.suptitle(f"{len(stats)} methods; bars: mean; error bars: 95% intervals", fontsize=9)
     names += _save(fig, out_dir, "overview")
     if "ocl" in by:
         i = by["ocl"].open_loop_fraction
@@ -377,8 +378,8 @@ def write_figures(stats: list[MethodSummary], out_dir: Path) -> list[str]:
         ax.set_title(f"OCL: open- vs closed-loop actions\n(mean over {i.n} episodes, "
                      f"95% t-interval)", fontsize=10)
         names += _save(fig, out_dir, "ocl_open_closed")
-    pairs = [(m, lbl) for m, lbl in (("cp", "CP: normal Ê_e\n(nominal model)"),
-                                     ("rol", "ROL: real-world E^r_e\n(worst of all worlds)"))
+    pairs = [(m, lbl) for m, lbl in (("cp", "CP: normal $\\hat{E}_e$\n(nominal model only)"),
+                                     ("rol", "ROL: real-world $E^r_e$\n(worst of all worlds)"))
              if m in by and by[m].E_e.n]
     if pairs:
         fig = Figure(figsize=(4.5, 3.6))
@@ -386,7 +387,7 @@ def write_figures(stats: list[MethodSummary], out_dir: Path) -> list[str]:
         _bars(ax, [by[m] for m, _ in pairs], "E_e")
         ax.set_xticks(range(len(pairs)), [lbl for _, lbl in pairs])
         ax.axhline(1.0, color="black", lw=0.8, ls=":")
-        ax.set_ylabel("expected divergence E_e (ratio; 1 = none)")
+        ax.set_ylabel("expected divergence $E_e$ (ratio; 1 = none)")
         ax.set_title("Normal vs real-world divergence of the plan\n(mean, 95% t-interval)",
                      fontsize=10)
         names += _save(fig, out_dir, "divergence")

@@ -33,7 +33,9 @@ medium    8         0.02        1-2       0.3
 hard      11        0.008       2-3       0.5
 ========  ========  ==========  ========  ====================
 
-The same ``(seed, objects, difficulty, base)`` always gives an equal :class:`Scene`, named
+The same ``(seed, objects, difficulty, base)`` always gives an equal :class:`Scene` (with
+the same MuJoCo version: the checks are physics, and a layout on the edge of a check could
+go the other way in another version; experiments therefore keep their scene files), named
 ``gen-<difficulty>-<seed:04d>`` (with ``-k<objects>`` appended when ``objects`` is not the
 level's default). Values are rounded to 0.1 mm / 1e-4 rad so that files stay readable and
 ``save`` then ``load`` gives back an equal scene.
@@ -265,6 +267,10 @@ def generate(seed: int, *, objects: int | None = None, difficulty: str = "medium
         raise SceneError(f"scene generator: objects (besides the target) must be an integer "
                          f"in [1, {MAX_OBJECTS}], got {objects!r}")
     base = base if base is not None else load("default")
+    if base.robot.type != "planar_gripper":
+        raise SceneError(f"scene generator: the base scene's robot must be the planar "
+                         f"gripper (its straight reach defines 'blocked'), got "
+                         f"{base.robot.type!r}")
     name = scene_name(int(seed), difficulty, int(n))
     rng = np.random.default_rng(int(seed))
     reason = "no layout drawn"

@@ -4,7 +4,7 @@
 (by default the shipped ``default`` scene: its shelf, robot, uncertainty bounds, task timing
 and planner section are kept; only the objects are new):
 
-1. a green target cylinder in the back half of the shelf;
+1. a green target cylinder behind the clutter, at 50-75% of the shelf's depth;
 2. *blockers*: objects on the straight line from the gripper point G to the target, at most
    :data:`BLOCKER_LATERAL` m to either side of it, so that the palm sweeps through them;
 3. the remaining *clutter*, boxes and cylinders anywhere on the shelf, a difficulty-given
@@ -177,7 +177,10 @@ def _draw_layout(base: Scene, level: Difficulty, objects: int,
                                             _r(rng.uniform(0.05, 0.065))),
                          Pose2D(0, 0), mass, friction, TARGET_COLOR)
     ok = layout.try_place(target, lambda: (
-        rng.uniform(sh.x_min + 0.6 * sh.depth, sh.x_min + 0.88 * sh.depth),
+        # 50-75% of the depth: behind the clutter, yet close enough that the Table I
+        # horizon (N = 5 steps of 0.2 s at <= 0.5 m/s) leaves slack for pushing a blocker
+        # aside; at 60-88% most straight reaches could not even arrive in time.
+        rng.uniform(sh.x_min + 0.5 * sh.depth, sh.x_min + 0.75 * sh.depth),
         rng.uniform(sh.y_center - 0.2 * sh.width, sh.y_center + 0.2 * sh.width)))
     if not ok:
         return None

@@ -193,6 +193,8 @@ def _draw_layout(base: Scene, level: Difficulty, objects: int,
     sx, sy = x0 + reach * math.cos(yaw0), y0 + reach * math.sin(yaw0)
     length = math.hypot(tx - sx, ty - sy)
     ux, uy = (tx - sx) / length, (ty - sy) / length
+    if length <= 0.05:  # the target sits at the finger tips: no room for a blocker
+        return None
     n_block = min(objects, int(rng.integers(level.blockers[0], level.blockers[1] + 1)))
     colors = rng.permutation(len(PALETTE))
     names: list[str] = []
@@ -204,7 +206,7 @@ def _draw_layout(base: Scene, level: Difficulty, objects: int,
                             PALETTE[int(colors[i % len(PALETTE)])])
         if blocker:
             def draw(shape: Box | Cylinder = shape) -> tuple[float, float]:
-                s = rng.uniform(shape.footprint_radius, length)
+                s = rng.uniform(min(shape.footprint_radius, length), length)
                 lat = rng.uniform(-BLOCKER_LATERAL, BLOCKER_LATERAL)
                 return sx + s * ux - lat * uy, sy + s * uy + lat * ux
         elif rng.uniform() < level.near_target:

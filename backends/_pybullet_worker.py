@@ -43,7 +43,7 @@ JOIN_S = 5.0
 """s a worker gets to exit after the shutdown message before it is terminated."""
 
 Chunk = tuple[Any, ...]
-"""(worlds, world_index (b,), states (b, n_state), controls (b, N, 3)) for one worker."""
+"""(worlds, world_index (b,), states (b, n_state), controls (b, N, n_q)) for one worker."""
 
 
 @dataclass
@@ -55,11 +55,12 @@ class RolloutArrays:
     blown: np.ndarray
 
     @classmethod
-    def empty(cls, b: int, n: int, k: int) -> RolloutArrays:
-        shapes = {"joints": (3,), "joint_velocities": (3,), "positions": (k, 3),
+    def empty(cls, b: int, n: int, k: int, n_joints: int = 3) -> RolloutArrays:
+        shapes = {"joints": (n_joints,), "joint_velocities": (n_joints,), "positions": (k, 3),
                   "quaternions": (k, 4), "linear_velocities": (k, 3),
-                  "angular_velocities": (k, 3)}
-        return cls({f: np.zeros((b, n + 1, *shapes[f])) for f in Observation.FIELDS},
+                  "angular_velocities": (k, 3), "gripper_point": (3,), "gripper_axis": (3,)}
+        fields = (*Observation.FIELDS, *Observation.OPTIONAL_FIELDS)
+        return cls({f: np.zeros((b, n + 1, *shapes[f])) for f in fields},
                    np.zeros((b, n), dtype=bool), np.zeros(b, dtype=bool))
 
     def put(self, i: int, t: int, obs: Observation) -> None:
@@ -67,7 +68,8 @@ class RolloutArrays:
             a[i, t] = getattr(obs, f)
 
     def observation(self) -> Observation:
-        return Observation(*(self.fields[f] for f in Observation.FIELDS))
+        return Observation(*(self.fields[f] for f in Observation.FIELDS),
+                           **{f: self.fields[f] for f in Observation.OPTIONAL_FIELDS})
 
     @classmethod
     def concatenate(cls, parts: Sequence[RolloutArrays]) -> RolloutArrays:
@@ -82,7 +84,7 @@ class RolloutArrays:
 def roll_rows(world: _World, worlds: Sequence[WorldParams], world_index: np.ndarray,
               states: np.ndarray, controls: np.ndarray) -> RolloutArrays:
     """Roll out ``b`` rows in ``world``'s client: ``world_index`` (b,) into ``worlds``,
-    ``states`` (b, n_state), ``controls`` (b, N, 3).
+    ``states`` (b, n_state), ``controls`` (b, N, n_q).
 
     The blow-up rule is exactly the sequential reference's
     (:meth:`ocl.backend.PhysicsBackend._rollout`): after the first observation that is not
@@ -90,7 +92,7 @@ def roll_rows(world: _World, worlds: Sequence[WorldParams], world_index: np.ndar
     repeats its last sane observation.
     """
     b, n = controls.shape[:2]
-    out = RolloutArrays.empty(b, n, len(world.scene.objects))
+    out = RolloutArrays.empty(b, n, len(world.scene.objects), world.scene.robot.n_joints)
     for i in range(b):
         world.params = worlds[int(world_index[i])]  # used by the load below
         world.set_state(states[i])

@@ -17,11 +17,21 @@ Modelling choices (measured facts in ENGINE_NOTES.md):
   the product, see its backend). ``condim = 3``: sliding friction only, as in PyBullet with
   spinning and rolling friction 0.
 - Mass and inertia are set explicitly from the analytic solid (never inferred), size by
-  recompiling the spec; one compiled model per world, cached.
+  recompiling the spec; one compiled model per world, cached. Mesh objects
+  (:mod:`ocl.backends._mujoco_mesh`): one collision geom per convex part, the importer's
+  mass properties set explicitly, mesh scale recompiled per world.
 - Exact state: ``mjSTATE_INTEGRATION`` (includes the warm start and the servo's integrated
   position), so restore-then-replay is bit for bit.
 - Static contact: a ``contact`` sensor matching the robot's subtree against the static body,
   read at every physics step.
+- The gripper point G and forward axis: a site on the gripper (planar gripper: G on the
+  gripper body, its z axis along the gripper's forward x; Panda: the ``panda_grasptarget``
+  frame), read by ``framepos``/``framezaxis`` sensors. MuJoCo computes sensors at the start
+  of a step, from the state the previous step left, so a batched rollout runs one extra
+  physics step (0.5% more) and observation ``t`` takes G from sensor row ``t * substeps``
+  — the engine's own kinematics of exactly the recorded state, at no extra cost. A single
+  observation computes the same with ``mj_kinematics`` on a scratch ``MjData``.
+- Robots: ``planar_gripper`` (built here) and ``panda`` (:mod:`ocl.backends._mujoco_arm`).
 """
 
 from __future__ import annotations
@@ -34,7 +44,14 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from ocl.backend import Observation, PhysicsBackend, RolloutBatch, RolloutResult, WorldParams
+from ocl.backend import (
+    GripperKinematics,
+    Observation,
+    PhysicsBackend,
+    RolloutBatch,
+    RolloutResult,
+    WorldParams,
+)
 from ocl.errors import BackendError
 from ocl.robot import (
     CARRIAGE_INERTIA,
@@ -44,8 +61,11 @@ from ocl.robot import (
     gripper_boxes,
     gripper_height,
     gripper_mass_properties,
+    gripper_point_offset,
 )
-from ocl.scene import Box, Cylinder, Scene
+from ocl.scene import Box, Mesh, Scene
+
+from . import _mujoco_arm, _mujoco_mesh
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -59,6 +79,12 @@ YAW_KV = 0.8
 """N m s/rad yaw feed-forward gain."""
 MODEL_CACHE = 32
 """How many compiled worlds a backend keeps."""
+ROBOTS = ("planar_gripper", "panda")
+"""Robot types this backend builds."""
+GRIPPER_SITE = "gripper_point"
+ROBOT_ROOT = {"planar_gripper": "robot_x", "panda": _mujoco_arm.ROOT_BODY}
+"""The body whose subtree is the robot, per robot type (its contact with the static body
+is the static-contact event)."""
 
 
 def _box_inertia(mass: float, h: tuple[float, float, float]) -> list[float]:
@@ -79,13 +105,11 @@ class MuJoCoBackend(PhysicsBackend):
     def __init__(self, scene: Scene, params: WorldParams | None = None, *,
                  workers: int | None = None) -> None:
         super().__init__(scene, params, workers=workers)
-        if scene.robot.type != "planar_gripper":
+        if scene.robot.type not in ROBOTS:
             raise BackendError(f"mujoco: robot type {scene.robot.type!r} is not supported "
-                               f"(supported: 'planar_gripper')")
+                               f"(supported: {', '.join(map(repr, ROBOTS))})")
         for o in scene.objects:
-            if not isinstance(o.shape, Box | Cylinder):
-                raise BackendError(f"mujoco: object {o.name!r} has a {o.shape.kind} shape; "
-                                   f"mesh objects are not supported by this backend yet")
+            _mujoco_mesh.check_mesh(o)
         self._spec = self._build_spec()
         self._models: OrderedDict[WorldParams, mujoco.MjModel] = OrderedDict()
         self._pool: mujoco.rollout.Rollout | None = None
@@ -113,6 +137,7 @@ class MuJoCoBackend(PhysicsBackend):
         opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
         opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         opt.gravity = [0, 0, -9.81]
+        _mujoco_mesh.set_options(spec, scene)
 
         spec.worldbody.add_light(name="key", pos=[-0.6, 0.0, 1.5], dir=[0.5, 0.0, -1.0],
                                  diffuse=[0.8, 0.8, 0.8])
@@ -125,7 +150,10 @@ class MuJoCoBackend(PhysicsBackend):
                             quat=[np.cos(b.yaw / 2), 0, 0, np.sin(b.yaw / 2)],
                             friction=[1.0, 0.005, 0.0001], rgba=[0.75, 0.62, 0.45, 1])
 
-        self._build_robot(spec)
+        if scene.robot.type == "panda":
+            _mujoco_arm.build_panda(spec, scene)
+        else:
+            self._build_robot(spec)
 
         self._object_bodies, self._object_geoms = [], []
         for o in scene.objects:
@@ -135,18 +163,25 @@ class MuJoCoBackend(PhysicsBackend):
             body.explicitinertial = True
             if o.movable:
                 body.add_freejoint(name=f"free_{o.name}")
-            geom = body.add_geom(name=o.name, rgba=list(o.color), condim=3, priority=1)
+            if isinstance(o.shape, Mesh):  # one geom per convex part, see _mujoco_mesh
+                geom = _mujoco_mesh.add_parts(spec, body, o)
+            else:
+                geom = body.add_geom(name=o.name, rgba=list(o.color), condim=3, priority=1)
             self._object_bodies.append(body)
             self._object_geoms.append(geom)
 
         sensor = spec.add_sensor(name="robot_static_contact", type=mujoco.mjtSensor.mjSENS_CONTACT)
         sensor.objtype = mujoco.mjtObj.mjOBJ_XBODY
-        sensor.objname = "robot_x"
+        sensor.objname = ROBOT_ROOT[scene.robot.type]
         sensor.reftype = mujoco.mjtObj.mjOBJ_BODY
         sensor.refname = "static"
         sensor.intprm[0] = 1  # data = found
         sensor.intprm[1] = 0  # reduce = none
         sensor.intprm[2] = 1  # num
+        for name, kind in (("gripper_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
+                           ("gripper_axis", mujoco.mjtSensor.mjSENS_FRAMEZAXIS)):
+            spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                            objname=GRIPPER_SITE)
         return spec
 
     def _build_robot(self, spec: mujoco.MjSpec) -> None:
@@ -163,6 +198,9 @@ class MuJoCoBackend(PhysicsBackend):
             if name == "robot_x":
                 body.pos = [0, 0, gripper_height(self.scene)]
             if name == "gripper":
+                # G's site: its z axis is the gripper's forward x (a turn of 90° about y).
+                body.add_site(name=GRIPPER_SITE, pos=[gripper_point_offset(g), 0, 0],
+                              quat=[np.cos(np.pi / 4), 0, np.sin(np.pi / 4), 0])
                 mass, com, inertia = gripper_mass_properties(g)
                 body.mass, body.ipos, body.inertia = mass, list(com), list(inertia)
                 for b in gripper_boxes(g):
@@ -195,6 +233,10 @@ class MuJoCoBackend(PhysicsBackend):
                                            self._object_geoms, params.mass, params.friction,
                                            params.size_scale, strict=True):
             shape = o.shape.scaled(s)
+            if isinstance(shape, Mesh):
+                _mujoco_mesh.configure(body, geom, shape, m, mu)
+                body.pos = [o.pose.x, o.pose.y, self.scene.resting_z(o, s)]
+                continue
             if isinstance(shape, Box):
                 geom.type = mujoco.mjtGeom.mjGEOM_BOX
                 geom.size = list(shape.half_extents)
@@ -231,6 +273,16 @@ class MuJoCoBackend(PhysicsBackend):
                           if o.movable else -1 for o in self.scene.objects]
         self._n_joints = n_joints
         self._sensor = m.sensor("robot_static_contact").adr[0]
+        self._g_sensor = m.sensor("gripper_pos").adr[0]
+        self._axis_sensor = m.sensor("gripper_axis").adr[0]
+        self._site = m.site(GRIPPER_SITE).id
+        self._fingers = ([m.jnt_qposadr[m.joint(_mujoco_arm.PREFIX + j).id]
+                          for j in ("panda_finger_joint1", "panda_finger_joint2")]
+                         if self.scene.robot.type == "panda" else [])
+        # Robot kinematics are the same in every world: one scratch model and data serve
+        # single observations and inverse kinematics without touching the live world.
+        self._kin_model = m
+        self._kin_data = mujoco.MjData(m)
         # mujoco.rollout takes its initial state as mjSTATE_FULLPHYSICS plus a separate warm
         # start; both are subsets of our mjSTATE_INTEGRATION vector, components in bit order.
         spans, start = {}, 0
@@ -251,7 +303,13 @@ class MuJoCoBackend(PhysicsBackend):
         for j, q in enumerate(self.scene.robot.initial):
             self._data.qpos[j] = q
             self._data.act[j] = q
+        self._hold_fingers(self._data)
         mujoco.mj_forward(self._model, self._data)
+
+    def _hold_fingers(self, d: mujoco.MjData) -> None:
+        """Put an arm's finger joints at their held opening (their equality's value)."""
+        for adr, w in zip(self._fingers, _mujoco_arm.finger_qpos(self.scene), strict=False):
+            d.qpos[adr] = w
 
     def get_state(self) -> np.ndarray:
         state = np.empty(self._nstate)
@@ -269,8 +327,39 @@ class MuJoCoBackend(PhysicsBackend):
     def observe(self) -> Observation:
         return self._observe_states(self.get_state()[None])[0]
 
-    def _observe_states(self, states: np.ndarray) -> Observation:
-        """Observations of flat states (..., nstate), vectorised over the leading axes."""
+    def _gripper_frames(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """G and forward axis (..., 3) of joint positions ``qpos`` (..., nq), by
+        ``mj_kinematics`` on the scratch data: what the sensors read in a rollout."""
+        m, d = self._kin_model, self._kin_data
+        flat = qpos.reshape(-1, m.nq)
+        point, axis = np.empty((len(flat), 3)), np.empty((len(flat), 3))
+        for i, q in enumerate(flat):
+            d.qpos[:] = q
+            mujoco.mj_kinematics(m, d)
+            point[i] = d.site_xpos[self._site]
+            axis[i] = d.site_xmat[self._site].reshape(3, 3)[:, 2]
+        return point.reshape(*qpos.shape[:-1], 3), axis.reshape(*qpos.shape[:-1], 3)
+
+    def gripper_kinematics(self, joints: np.ndarray) -> GripperKinematics:
+        """G, the site's axes and ``mj_jacSite`` Jacobians with the robot at ``joints``."""
+        m, d = self._kin_model, self._kin_data
+        n = self._n_joints
+        d.qpos[:] = m.qpos0
+        d.qpos[:n] = np.asarray(joints, dtype=float)
+        self._hold_fingers(d)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, jacr, self._site)
+        # The robot's joints are the first n degrees of freedom (it is built first).
+        return GripperKinematics(d.site_xpos[self._site].copy(),
+                                 d.site_xmat[self._site].reshape(3, 3).copy(),
+                                 jacp[:, :n].copy(), jacr[:, :n].copy())
+
+    def _observe_states(self, states: np.ndarray,
+                        gripper: tuple[np.ndarray, np.ndarray] | None = None) -> Observation:
+        """Observations of flat states (..., nstate), vectorised over the leading axes;
+        ``gripper``: G and axis (..., 3) when known (rollout sensors), else computed."""
         lead = states.shape[:-1]
         qpos = states[..., self._qpos0:self._qpos0 + self._model.nq]
         qvel = states[..., self._qvel0:self._qvel0 + self._model.nv]
@@ -293,7 +382,9 @@ class MuJoCoBackend(PhysicsBackend):
         quat /= np.linalg.norm(quat, axis=-1, keepdims=True)
         ang = _rotate(quat, ang)  # free-joint angular velocity is body-local in MuJoCo
         n = self._n_joints
-        return Observation(qpos[..., :n].copy(), qvel[..., :n].copy(), pos, quat, lin, ang)
+        g, axis = gripper if gripper is not None else self._gripper_frames(qpos)
+        return Observation(qpos[..., :n].copy(), qvel[..., :n].copy(), pos, quat, lin, ang,
+                           gripper_point=g, gripper_axis=axis)
 
     def set_from_observation(self, obs: Observation) -> None:
         m, d = self._model, self._data
@@ -304,6 +395,7 @@ class MuJoCoBackend(PhysicsBackend):
         d.act[:n] = obs.joints
         d.ctrl[:n] = obs.joint_velocities
         d.ctrl[n:2 * n] = obs.joint_velocities
+        self._hold_fingers(d)
         quat = np.asarray(obs.quaternions, dtype=float)
         quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
         local_ang = _rotate(quat, np.asarray(obs.angular_velocities), inverse=True)
@@ -370,17 +462,24 @@ class MuJoCoBackend(PhysicsBackend):
         if self._pool is None:
             self._pool = mujoco.rollout.Rollout(nthread=threads)
         control = np.repeat(batch.controls, sub, axis=1)  # (B, N*sub, n_joints)
+        # One extra physics step: its sensors (computed from the state it starts in) give G
+        # at the final state; its own outcome is discarded.
+        control = np.concatenate([control, control[:, -1:]], axis=1)
         control = np.concatenate([control, control], axis=2)
         try:
             states, sensors = self._pool.rollout(
                 per_row, self._datas[:threads], batch.initial_states[:, self._full_idx],
-                control, nstep=n * sub,
+                control, nstep=n * sub + 1,
                 initial_warmstart=batch.initial_states[:, self._warm_idx])
         except Exception as e:  # the engine's own validation errors
             raise BackendError(f"mujoco: batched rollout failed: {e}") from None
+        states, frames, sensors = states[:, :n * sub], sensors[:, ::sub], sensors[:, :n * sub]
         at_steps = states[:, sub - 1::sub]  # state after each control step, (B, N, nstate)
         full = np.concatenate([batch.initial_states[:, None, self._full_idx], at_steps], axis=1)
-        obs = self._observe_states(full)
+        g = self._g_sensor
+        obs = self._observe_states(full, (frames[:, :, g:g + 3].copy(),
+                                          frames[:, :, self._axis_sensor:self._axis_sensor + 3]
+                                          .copy()))
         contact = sensors[:, :, self._sensor].reshape(b, n, sub).max(axis=2) > 0
         sane = obs.is_finite()  # (B, N+1)
         # MuJoCo resets a diverging simulation and mujoco.rollout then pads it with its last

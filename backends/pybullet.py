@@ -10,6 +10,9 @@ the scene in it:
   length, ``2 * half_height``), scaled by the world's ``size_scale``, with the world's mass,
   the solid primitive's analytic inertia (uniform density), restitution, spinning and
   rolling friction 0, and its scene colour; objects marked ``movable: false`` have mass 0;
+  a mesh object is a compound of its convex part files with the importer's mass
+  properties, its Bullet frame being its principal frame (:mod:`ocl.backends._pybullet_mesh`,
+  which also converts its pose to and from the body frame);
 - the planar gripper as a fixed-base multibody: two massive carriages on prismatic joints
   along world x and y (no geometry), then a revolute joint about z carrying palm and fingers
   as one compound collision shape, with the mass, COM and inertia of
@@ -29,8 +32,14 @@ Friction mapping. PyBullet combines the coefficients of two touching bodies by t
 MuJoCo backend uses ``max(mu_a, mu_b)``; with Table I's ``mu in [0.2, 0.4]`` PyBullet's
 object-object friction is 2.5 to 5 times lower.
 
+The Franka Panda (``robot.type: panda``) is built by :mod:`ocl.backends._pybullet_arm`
+(the cleaned URDF as a multibody, ``VELOCITY_CONTROL`` with the URDF's efforts plus an
+integrated-command correction, fingers position-held); its robot state has ``4 n + 4 = 32``
+values instead of the planar gripper's 9 (layout there). Observations carry G and the
+forward axis from Bullet's own kinematics (``getLinkState``).
+
 Full state (:meth:`PyBulletBackend.get_state`), a flat float64 array of ``9 + 13 K``
-values for ``K`` objects::
+values for ``K`` objects (planar gripper)::
 
     [0:3]    robot joint values q (x, y, yaw)
     [3:6]    robot joint velocities
@@ -84,7 +93,14 @@ from typing import TYPE_CHECKING, Any, ParamSpec, TypeVar
 
 import numpy as np
 
-from ocl.backend import Observation, PhysicsBackend, RolloutBatch, RolloutResult, WorldParams
+from ocl.backend import (
+    GripperKinematics,
+    Observation,
+    PhysicsBackend,
+    RolloutBatch,
+    RolloutResult,
+    WorldParams,
+)
 from ocl.errors import BackendError
 from ocl.robot import (
     CARRIAGE_INERTIA,
@@ -94,15 +110,21 @@ from ocl.robot import (
     gripper_boxes,
     gripper_height,
     gripper_mass_properties,
+    gripper_point_offset,
 )
 from ocl.scene import Box, Cylinder, Mesh, Scene
+
+from . import _pybullet_arm, _pybullet_mesh
 
 if TYPE_CHECKING:
     from ocl.backends._pybullet_worker import RolloutPool
 
 GRAVITY = (0.0, 0.0, -9.81)
 ROBOT_STATE = 9
-"""Leading entries of the full state: joint values, joint velocities, velocity command."""
+"""Leading entries of the full state for the planar gripper: joint values, joint velocities,
+velocity command (an arm has :func:`robot_state_size` entries)."""
+ROBOTS = ("planar_gripper", "panda")
+"""Robot types this backend builds."""
 OBJECT_STATE = 13
 """Entries per object in the full state: position, quaternion wxyz, linear, angular velocity."""
 STATIC_FRICTION = 1.0
@@ -173,18 +195,31 @@ def _engine(what: str) -> Callable[[Callable[_P, _R]], Callable[_P, _R]]:
 
 def check_scene(scene: Scene) -> None:
     """Reject what this backend cannot build, with the reason."""
-    if scene.robot.type != "planar_gripper":
+    if scene.robot.type not in ROBOTS:
         raise BackendError(f"pybullet: robot type {scene.robot.type!r} is not supported by the "
-                           f"pybullet backend (supported: 'planar_gripper')")
+                           f"pybullet backend (supported: {', '.join(map(repr, ROBOTS))})")
     for o in scene.objects:
-        if isinstance(o.shape, Mesh):
-            raise BackendError(f"pybullet: object {o.name!r}: mesh objects are not supported by "
-                               f"the pybullet backend yet")
+        _pybullet_mesh.check_mesh(o)
+
+
+def robot_state_size(scene: Scene) -> int:
+    """Leading robot entries of the full state: 9 (planar gripper), ``4 n + 4`` (arm)."""
+    if scene.robot.is_arm:
+        return _pybullet_arm.state_size(scene.robot.n_joints)
+    return ROBOT_STATE
 
 
 def state_size(scene: Scene) -> int:
-    """Length ``9 + 13 K`` of the full state of ``scene``."""
-    return ROBOT_STATE + OBJECT_STATE * len(scene.objects)
+    """Length ``R + 13 K`` of the full state of ``scene`` (``R`` robot entries)."""
+    return robot_state_size(scene) + OBJECT_STATE * len(scene.objects)
+
+
+def _robot_state(scene: Scene, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """Robot entries at joints ``q`` moving at ``qd`` (the command), fingers held."""
+    if not scene.robot.is_arm:
+        return np.concatenate([q, qd, qd])
+    w = scene.robot.finger_opening / 2
+    return np.concatenate([q, qd, qd, q, [w, w], [0.0, 0.0]])
 
 
 def solid_inertia(shape: Box | Cylinder, mass: float) -> tuple[float, float, float]:
@@ -203,12 +238,14 @@ def _yaw_quat_xyzw(yaw: float) -> tuple[float, float, float, float]:
 
 
 def initial_state(scene: Scene, params: WorldParams) -> np.ndarray:
-    """(9 + 13 K,) the scene's initial state in world ``params``: robot at ``robot.initial``,
-    objects resting upright at their scene poses, everything at rest."""
+    """(R + 13 K,) the scene's initial state in world ``params``: robot at
+    ``robot.initial``, objects resting upright at their scene poses, everything at rest."""
     s = np.zeros(state_size(scene))
-    s[0:3] = scene.robot.initial
+    r = robot_state_size(scene)
+    q = np.array(scene.robot.initial, dtype=float)
+    s[0:r] = _robot_state(scene, q, np.zeros_like(q))
     for k, o in enumerate(scene.objects):
-        b = ROBOT_STATE + OBJECT_STATE * k
+        b = r + OBJECT_STATE * k
         s[b:b + 3] = (o.pose.x, o.pose.y, scene.resting_z(o, params.size_scale[k]))
         s[b + 3:b + 7] = (math.cos(o.pose.yaw / 2), 0.0, 0.0, math.sin(o.pose.yaw / 2))
     return s
@@ -216,8 +253,8 @@ def initial_state(scene: Scene, params: WorldParams) -> np.ndarray:
 
 def full_state_of(scene: Scene, obs: Observation) -> np.ndarray:
     """The full state ``obs`` describes, the velocity command being the joint velocities."""
-    k = len(scene.objects)
-    fields = {"joints": (3,), "joint_velocities": (3,), "positions": (k, 3),
+    k, n = len(scene.objects), scene.robot.n_joints
+    fields = {"joints": (n,), "joint_velocities": (n,), "positions": (k, 3),
               "quaternions": (k, 4), "linear_velocities": (k, 3),
               "angular_velocities": (k, 3)}
     for f, shape in fields.items():
@@ -226,14 +263,17 @@ def full_state_of(scene: Scene, obs: Observation) -> np.ndarray:
                                f"scene {scene.name!r}, got {np.shape(getattr(obs, f))}")
     per_object = np.concatenate([obs.positions, obs.quaternions, obs.linear_velocities,
                                  obs.angular_velocities], axis=1)
-    return np.concatenate([obs.joints, obs.joint_velocities, obs.joint_velocities,
-                           per_object.ravel()]).astype(float)
+    robot = _robot_state(scene, np.asarray(obs.joints, dtype=float),
+                         np.asarray(obs.joint_velocities, dtype=float))
+    return np.concatenate([robot, per_object.ravel()]).astype(float)
 
 
 def observation_from_state(scene: Scene, state: np.ndarray) -> Observation:
-    """The observation of a full state (no engine needed)."""
-    per = np.asarray(state[ROBOT_STATE:], dtype=float).reshape(len(scene.objects), OBJECT_STATE)
-    return Observation(np.array(state[0:3], dtype=float), np.array(state[3:6], dtype=float),
+    """The observation of a full state (no engine needed, so without G: see
+    :meth:`_World.observe`)."""
+    r, n = robot_state_size(scene), scene.robot.n_joints
+    per = np.asarray(state[r:], dtype=float).reshape(len(scene.objects), OBJECT_STATE)
+    return Observation(np.array(state[0:n], dtype=float), np.array(state[n:2 * n], dtype=float),
                        per[:, 0:3].copy(), per[:, 3:7].copy(), per[:, 7:10].copy(),
                        per[:, 10:13].copy())
 
@@ -259,7 +299,11 @@ class _World:
         self.params = params
         self._pb = _pybullet()
         self._substeps = scene.task.substeps
-        self._cmd = np.zeros(3)
+        self._n = scene.robot.n_joints
+        self._nr = robot_state_size(scene)
+        self._cmd = np.zeros(self._n)
+        self._q_ref = np.zeros(self._n)  # arms: the integrated command
+        self._arm: _pybullet_arm.PandaBuilder | None = None
         self._bodies: list[int] = []
         self._robot = self._static = -1
         # The state as loaded, reported as it is until the world steps: Bullet stores a
@@ -280,6 +324,8 @@ class _World:
         try:
             if not render:
                 self._unload_renderer()
+            if scene.robot.is_arm:
+                self._arm = _pybullet_arm.PandaBuilder(self._pb, self._kw, scene, render)
             self.set_state(initial_state(scene, params))
         except BaseException:
             self.close()
@@ -315,9 +361,17 @@ class _World:
         pb.setPhysicsEngineParameter(fixedTimeStep=self.scene.task.timestep, numSubSteps=0,
                                      deterministicOverlappingPairs=1, **kw)
         self._static = self._build_static()
+        # Mesh objects' Bullet frame is their principal frame (see _pybullet_mesh).
+        self._frames = [_pybullet_mesh.frame_of(o.shape.scaled(self.params.size_scale[k]))
+                        for k, o in enumerate(self.scene.objects)]
         self._bodies = [self._build_object(k, s[self._slot(k)])
                         for k in range(len(self.scene.objects))]
-        self._robot = self._build_robot(s[0:ROBOT_STATE])
+        if self._arm is not None:
+            self._robot = self._arm.build(s[0:self._nr])
+            n = self._n
+            self._cmd, self._q_ref = s[2 * n:3 * n].copy(), s[3 * n:4 * n].copy()
+        else:
+            self._robot = self._build_robot(s[0:ROBOT_STATE])
         pb.performCollisionDetection(**kw)  # contacts are stale until a collision pass
 
     def _build_static(self) -> int:
@@ -342,9 +396,8 @@ class _World:
                           spinningFriction=0.0, rollingFriction=0.0, **kw)
         return body
 
-    @staticmethod
-    def _slot(k: int) -> slice:
-        b = ROBOT_STATE + OBJECT_STATE * k
+    def _slot(self, k: int) -> slice:
+        b = self._nr + OBJECT_STATE * k
         return slice(b, b + OBJECT_STATE)
 
     def _build_object(self, k: int, s: np.ndarray) -> int:
@@ -352,6 +405,10 @@ class _World:
         pb, kw = self._pb, self._kw
         obj = self.scene.objects[k]
         shape = obj.shape.scaled(self.params.size_scale[k])
+        if isinstance(shape, Mesh):
+            return _pybullet_mesh.build_object(
+                pb, kw, obj, shape, self.params.mass[k] if obj.movable else 0.0,
+                self.params.friction[k], s, self._render)
         if isinstance(shape, Box):
             geom = {"shapeType": pb.GEOM_BOX, "halfExtents": list(shape.half_extents)}
             vgeom = geom
@@ -362,9 +419,8 @@ class _World:
                     "height": 2 * shape.half_height}
             vgeom = {"shapeType": pb.GEOM_CYLINDER, "radius": shape.radius,
                      "length": 2 * shape.half_height}
-        else:  # check_scene has rejected meshes already
-            raise BackendError(f"pybullet: object {obj.name!r}: mesh objects are not supported "
-                               f"by the pybullet backend yet")
+        else:
+            raise BackendError(f"pybullet: object {obj.name!r}: unknown shape {shape.kind!r}")
         col = pb.createCollisionShape(**geom, **kw)
         vis = -1
         if self._render:
@@ -446,25 +502,35 @@ class _World:
 
     def _command(self, u: np.ndarray) -> None:
         self._cmd = np.array(u, dtype=float)
+        if self._arm is not None:
+            return  # an arm's motors are set every physics step (see step)
         self._pb.setJointMotorControlArray(
             self._robot, [0, 1, 2], self._pb.VELOCITY_CONTROL, targetVelocities=self._cmd,
             forces=[SLIDE_FORCE_LIMIT, SLIDE_FORCE_LIMIT, YAW_TORQUE_LIMIT], **self._kw)
 
     @_engine("reading the state")
     def get_state(self) -> np.ndarray:
-        """(9 + 13 K,) the full state (layout: module docstring)."""
+        """(R + 13 K,) the full state (layout: module docstring)."""
         if self._held is not None:
             return self._held.copy()
         pb, kw = self._pb, self._kw
         s = np.empty(state_size(self.scene))
-        joints = pb.getJointStates(self._robot, [0, 1, 2], **kw)
-        s[0:3] = [j[0] for j in joints]
-        s[3:6] = [j[1] for j in joints]
-        s[6:9] = self._cmd
+        if self._arm is not None:
+            q, qd, fq, fqd = self._arm.read(self._robot)
+            s[0:self._nr] = np.concatenate([q, qd, self._cmd, self._q_ref, fq, fqd])
+        else:
+            joints = pb.getJointStates(self._robot, [0, 1, 2], **kw)
+            s[0:3] = [j[0] for j in joints]
+            s[3:6] = [j[1] for j in joints]
+            s[6:9] = self._cmd
         for k, body in enumerate(self._bodies):
             pos, (x, y, z, w) = pb.getBasePositionAndOrientation(body, **kw)
             lin, ang = pb.getBaseVelocity(body, **kw)
-            s[self._slot(k)] = (*pos, w, x, y, z, *lin, *ang)
+            frame = self._frames[k]
+            if frame is None:
+                s[self._slot(k)] = (*pos, w, x, y, z, *lin, *ang)
+            else:  # a mesh's Bullet frame is its principal frame
+                s[self._slot(k)] = _pybullet_mesh.from_bullet(pos, (x, y, z, w), lin, ang, frame)
         return s
 
     def set_state(self, state: np.ndarray) -> None:
@@ -493,14 +559,31 @@ class _World:
 
     @_engine("observing the world")
     def observe(self) -> Observation:
-        """The observation (no batch axes) in the contract's conventions."""
-        return observation_from_state(self.scene, self.get_state())
+        """The observation (no batch axes) in the contract's conventions, with G and the
+        forward axis from Bullet's kinematics of the robot as it stands."""
+        obs = observation_from_state(self.scene, self.get_state())
+        if self._held is not None and not np.all(np.isfinite(self._held)):
+            nan = np.full(3, np.nan)
+            return obs.replace(gripper_point=nan, gripper_axis=nan.copy())
+        g, axis = self.gripper_frame()
+        return obs.replace(gripper_point=g, gripper_axis=axis)
+
+    def gripper_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """G and the forward axis (3,) of the robot as Bullet holds it."""
+        if self._arm is not None:
+            g, rot = self._arm.gripper_frame(self._robot)
+            return g, rot[:, 2].copy()
+        pb = self._pb
+        st = pb.getLinkState(self._robot, 2, computeForwardKinematics=True, **self._kw)
+        forward = np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)[:, 0]
+        off = gripper_point_offset(self.scene.robot.gripper)
+        return np.array(st[4]) + off * forward, forward
 
     # -- stepping --------------------------------------------------------------------------
 
     @_engine("stepping the simulation")
     def step(self, u: np.ndarray, hook: Callable[[int], None] | None = None) -> bool:
-        """Hold joint velocities ``u`` (3,) for one control duration; return whether the
+        """Hold joint velocities ``u`` (n,) for one control duration; return whether the
         robot touched a static box (contact distance <= 0) in any physics step. ``hook``
         is called with the substep index after every physics step."""
         if self._held is not None:
@@ -511,7 +594,11 @@ class _World:
         self._command(u)
         robot, static = self._robot, self._static
         contact = False
+        h = self.scene.task.timestep
         for i in range(self._substeps):
+            if self._arm is not None:
+                self._arm.command(robot, self._cmd, self._q_ref)
+                self._q_ref = self._q_ref + self._cmd * h
             pb.stepSimulation(**kw)
             if not contact:
                 contact = any(c[8] <= 0.0 for c in
@@ -519,6 +606,23 @@ class _World:
             if hook is not None:
                 hook(i)
         return contact
+
+    @_engine("computing kinematics")
+    def kinematics(self, joints: np.ndarray) -> GripperKinematics:
+        """G, the gripper frame and its Jacobians at arm ``joints`` (n,). Moves this world's
+        robot there without stepping: use a world kept for kinematics only."""
+        if self._arm is None:
+            raise BackendError("pybullet: gripper kinematics are provided for arms only")
+        pb, arm = self._pb, self._arm
+        q = np.asarray(joints, dtype=float)
+        width = self.scene.robot.finger_opening / 2
+        movable = arm.arm + arm.fingers
+        pb.resetJointStatesMultiDof(self._robot, movable,
+                                    [[v] for v in (*q, width, width)], **self._kw)
+        self._held = None
+        point, rot = arm.gripper_frame(self._robot)
+        jp, jr = arm.jacobian(self._robot, q)
+        return GripperKinematics(point, rot, jp, jr)
 
     @_engine("rendering")
     def render(self, width: int, height: int) -> np.ndarray:
@@ -564,6 +668,7 @@ class PyBulletBackend(PhysicsBackend):
         check_scene(scene)
         self._world = _World(scene, self._params)
         self._rollout_world: _World | None = None  # in-process rollouts, never the live one
+        self._kin_world: _World | None = None  # inverse kinematics, never stepped
         self._pool: RolloutPool | None = None  # started on the first parallel batch
         # Clients to disconnect on close, on garbage collection or at exit (not holding self).
         self._clients = [self._world]
@@ -602,6 +707,17 @@ class PyBulletBackend(PhysicsBackend):
     def _step(self, u: np.ndarray) -> bool:
         self._check_open()
         return self._world.step(np.asarray(u, dtype=float), self.substep_callback)
+
+    def gripper_kinematics(self, joints: np.ndarray) -> GripperKinematics:
+        """Bullet's ``getLinkState`` and ``calculateJacobian`` of the gripper link with the
+        arm at ``joints``, in a world of its own (the live world is not touched)."""
+        self._check_open()
+        if not self.scene.robot.is_arm:
+            return super().gripper_kinematics(joints)
+        if self._kin_world is None:
+            self._kin_world = _World(self.scene, self._params, render=False)
+            self._clients.append(self._kin_world)
+        return self._kin_world.kinematics(joints)
 
     def render(self, width: int = 320, height: int = 240) -> np.ndarray:
         """(height, width, 3) uint8 RGB of the live world (software renderer, no GPU)."""

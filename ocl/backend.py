@@ -113,6 +113,15 @@ class Observation:
     quaternions: (..., K, 4)       object orientations, (w, x, y, z)
     linear_velocities: (..., K, 3) world frame (m/s)
     angular_velocities: (..., K, 3) world frame (rad/s)
+    gripper_point: (..., 3) or None  the gripper point G, world frame (m), computed by the
+                                   engine's forward kinematics
+    gripper_axis: (..., 3) or None   the gripper's forward unit axis, world frame
+
+    The two gripper fields are optional (:data:`OPTIONAL_FIELDS`): OCL's backends fill them
+    in every observation, hand-built observations may leave them out, and
+    :meth:`ocl.robots.RobotModel.gripper_frame` then computes them from the joints. They
+    describe the joints they were observed with: after ``replace(joints=...)`` they are
+    stale, so drop them (``replace(gripper_point=None, gripper_axis=None)``).
     """
 
     joints: np.ndarray
@@ -121,20 +130,32 @@ class Observation:
     quaternions: np.ndarray
     linear_velocities: np.ndarray
     angular_velocities: np.ndarray
+    gripper_point: np.ndarray | None = None
+    gripper_axis: np.ndarray | None = None
 
     FIELDS: ClassVar[tuple[str, ...]] = ("joints", "joint_velocities", "positions",
                                          "quaternions", "linear_velocities",
                                          "angular_velocities")
+    OPTIONAL_FIELDS: ClassVar[tuple[str, ...]] = ("gripper_point", "gripper_axis")
+
+    def _optional(self) -> dict[str, np.ndarray]:
+        """The optional fields this observation carries."""
+        return {f: getattr(self, f) for f in self.OPTIONAL_FIELDS if getattr(self, f) is not None}
+
+    def fields(self) -> dict[str, np.ndarray]:
+        """Every field present, required ones first: ``{name: array}``."""
+        return {**{f: getattr(self, f) for f in self.FIELDS}, **self._optional()}
 
     def __getitem__(self, index: Any) -> Observation:
         """Index the leading batch axes of every field at once."""
-        return Observation(*(getattr(self, f)[index] for f in self.FIELDS))
+        return Observation(*(getattr(self, f)[index] for f in self.FIELDS),
+                           **{f: a[index] for f, a in self._optional().items()})
 
     @property
     def batch_shape(self) -> tuple[int, ...]:
         return self.joints.shape[:-1]
 
-    def replace(self, **changes: np.ndarray) -> Observation:
+    def replace(self, **changes: np.ndarray | None) -> Observation:
         return dataclasses.replace(self, **changes)
 
     def at_rest(self) -> Observation:
@@ -144,27 +165,49 @@ class Observation:
                             angular_velocities=np.zeros_like(self.angular_velocities))
 
     def to_dict(self) -> dict[str, list]:
-        return {f: getattr(self, f).tolist() for f in self.FIELDS}
+        return {f: a.tolist() for f, a in self.fields().items()}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Observation:
-        return cls(*(np.asarray(d[f], dtype=float) for f in cls.FIELDS))
+        return cls(*(np.asarray(d[f], dtype=float) for f in cls.FIELDS),
+                   **{f: np.asarray(d[f], dtype=float) for f in cls.OPTIONAL_FIELDS
+                      if d.get(f) is not None})
 
     @classmethod
     def stack(cls, items: Sequence[Observation], axis: int = 0) -> Observation:
-        return cls(*(np.stack([getattr(o, f) for o in items], axis=axis) for f in cls.FIELDS))
+        """Stack along a new axis; an optional field is kept when every item has it."""
+        optional = {f: np.stack([getattr(o, f) for o in items], axis=axis)
+                    for f in cls.OPTIONAL_FIELDS
+                    if items and all(getattr(o, f) is not None for o in items)}
+        return cls(*(np.stack([getattr(o, f) for o in items], axis=axis) for f in cls.FIELDS),
+                   **optional)
 
     def is_finite(self) -> np.ndarray:
         """(...,) bool: every value finite and within the blow-up limits."""
         ok = np.ones(self.batch_shape, dtype=bool)
-        for f in self.FIELDS:
-            a = getattr(self, f)
-            limit = BLOWUP_POSITION if f in ("joints", "positions") else BLOWUP_VELOCITY
-            if f == "quaternions":
+        for f, a in self.fields().items():
+            limit = BLOWUP_POSITION if f in ("joints", "positions", "gripper_point") \
+                else BLOWUP_VELOCITY
+            if f in ("quaternions", "gripper_axis"):
                 limit = 1.5
             lead = a.reshape(*self.batch_shape, -1)
             ok &= np.all(np.isfinite(lead) & (np.abs(lead) < limit), axis=-1)
         return ok
+
+
+@dataclass(frozen=True, eq=False)
+class GripperKinematics:
+    """The gripper frame at given joint values, from an engine's forward kinematics.
+
+    point: (3,) the gripper point G (m); rotation: (3, 3) the frame's axes as columns, the
+    forward axis last; jac_point: (3, n_q) dG/dq; jac_rotation: (3, n_q) the frame's angular
+    velocity per unit joint velocity (world frame).
+    """
+
+    point: np.ndarray
+    rotation: np.ndarray
+    jac_point: np.ndarray
+    jac_rotation: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -268,6 +311,13 @@ class PhysicsBackend(ABC):
     @abstractmethod
     def _step(self, u: np.ndarray) -> bool:
         """Hold joint velocities ``u`` for one control duration; return static contact."""
+
+    def gripper_kinematics(self, joints: np.ndarray) -> GripperKinematics:
+        """The gripper frame and its Jacobians with the robot at ``joints`` (n_q,), from the
+        engine's own kinematics (objects play no part; the live world is not changed).
+        Optional: the robot models that need inverse kinematics (arms) call it."""
+        raise BackendError(f"{self.name}: this backend does not provide gripper kinematics "
+                           f"(needed by robot type {self.scene.robot.type!r})")
 
     def render(self, width: int = 320, height: int = 240) -> np.ndarray:
         """An RGB image (height, width, 3) uint8 of the live world from a fixed camera in

@@ -239,6 +239,9 @@ def build_parser() -> argparse.ArgumentParser:
     from ocl.cli_experiment import add_commands
 
     add_commands(sub, scene)
+    from ocl.cli_scene_import import add_commands as add_scene_import_commands
+
+    add_scene_import_commands(scene)
     return parser
 
 

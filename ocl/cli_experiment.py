@@ -126,10 +126,28 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
         raise SceneError(f"--out {out}: expected a .yaml, .yml or .json file name")
     if out.is_dir():
         raise SceneError(f"--out {out}: is a folder; give a file name")
+    if args.meshes:
+        return _generate_from_meshes(args, out)
     generated = generate(args.seed, objects=args.objects, difficulty=args.difficulty)
     out.parent.mkdir(parents=True, exist_ok=True)
     save(generated.scene, out)
     print(f"wrote {out}: {generated.summary()}")
+    return 0
+
+
+def _generate_from_meshes(args: argparse.Namespace, out: Path) -> int:
+    """``--meshes``: the default shelf filled with imported meshes; the deepest is the
+    target (:func:`ocl.meshes.fill_shelf_with_meshes`)."""
+    from ocl.meshes import fill_shelf_with_meshes, save_scene
+    from ocl.scene import load
+
+    count = args.objects if args.objects is not None else 6
+    scene = fill_shelf_with_meshes(load("default"), args.meshes, args.seed, out.parent,
+                                   count=count)
+    scene = scene.replace(name=f"meshes-{args.seed:04d}")
+    save_scene(scene, out)
+    print(f"wrote {out}: {len(scene.objects)} mesh objects from {args.meshes}, target "
+          f"{scene.target!r}")
     return 0
 
 
@@ -188,4 +206,8 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     p.add_argument("--difficulty", choices=list(LEVELS), default="medium",
                    help=f"{LEVELS_HELP} (default: medium)")
     p.add_argument("--out", required=True, help="scene file to write (.yaml or .json)")
+    p.add_argument("--meshes", metavar="DIR_OR_PATTERN",
+                   help="fill the shelf with meshes from a folder or glob pattern instead "
+                        "(e.g. pybullet_data's random_urdfs/*/*.obj); --objects sets how many "
+                        "(default 6); needs pip install 'ocl[meshes]'")
     p.set_defaults(handler=cmd_scene_generate)

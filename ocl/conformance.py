@@ -12,8 +12,10 @@ another (PyBullet cannot restore contact caches bit for bit), the difference is 
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable
+import tempfile
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,6 +29,7 @@ from ocl.backend import (
     backend_class,
     draw_world_params,
 )
+from ocl.conformance_mesh import l_block_object
 from ocl.events import toppled
 from ocl.scene import Scene, from_dict
 
@@ -61,11 +64,36 @@ TOLERANCES: dict[str, Tolerance] = {
     "observation_round_trip": Tolerance(
         1e-6, "set_from_observation then observe returns the observation (velocities "
               "included)"),
+    "mesh_replay": Tolerance(
+        0.0, "restore-then-replay of a push on a two-part compound mesh reproduces the "
+             "trajectory, as for primitives"),
+    "mesh_batch_matches_sequential": Tolerance(
+        0.0, "parallel rollouts of a compound mesh in randomised worlds (mass, friction, "
+             "size scale) equal the sequential reference"),
+    "mesh_rest": Tolerance(
+        1e-3, "a settled compound mesh (flat bottom, two convex parts) drifts < 1 mm over 2 s"),
+    "mesh_resting_height": Tolerance(
+        5e-4, "a settled mesh's body frame rests half_height above the shelf within the "
+              "soft contact's sink (< 0.1 mm in MuJoCo)"),
+    "mesh_principal_frame": Tolerance(
+        2e-3, "a mesh whose inertia is not diagonal in its body frame (an L block, principal "
+              "axes at 45°) reports its body frame's orientation: at rest it keeps its scene "
+              "yaw and stays upright (soft contact and creep turn it < 1e-3 rad in 3 s; a "
+              "principal-frame mix-up shows as 0.79 rad)"),
 }
 
 ENGINE_TOLERANCES: dict[tuple[str, str], Tolerance] = {
     ("pybullet", "rest"): Tolerance(
         1e-3, "PyBullet boxes creep 10-45 µm/s on a flat surface (ENGINE_NOTES), well inside 1 mm"),
+    ("pybullet", "mesh_replay"): Tolerance(
+        0.0, "exact like primitives because the backend rebuilds the world from the state on "
+             "every load; Bullet's own saveState/restoreState does not replay compounds "
+             "(bullet3#4387; measured on the L block: 1e-4 m and 5e-3 rad/s apart after 0.2 s, "
+             "a box 2.5e-10)"),
+    ("pybullet", "mesh_resting_height"): Tolerance(
+        1.2e-3, "Bullet pads every convex hull with its 1 mm collision margin (outside the "
+                "hull, unlike boxes), and changeDynamics cannot change a compound's children's "
+                "margins: a mesh rests 1.0 mm high (measured on 30 pybullet_data meshes)"),
 }
 """Engine-specific tolerances, with their reasons. PyBullet replays bit for bit like MuJoCo:
 its backend rebuilds the world on every state load, because Bullet's persistent contact
@@ -91,13 +119,14 @@ class CheckResult:
 class Report:
     backend: str
     results: tuple[CheckResult, ...] = field(default_factory=tuple)
+    robot: str = "planar_gripper"
 
     @property
     def passed(self) -> bool:
         return all(r.passed for r in self.results)
 
     def __str__(self) -> str:
-        lines = [f"conformance of backend {self.backend!r}: "
+        lines = [f"conformance of backend {self.backend!r} ({self.robot}): "
                  f"{sum(r.passed for r in self.results)}/{len(self.results)} passed"]
         for r in self.results:
             mark = "ok  " if r.passed else "FAIL"
@@ -146,7 +175,9 @@ def _roll(be: PhysicsBackend, controls: np.ndarray) -> list[Observation]:
 
 
 def _obs_diff(a: Observation, b: Observation) -> float:
-    return max(float(np.max(np.abs(getattr(a, f) - getattr(b, f)))) for f in a.FIELDS)
+    """Largest absolute difference over every field both carry (G and axis included)."""
+    fa, fb = a.fields(), b.fields()
+    return max(float(np.max(np.abs(fa[f] - fb[f]))) for f in fa if f in fb)
 
 
 def check_state_round_trip(make: Factory) -> tuple[float, str]:
@@ -296,6 +327,84 @@ def check_observation_round_trip(make: Factory) -> tuple[float, str]:
         return _obs_diff(be.observe(), want), "pose, velocities and joints"
 
 
+# ---------------------------------------------------------------------------- mesh checks
+
+
+@contextlib.contextmanager
+def _mesh_scene(yaw: float = 0.0) -> Iterator[Scene]:
+    """A tiny scene with the L block (a two-part compound mesh whose inertia is not diagonal
+    in its body frame, :mod:`ocl.conformance_mesh`) in front of the gripper, and a box."""
+    with tempfile.TemporaryDirectory(prefix="ocl-conformance-") as folder:
+        yield tiny_scene([
+            l_block_object(folder, pose=(0.15, 0.0, yaw), mass=0.6, friction=0.3),
+            {"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.04],
+             "pose": [0.3, -0.15, 0.0]}])
+
+
+def check_mesh_replay(make: Factory) -> tuple[float, str]:
+    """As :func:`check_replay`, with the gripper pushing the compound mesh."""
+    with _mesh_scene() as scene, make(scene) as be:
+        be.step([0.4, 0.0, 0.0])  # the fingers reach the block: contacts are live
+        s = be.get_state()
+        u = np.array([[0.4, 0.05, 0.2]] * 3)
+        be.set_state(s)
+        first = _roll(be, u)
+        be.set_state(s)
+        second = _roll(be, u)
+        moved = float(np.linalg.norm(first[-1].positions[0] - first[0].positions[0]))
+        diff = max(_obs_diff(a, b) for a, b in zip(first, second, strict=True))
+        return diff, f"mid-push, the block moved {moved:.3f} m"
+
+
+def check_mesh_batch_matches_sequential(make: Factory) -> tuple[float, str]:
+    with _mesh_scene() as scene, make(scene, workers=2) as be:
+        rng = np.random.default_rng(11)
+        worlds = (WorldParams.nominal(scene), *draw_world_params(scene, rng, 2))
+        b = 4
+        s0 = be.get_state()
+        controls = rng.uniform([0.2, -0.1, -0.5], [0.5, 0.1, 0.5], size=(b, 3, 3))
+        batch = RolloutBatch(worlds, np.arange(b) % len(worlds), np.tile(s0, (b, 1)), controls)
+        fast = be.rollout(batch)
+        slow = PhysicsBackend._rollout(be, batch)
+        diff = _obs_diff(fast.observations, slow.observations)
+        if not np.array_equal(fast.blown_up, slow.blown_up):
+            diff = math.inf
+        return diff, f"{b} pushes of the block over {len(worlds)} worlds (sizes scaled)"
+
+
+def _settled_mesh(make: Factory, yaw: float = 0.0) -> tuple[Scene, Observation, Observation]:
+    """The mesh scene's observations after 1 s of settling and 2 s more."""
+    with _mesh_scene(yaw) as scene, make(scene) as be:
+        for _ in range(5):
+            be.step([0, 0, 0])
+        settled = be.observe()
+        for _ in range(10):
+            be.step([0, 0, 0])
+        return scene, settled, be.observe()
+
+
+def check_mesh_rest(make: Factory) -> tuple[float, str]:
+    _, a, b = _settled_mesh(make)
+    return float(np.linalg.norm(b.positions[0] - a.positions[0])), "2 s, L block"
+
+
+def check_mesh_resting_height(make: Factory) -> tuple[float, str]:
+    scene, a, _ = _settled_mesh(make)
+    want = scene.resting_z(scene.objects[0])
+    z = float(a.positions[0, 2])
+    return abs(z - want), f"body frame at z = {z:.5f} m, half_height says {want:.5f} m"
+
+
+def check_mesh_principal_frame(make: Factory) -> tuple[float, str]:
+    yaw = 0.3
+    _, _, b = _settled_mesh(make, yaw)
+    q = b.quaternions[0]
+    got = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+    tilt = 2 * math.asin(min(1.0, math.hypot(q[1], q[2])))
+    err = max(abs(got - yaw), tilt)
+    return err, f"yaw {got:.6f} rad (scene {yaw}), tilt {tilt:.2e} rad after 3 s"
+
+
 SIMPLE_CHECKS: dict[str, Check] = {
     "state_round_trip": check_state_round_trip,
     "replay": check_replay,
@@ -306,6 +415,11 @@ SIMPLE_CHECKS: dict[str, Check] = {
     "velocity_tracking": check_velocity_tracking,
     "sliding_distance": check_sliding_distance,
     "observation_round_trip": check_observation_round_trip,
+    "mesh_replay": check_mesh_replay,
+    "mesh_batch_matches_sequential": check_mesh_batch_matches_sequential,
+    "mesh_rest": check_mesh_rest,
+    "mesh_resting_height": check_mesh_resting_height,
+    "mesh_principal_frame": check_mesh_principal_frame,
 }
 """Checks that measure a deviation: pass when ``measured <= tolerance``."""
 
@@ -368,18 +482,29 @@ def _boolean_checks(make: Factory) -> dict[str, tuple[bool, str]]:
     return out
 
 
-def check_backend(backend: str | type[PhysicsBackend], **kwargs: Any) -> Report:
+def check_backend(backend: str | type[PhysicsBackend], *, robot: str = "planar_gripper",
+                  **kwargs: Any) -> Report:
     """Run every conformance check on ``backend`` (a registered name or a class).
 
+    ``robot`` picks the robot type the robot-dependent checks run with
+    (:mod:`ocl.conformance_robots`): the planar gripper runs every check; an arm
+    (``"panda"``) runs the arm versions of the robot checks (state round trip, replay,
+    batched = sequential, velocity tracking at G, observation round trip, gripper frame,
+    push, static contact, blow-up), the robot-independent ones being the planar run's.
     ``kwargs`` are passed to the backend's constructor (e.g. ``workers=2``). Never raises
     for a failing check: read :attr:`Report.passed` and print the report.
     """
+    from ocl.conformance_robots import run_robot_checks
+
     cls = backend_class(backend) if isinstance(backend, str) else backend
     name = cls.name
 
     def make(scene: Scene, params: WorldParams | None = None, **kw: Any) -> PhysicsBackend:
         return cls(scene, params, **{**kwargs, **kw})
 
+    if robot != "planar_gripper":
+        rows = run_robot_checks(make, robot, arm_checks=True)
+        return Report(name, tuple(CheckResult(*r) for r in rows), robot)
     results = []
     for check, fn in SIMPLE_CHECKS.items():
         tol = tolerance(name, check)
@@ -396,4 +521,5 @@ def check_backend(backend: str | type[PhysicsBackend], **kwargs: Any) -> Report:
     except Exception as e:
         results.append(CheckResult("events", False, math.inf, 1.0,
                                    f"raised {type(e).__name__}: {e}"))
-    return Report(name, tuple(results))
+    results += [CheckResult(*r) for r in run_robot_checks(make, robot, arm_checks=False)]
+    return Report(name, tuple(results), robot)

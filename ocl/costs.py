@@ -11,10 +11,12 @@ Running cost ``L_t = v_a c_a + v_c c_c + v_d c_d + v_y c_y`` for ``t = 0..N-1``:
 Terminal cost ``L_N``: the goal cost ``c_g = ||r_GO||² + w_φ φ²`` with ``r_GO`` in **cm**
 and ``φ`` in **degrees** (SPEC §7: then Table I's α = 10 means "within about 3 cm and 15°"),
 or, when a desired terminal state ``x^d`` is given, ``||x^d - x||²`` in the same units (see
-:func:`desired_state_cost`). The gripper moves in a plane, so ``r_GO`` is measured in x-y.
-``φ`` is the angle between the gripper's forward axis and the direction from the gripper
-frame's origin (the palm centre, behind G) to O: measured from G itself it would be
-undefined exactly at the goal, where G reaches O.
+:func:`desired_state_cost`). G, the forward axis and the palm point come from the robot
+model (:meth:`ocl.robots.RobotModel.gripper_frame`), and ``r_GO`` is measured in its
+:attr:`~ocl.robots.RobotModel.goal_axes`: x-y for the planar gripper, which moves in a
+plane, x-y-z for an arm. ``φ`` is the angle between the gripper's forward axis and the
+direction from the palm point (the palm centre / hand origin, behind G) to O: measured from
+G itself it would be undefined exactly at the goal, where G reaches O.
 
 ``J = v_f L_N + Σ_t L_t``; ``J_R = v_e (E^r_e)² + v_m (E^r_m)² + v_j J``. A blown-up
 rollout costs ``inf`` and is infeasible.
@@ -29,7 +31,7 @@ import numpy as np
 from ocl.backend import Observation
 from ocl.config import PlannerConfig
 from ocl.events import dropped, toppled
-from ocl.robot import gripper_point
+from ocl.robots import robot_model
 from ocl.scene import Scene
 
 CM = 100.0
@@ -65,25 +67,34 @@ def goal_cost(scene: Scene, obs: Observation, config: PlannerConfig,
               target: np.ndarray | None = None) -> np.ndarray:
     """``c_g`` (cm² + w_φ deg²) of observations (...,) toward the target object's centre
     (or a given ``target`` position (..., 3))."""
-    g, forward = gripper_point(scene, obs.joints)
-    o = obs.positions[..., scene.target_index, :] if target is None else target
-    r = (o[..., :2] - g[..., :2]) * CM
-    from_palm = o[..., :2] - obs.joints[..., :2]
+    model = robot_model(scene)
+    frame = model.gripper_frame(obs)
+    ax = list(model.goal_axes)
+    o = obs.positions[..., scene.target_index, :] if target is None else np.asarray(target)
+    r = (o[..., ax] - frame.point[..., ax]) * CM
+    from_palm = o[..., ax] - frame.palm[..., ax]
     norm = np.linalg.norm(from_palm, axis=-1)
-    cos = np.einsum("...i,...i->...", forward[..., :2], from_palm) / np.maximum(norm, 1e-12)
+    cos = np.einsum("...i,...i->...", frame.axis[..., ax], from_palm) / np.maximum(norm, 1e-12)
     phi = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
     return np.einsum("...i,...i->...", r, r) + config.w_phi * phi**2
 
 
 def desired_state_cost(scene: Scene, obs: Observation, desired: DesiredState,
                        config: PlannerConfig) -> np.ndarray:
-    """``||x^d - x||²``: the gripper point (cm²), yaw (w_φ deg²) and every movable object's
-    position (cm²) against the desired state. Same units as :func:`goal_cost`, so a state
-    within α of ``x^d`` is as close as a goal within α of the target."""
-    g, _ = gripper_point(scene, obs.joints)
-    g_d, _ = gripper_point(scene, desired.joints)
-    dg = (g[..., :2] - g_d[..., :2]) * CM
-    dyaw = np.degrees(np.angle(np.exp(1j * (obs.joints[..., 2] - desired.joints[2]))))
+    """``||x^d - x||²``: the gripper point (cm²), the angle between the forward axes
+    (w_φ deg²; for the planar gripper, its yaw) and every movable object's position (cm²)
+    against the desired state. Same units as :func:`goal_cost`, so a state within α of
+    ``x^d`` is as close as a goal within α of the target. The desired gripper frame comes
+    from the desired joints (:meth:`ocl.robots.RobotModel.frame_from_joints`)."""
+    model = robot_model(scene)
+    ax = list(model.goal_axes)
+    frame = model.gripper_frame(obs)
+    want = model.frame_from_joints(np.asarray(desired.joints, dtype=float))
+    dg = (frame.point[..., ax] - want.point[..., ax]) * CM
+    a, b = frame.axis[..., ax], np.broadcast_to(want.axis[..., ax], frame.axis[..., ax].shape)
+    sin = np.linalg.norm(np.cross(a, b), axis=-1) if len(ax) == 3 else \
+        a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    dyaw = np.degrees(np.arctan2(np.abs(sin), np.einsum("...i,...i->...", a, b)))
     movable = np.array(scene.movable_mask)
     dp = (obs.positions[..., movable, :] - desired.positions[movable]) * CM
     return (np.einsum("...i,...i->...", dg, dg) + config.w_phi * dyaw**2

@@ -44,8 +44,9 @@ from ocl.errors import ExecutionError
 from ocl.events import dropped, toppled
 from ocl.graph import Segment
 from ocl.planner import Planner, PlanResult
-from ocl.scene import Scene, footprints_overlap
-from ocl.uncertainty import perturb, rest_in_world, robot_footprint_objects
+from ocl.robots import robot_model
+from ocl.scene import Scene
+from ocl.uncertainty import perturb, rest_in_world
 
 METHODS: tuple[str, ...] = ("ol", "rol", "cp", "cc", "ocl")
 PLANNER_METHOD = {"ol": "sto", "rol": "robust", "cp": "cp", "cc": "sto", "ocl": "robust"}
@@ -66,23 +67,12 @@ Progress = Callable[[Event], None]
 
 
 def check_robot_start(scene: Scene) -> None:
-    """Refuse a scene whose robot starts overlapping an object or a wall."""
-    robot = robot_footprint_objects(scene, np.array(scene.robot.initial))
-    for o in scene.objects:
-        for part in robot:
-            if footprints_overlap(part, o):
-                raise ExecutionError(f"scene {scene.name!r}: the robot cannot start at "
-                                     f"{list(scene.robot.initial)}: its {part.name} overlaps "
-                                     f"object {o.name!r}")
-    from ocl.scene import Box, Pose2D, SceneObject
-
-    for b in scene.static_boxes[1:]:  # the surface itself lies below the gripper
-        wall = SceneObject(b.name, Box(b.half_extents), Pose2D(b.pos[0], b.pos[1], b.yaw))
-        for part in robot:
-            if footprints_overlap(part, wall):
-                raise ExecutionError(f"scene {scene.name!r}: the robot cannot start at "
-                                     f"{list(scene.robot.initial)}: its {part.name} overlaps "
-                                     f"the static obstacle {b.name!r}")
+    """Refuse a scene whose robot starts overlapping an object or a wall (the robot
+    model's footprint at the initial joints, :meth:`ocl.robots.RobotModel.start_overlaps`)."""
+    overlaps = robot_model(scene).start_overlaps()
+    if overlaps:
+        raise ExecutionError(f"scene {scene.name!r}: the robot cannot start at "
+                             f"{list(scene.robot.initial)}: {overlaps[0]}")
 
 
 class ExecutionWorld:

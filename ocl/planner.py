@@ -42,7 +42,8 @@ from ocl.errors import PlanningError
 from ocl.graph import Segment, get_segments
 from ocl.metrics import metric_states, segment_metrics
 from ocl.risk import get_combination
-from ocl.robot import gripper_point_offset
+from ocl.robots import robot_model
+from ocl.robots.planar import straight_candidate as _planar_straight_candidate
 from ocl.uncertainty import perturb, rest_in_world
 
 Method = Literal["sto", "robust", "cp"]
@@ -131,19 +132,13 @@ def _num(v: float) -> float | None:
 
 
 def straight_candidate(scene: Any, obs: Observation, horizon: int) -> np.ndarray:
-    """Constant joint velocities that drive the gripper straight to the pre-grasp pose —
-    G on the target's centre, facing it from where the gripper stands — over ``horizon``
-    control steps, clipped to the velocity bounds. (N, 3)."""
-    q0 = np.asarray(obs.joints, dtype=float)
-    o = obs.positions[scene.target_index]
-    heading = math.atan2(o[1] - q0[1], o[0] - q0[0])
-    off = gripper_point_offset(scene.robot.gripper)
-    goal = np.array([o[0] - off * math.cos(heading), o[1] - off * math.sin(heading), heading])
-    delta = goal - q0
-    delta[2] = math.remainder(delta[2], 2 * math.pi)
-    u = delta / (horizon * scene.task.dt)
-    u = np.clip(u, scene.robot.velocity_lower, scene.robot.velocity_upper)
-    return np.tile(u, (horizon, 1))
+    """The planar gripper's initial candidate: constant joint velocities that drive it
+    straight to the pre-grasp pose — G on the target's centre, facing it from where the
+    gripper stands — over ``horizon`` control steps, clipped to the velocity bounds. (N, 3).
+
+    The planner asks the scene's robot model for its candidate
+    (:meth:`ocl.robots.RobotModel.initial_candidate`); this is the planar gripper's."""
+    return _planar_straight_candidate(scene, obs, horizon)
 
 
 Progress = Callable[[IterationStats], None]
@@ -270,11 +265,13 @@ class Planner:
         (arrays (per_sample, N+1, ...)), per world, combined over worlds."""
         c = self.config
         movable = np.array(self.scene.movable_mask)
+        model = robot_model(self.scene)
         per_world_e, per_world_m = [], []
         for j in range(layout.sample_rows.shape[0]):
             part = sub[np.concatenate([[layout.nominal_rows[j]], layout.sample_rows[j]])]
             states, _ = metric_states(
-                part.positions, object_quats=part.quaternions, joints=part.joints,
+                part.positions, object_quats=part.quaternions,
+                joints=model.metric_entries(part) if c.metric_joints else None,
                 movable_mask=movable, mode=c.metric_mode, active_threshold=c.active_threshold,
                 include_joints=c.metric_joints, orientation_scale=c.metric_orientation_scale)
             pair = [(states[0], states[1:])]
@@ -292,7 +289,9 @@ class Planner:
              progress: Progress | None = None) -> PlanResult:
         """Optimise controls from observation ``obs0``.
 
-        initial: (N, m) candidate (default: :func:`straight_candidate`); horizon: N
+        initial: (N, m) candidate (default: the robot model's
+        :meth:`~ocl.robots.RobotModel.initial_candidate`, for the planar gripper
+        :func:`straight_candidate`); horizon: N
         (default: the scene's, or the candidate's length); desired: a desired terminal
         state (default: the task's goal cost); rng: the planning call's random stream
         (default: seeded by ``config.seed``); iterations: ``I_max`` override (MPC uses
@@ -309,7 +308,7 @@ class Planner:
         if horizon < 1:
             raise PlanningError(f"the planning horizon must be at least 1 step, got {horizon}")
         if initial is None:
-            initial = straight_candidate(self.scene, obs0, horizon)
+            initial = robot_model(self.scene).initial_candidate(self.backend, obs0, horizon)
         if initial.shape != (horizon, self.scene.robot.n_joints):
             raise PlanningError(f"initial controls must have shape ({horizon}, "
                                 f"{self.scene.robot.n_joints}), got {initial.shape}")

@@ -1,4 +1,7 @@
-"""Robot models as the core sees them: geometry, mass properties and kinematics.
+"""The planar gripper's geometry, mass properties and analytic kinematics.
+
+(The interface the core uses for every robot type is :mod:`ocl.robots`; its planar model,
+:class:`ocl.robots.planar.PlanarGripperModel`, is built on the functions here.)
 
 Both engines build the robot from these numbers, so they simulate the same body. For the
 planar gripper the kinematics are analytic (joints are the gripper frame's world x, y, yaw),

@@ -8,7 +8,9 @@ expected, and nothing half-loads. ``save`` followed by ``load`` gives an equal s
 
 Frame conventions: the shelf surface's top face is at ``shelf.surface_z``; the robot reaches
 along +x into the shelf; an object's pose is ``(x, y, yaw)`` of its body frame, which sits at
-the object's geometric centre, so its resting height is ``surface_z + half_height``.
+the object's geometric centre (boxes, cylinders) or, for imported meshes, at its centre of
+mass ``half_height`` above its lowest point, so its resting height is
+``surface_z + half_height``.
 """
 
 from __future__ import annotations
@@ -74,12 +76,44 @@ class Cylinder:
 
 
 @dataclass(frozen=True)
-class Mesh:
-    """A mesh file (OBJ/STL/...) scaled by ``scale``; its geometry is read by the backends.
+class MassProperties:
+    """How a rigid mesh's mass is distributed, *per kilogram* (the mass itself is the
+    object's, or the world's), at the mesh's ``scale``, in its body frame.
 
-    ``half_height`` and ``footprint_radius`` are those of the scaled mesh's bounding box about
-    its body origin, written by the importer so that the core can place and check the object
-    without reading the mesh.
+    ``com`` (m): the centre of mass; ``inertia`` (m², i.e. kg m² per kg): the principal
+    moments about the centre of mass; ``frame``: the principal axes as a unit quaternion
+    (w, x, y, z) in the body frame, so that the inertia tensor of mass ``m`` is
+    ``m R(frame) diag(inertia) R(frame)^T``; ``volume`` (m³) of the solid they were computed
+    from. :mod:`ocl.meshes` computes them once, with trimesh, and both engines set them
+    explicitly (their own mesh inertias disagree). Its importer puts the body origin at the
+    centre of mass, so ``com`` is zero in imported scenes.
+    """
+
+    inertia: tuple[float, float, float]
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    frame: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    volume: float = 0.0
+
+    def scaled(self, s: float) -> MassProperties:
+        """The same body grown uniformly by ``s``: com ``* s``, inertia per kg ``* s²``."""
+        (i1, i2, i3), (cx, cy, cz) = self.inertia, self.com
+        return MassProperties((i1 * s * s, i2 * s * s, i3 * s * s), (cx * s, cy * s, cz * s),
+                              self.frame, self.volume * s**3)
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A mesh object: a visual mesh ``file`` and the convex ``parts`` that collide, all in
+    the object's body frame and scaled by ``scale``; their geometry is read by the backends.
+
+    ``half_height`` is the height of the body origin above the mesh's lowest point when it
+    rests upright, and ``footprint_radius`` the radius of the x-y circle about the body
+    origin that bounds its footprint, both of the scaled mesh; the importer writes them (and
+    ``mass_properties``) so that the core can place and check the object without reading the
+    mesh. ``parts`` are convex meshes (OBJ), each its own collision geom in MuJoCo and a
+    child of one compound shape in PyBullet; a mesh without ``parts`` and
+    ``mass_properties`` can be loaded and drawn but not simulated (``ocl scene import``
+    makes them).
     """
 
     file: str
@@ -87,9 +121,19 @@ class Mesh:
     half_height: float = 0.0
     footprint_radius: float = 0.0
     kind: Literal["mesh"] = "mesh"
+    parts: tuple[str, ...] = ()
+    mass_properties: MassProperties | None = None
 
     def scaled(self, s: float) -> Mesh:
-        return Mesh(self.file, self.scale * s, self.half_height * s, self.footprint_radius * s)
+        mp = self.mass_properties.scaled(s) if self.mass_properties is not None else None
+        return dataclasses.replace(self, scale=self.scale * s, half_height=self.half_height * s,
+                                   footprint_radius=self.footprint_radius * s,
+                                   mass_properties=mp)
+
+    @property
+    def simulable(self) -> bool:
+        """Whether the engines can build it: convex parts and mass properties are given."""
+        return bool(self.parts) and self.mass_properties is not None
 
 
 Shape = Box | Cylinder | Mesh
@@ -212,7 +256,14 @@ class Robot:
     """The robot: its type, initial joint values and joint-velocity bounds ``b_l, b_u``.
 
     For ``planar_gripper`` the joints are slide-x, slide-y (metres, world axes) and
-    hinge-yaw (radians), and the joint values are the gripper frame's world ``(x, y, yaw)``.
+    hinge-yaw (radians), and the joint values are the gripper frame's world ``(x, y, yaw)``;
+    ``gripper`` is its geometry.
+
+    For ``panda`` (the Franka Panda of ``pybullet_data/franka_panda/panda.urdf``) the joints
+    are the seven arm joints (radians); ``base`` is the fixed base's world pose
+    ``(x, y, z, yaw)`` and the fingers are held open with a gap of ``finger_opening`` metres
+    (each finger joint at half of it). ``base`` and ``finger_opening`` mean nothing to the
+    planar gripper.
     """
 
     type: str = "planar_gripper"
@@ -220,6 +271,8 @@ class Robot:
     velocity_lower: tuple[float, ...] = (-0.5, -0.5, -math.pi)
     velocity_upper: tuple[float, ...] = (0.5, 0.5, math.pi)
     gripper: GripperGeometry = field(default_factory=GripperGeometry)
+    base: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    finger_opening: float = 0.076
 
     @property
     def n_joints(self) -> int:
@@ -229,8 +282,49 @@ class Robot:
     def joint_names(self) -> tuple[str, ...]:
         return ROBOT_JOINTS[self.type]
 
+    @property
+    def is_arm(self) -> bool:
+        """Whether the robot is an arm on a fixed base (joint limits, ``base``, fingers)."""
+        return ROBOT_KINDS[self.type].position_lower is not None
 
-ROBOT_JOINTS: dict[str, tuple[str, ...]] = {"planar_gripper": ("slide_x", "slide_y", "yaw")}
+
+ROBOT_JOINTS: dict[str, tuple[str, ...]] = {
+    "planar_gripper": ("slide_x", "slide_y", "yaw"),
+    "panda": tuple(f"panda_joint{i}" for i in range(1, 8)),
+}
+
+
+@dataclass(frozen=True)
+class RobotKind:
+    """Per-type data the scene format needs before any engine or URDF is read: defaults for
+    ``initial`` and the velocity bounds, and (arms) the joint position and velocity limits.
+
+    The Panda's numbers are its URDF's (``pybullet_data/franka_panda/panda.urdf``:
+    ``<limit lower upper velocity>``); ``tests/test_panda.py`` checks them against the file.
+    The default initial pose is the Panda's usual "ready" pose.
+    """
+
+    initial: tuple[float, ...]
+    velocity_lower: tuple[float, ...]
+    velocity_upper: tuple[float, ...]
+    position_lower: tuple[float, ...] | None = None
+    position_upper: tuple[float, ...] | None = None
+    velocity_limit: tuple[float, ...] | None = None
+
+
+_PANDA_VELOCITY = (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61)
+ROBOT_KINDS: dict[str, RobotKind] = {
+    "planar_gripper": RobotKind((-0.12, 0.0, 0.0), (-0.5, -0.5, -math.pi),
+                                (0.5, 0.5, math.pi)),
+    "panda": RobotKind(
+        initial=(0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),
+        velocity_lower=tuple(-v for v in _PANDA_VELOCITY), velocity_upper=_PANDA_VELOCITY,
+        position_lower=(-2.9671, -1.8326, -2.9671, -3.1416, -2.9671, -0.0873, -2.9671),
+        position_upper=(2.9671, 1.8326, 2.9671, 0.0, 2.9671, 3.8223, 2.9671),
+        velocity_limit=_PANDA_VELOCITY),
+}
+PANDA_FINGER_TRAVEL = 0.04
+"""m: each Panda finger joint's range is [0, 0.04], so the gap is at most 0.08 m."""
 
 
 @dataclass(frozen=True)
@@ -431,15 +525,55 @@ def _parse_shape(d: dict, f: _Field, base: Path | None) -> Shape:
             path = base / path
         if not path.is_file():
             raise (f / "file").fail(f"mesh file {file!r} not found (looked at {path})")
+        raw_parts = d.get("parts", [])
+        if not isinstance(raw_parts, list) or not all(isinstance(p, str) for p in raw_parts):
+            raise (f / "parts").fail("a list of convex part files (OBJ)", raw_parts)
+        parts = tuple(_mesh_path(p, f / "parts" / i, base) for i, p in enumerate(raw_parts))
+        mp = d.get("mass_properties")
+        mass_properties = (_parse_mass_properties(mp, f / "mass_properties")
+                           if mp is not None else None)
+        simulable = bool(parts) and mass_properties is not None
+        height = _number(d.get("half_height", 0.0), f / "half_height",
+                         nonneg=not simulable, positive=simulable)
+        radius = _number(d.get("footprint_radius", 0.0), f / "footprint_radius",
+                         nonneg=not simulable, positive=simulable)
         return Mesh(str(path), _number(d.get("scale", 1.0), f / "scale", positive=True),
-                    _number(d.get("half_height", 0.0), f / "half_height", nonneg=True),
-                    _number(d.get("footprint_radius", 0.0), f / "footprint_radius",
-                            nonneg=True))
+                    height, radius, parts=parts, mass_properties=mass_properties)
     raise (f / "shape").fail("one of 'box', 'cylinder', 'mesh'", kind)
 
 
+def _mesh_path(v: Any, f: _Field, base: Path | None) -> str:
+    """A mesh file that exists, resolved against the scene file's folder."""
+    file = _string(v, f)
+    path = Path(file)
+    if not path.is_absolute() and base is not None:
+        path = base / path
+    if not path.is_file():
+        raise f.fail(f"mesh file {file!r} not found (looked at {path})")
+    return str(path)
+
+
+INERTIA_SLACK = 1e-6
+"""Relative slack of the triangle inequality checked on principal moments (round-off)."""
+
+
+def _parse_mass_properties(v: Any, f: _Field) -> MassProperties:
+    d = _mapping(v, f, ("inertia", "com", "frame", "volume"), required=("inertia",))
+    i1, i2, i3 = _vector(d["inertia"], f / "inertia", 3, positive=True)
+    if max(i1, i2, i3) > (i1 + i2 + i3 - max(i1, i2, i3)) * (1 + INERTIA_SLACK):
+        raise (f / "inertia").fail("principal moments of a rigid body (each at most the sum "
+                                   "of the other two)", [i1, i2, i3])
+    com = _vector(d.get("com", [0.0, 0.0, 0.0]), f / "com", 3)
+    frame = _vector(d.get("frame", [1.0, 0.0, 0.0, 0.0]), f / "frame", 4)
+    if abs(math.sqrt(sum(q * q for q in frame)) - 1.0) > 1e-6:
+        raise (f / "frame").fail("a unit quaternion [w, x, y, z]", list(frame))
+    return MassProperties((i1, i2, i3), com, frame,  # type: ignore[arg-type]
+                          _number(d.get("volume", 0.0), f / "volume", nonneg=True))
+
+
 _OBJECT_KEYS = ("name", "shape", "half_extents", "radius", "half_height", "file", "scale",
-                "footprint_radius", "pose", "mass", "friction", "color", "movable")
+                "footprint_radius", "parts", "mass_properties", "pose", "mass", "friction",
+                "color", "movable")
 
 
 def _parse_object(v: Any, f: _Field, base: Path | None) -> SceneObject:
@@ -468,14 +602,26 @@ def _parse_dataclass(cls: type, v: Any, f: _Field, parsers: dict[str, Any]) -> A
 
 def _parse_robot(v: Any, f: _Field) -> Robot:
     d = _mapping(v if v is not None else {}, f,
-                 ("type", "initial", "velocity_bounds", "gripper"))
+                 ("type", "initial", "velocity_bounds", "gripper", "base", "finger_opening"))
     rtype = d.get("type", "planar_gripper")
     if rtype not in ROBOT_JOINTS:
         raise (f / "type").fail(f"one of {', '.join(map(repr, ROBOT_JOINTS))}", rtype)
-    n = len(ROBOT_JOINTS[rtype])
-    default = Robot()
-    initial = _vector(d["initial"], f / "initial", n) if "initial" in d else default.initial
-    lower, upper = default.velocity_lower, default.velocity_upper
+    kind = ROBOT_KINDS[rtype]
+    arm = kind.position_lower is not None
+    for key in ("base", "finger_opening") if not arm else ("gripper",):
+        if key in d:
+            raise (f / key).fail(f"not a field of robot type {rtype!r} (the planar gripper "
+                                 f"has 'gripper'; arms have 'base' and 'finger_opening')")
+    names = ROBOT_JOINTS[rtype]
+    n = len(names)
+    initial = _vector(d["initial"], f / "initial", n) if "initial" in d else kind.initial
+    if arm:
+        for i, (q, lo, hi) in enumerate(zip(initial, kind.position_lower,  # type: ignore[arg-type]
+                                            kind.position_upper, strict=True)):  # type: ignore[arg-type]
+            if not lo <= q <= hi:
+                raise (f / "initial" / i).fail(
+                    f"joint {names[i]} within its limits [{lo}, {hi}] rad, got {q}")
+    lower, upper = kind.velocity_lower, kind.velocity_upper
     if "velocity_bounds" in d:
         fb = f / "velocity_bounds"
         b = _mapping(d["velocity_bounds"], fb, ("lower", "upper"), ("lower", "upper"))
@@ -486,6 +632,10 @@ def _parse_robot(v: Any, f: _Field) -> Robot:
                 raise (fb / "lower").fail(
                     f"lower < 0 < upper for joint {i} ({ROBOT_JOINTS[rtype][i]}), "
                     f"got lower={lo}, upper={hi}")
+            if kind.velocity_limit is not None and max(-lo, hi) > kind.velocity_limit[i]:
+                raise (fb / "upper").fail(
+                    f"bounds within the URDF's velocity limit of joint {names[i]} "
+                    f"(+-{kind.velocity_limit[i]} rad/s), got lower={lo}, upper={hi}")
     pos = lambda v, f: _number(v, f, positive=True)  # noqa: E731
     gripper = _parse_dataclass(GripperGeometry, d.get("gripper"), f / "gripper", {
         "palm_half_extents": lambda v, f: _vector(v, f, 3, positive=True),
@@ -493,7 +643,17 @@ def _parse_robot(v: Any, f: _Field) -> Robot:
         "grasp_depth": lambda v, f: _number(v, f, nonneg=True),
         "clearance": lambda v, f: _number(v, f, nonneg=True),
     })
-    return Robot(rtype, initial, lower, upper, gripper)
+    default = Robot()
+    base = _vector(d["base"], f / "base", 4) if "base" in d else default.base
+    opening = default.finger_opening
+    if "finger_opening" in d:
+        opening = _number(d["finger_opening"], f / "finger_opening", positive=True)
+        if opening > 2 * PANDA_FINGER_TRAVEL:
+            raise (f / "finger_opening").fail(
+                f"a gap of at most {2 * PANDA_FINGER_TRAVEL} m (each finger travels "
+                f"{PANDA_FINGER_TRAVEL} m)", opening)
+    return Robot(rtype, initial, lower, upper, gripper, base,  # type: ignore[arg-type]
+                 opening)
 
 
 def _parse_walls(v: Any, f: _Field) -> tuple[str, ...]:
@@ -726,16 +886,35 @@ def load(name_or_path: str | Path) -> Scene:
     return from_dict(data, source=str(path), base_dir=path.parent)
 
 
-def to_dict(scene: Scene) -> dict[str, Any]:
-    """Plain data for :func:`save`; :func:`from_dict` of it equals ``scene``."""
+def to_dict(scene: Scene, base_dir: str | Path | None = None) -> dict[str, Any]:
+    """Plain data for :func:`save`; :func:`from_dict` of it equals ``scene``.
+
+    Mesh files inside ``base_dir`` (the folder the scene file is written to) are written
+    relative to it, so that a scene folder with its ``meshes/`` can be moved as a whole;
+    :func:`from_dict` with the same ``base_dir`` resolves them back.
+    """
+
+    def mesh_path(file: str) -> str:
+        if base_dir is None:
+            return file
+        path, base = Path(file).absolute(), Path(base_dir).absolute()
+        return path.relative_to(base).as_posix() if path.is_relative_to(base) else file
 
     def shape(s: Shape) -> dict[str, Any]:
         if isinstance(s, Box):
             return {"shape": "box", "half_extents": list(s.half_extents)}
         if isinstance(s, Cylinder):
             return {"shape": "cylinder", "radius": s.radius, "half_height": s.half_height}
-        return {"shape": "mesh", "file": s.file, "scale": s.scale,
-                "half_height": s.half_height, "footprint_radius": s.footprint_radius}
+        out: dict[str, Any] = {"shape": "mesh", "file": mesh_path(s.file), "scale": s.scale,
+                               "half_height": s.half_height,
+                               "footprint_radius": s.footprint_radius}
+        if s.parts:
+            out["parts"] = [mesh_path(p) for p in s.parts]
+        if s.mass_properties is not None:
+            mp = s.mass_properties
+            out["mass_properties"] = {"inertia": list(mp.inertia), "com": list(mp.com),
+                                      "frame": list(mp.frame), "volume": mp.volume}
+        return out
 
     def plain(v: Any) -> Any:
         if dataclasses.is_dataclass(v):
@@ -745,12 +924,16 @@ def to_dict(scene: Scene) -> dict[str, Any]:
         return v
 
     r = scene.robot
+    robot: dict[str, Any] = {"type": r.type, "initial": list(r.initial),
+                             "velocity_bounds": {"lower": list(r.velocity_lower),
+                                                 "upper": list(r.velocity_upper)}}
+    if r.is_arm:
+        robot.update(base=list(r.base), finger_opening=r.finger_opening)
+    else:
+        robot["gripper"] = plain(r.gripper)
     return {
         "name": scene.name,
-        "robot": {"type": r.type, "initial": list(r.initial),
-                  "velocity_bounds": {"lower": list(r.velocity_lower),
-                                      "upper": list(r.velocity_upper)},
-                  "gripper": plain(r.gripper)},
+        "robot": robot,
         "static": {"shelf": plain(scene.shelf),
                    "obstacles": [plain(o) for o in scene.obstacles]},
         "objects": [{"name": o.name, **shape(o.shape), "pose": [o.pose.x, o.pose.y, o.pose.yaw],
@@ -767,8 +950,9 @@ def to_dict(scene: Scene) -> dict[str, Any]:
     }
 
 
-def dumps(scene: Scene, fmt: Literal["yaml", "json"] = "yaml") -> str:
-    data = to_dict(scene)
+def dumps(scene: Scene, fmt: Literal["yaml", "json"] = "yaml",
+          base_dir: str | Path | None = None) -> str:
+    data = to_dict(scene, base_dir)
     if fmt == "json":
         return json.dumps(data, indent=2)
     return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
@@ -777,7 +961,7 @@ def dumps(scene: Scene, fmt: Literal["yaml", "json"] = "yaml") -> str:
 def save(scene: Scene, path: str | Path) -> Path:
     """Write ``scene`` to ``path`` (YAML, or JSON for a ``.json`` suffix), atomically."""
     path = Path(path)
-    text = dumps(scene, "json" if path.suffix == ".json" else "yaml")
+    text = dumps(scene, "json" if path.suffix == ".json" else "yaml", base_dir=path.parent)
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
     tmp.replace(path)

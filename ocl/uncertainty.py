@@ -12,8 +12,8 @@ import numpy as np
 
 from ocl.backend import Observation, WorldParams
 from ocl.events import tilt
-from ocl.robot import gripper_boxes
-from ocl.scene import Box, Pose2D, Scene, SceneObject, footprints_overlap
+from ocl.robots import robot_model
+from ocl.scene import Pose2D, Scene, SceneObject, footprints_overlap
 
 REDRAWS = 20
 """Draws tried per object before it keeps its observed pose (every draw overlapped)."""
@@ -42,14 +42,9 @@ def _placed(scene: Scene, k: int, pos: np.ndarray, quat: np.ndarray,
 
 
 def robot_footprint_objects(scene: Scene, joints: np.ndarray) -> list[SceneObject]:
-    """The gripper's boxes at ``joints`` as footprints, for overlap checks."""
-    x, y, yaw = (float(v) for v in joints[:3])
-    c, s = math.cos(yaw), math.sin(yaw)
-    out = []
-    for b in gripper_boxes(scene.robot.gripper):
-        cx, cy = x + c * b.pos[0] - s * b.pos[1], y + s * b.pos[0] + c * b.pos[1]
-        out.append(SceneObject(f"robot_{b.name}", Box(b.half_extents), Pose2D(cx, cy, yaw)))
-    return out
+    """The robot's boxes at ``joints`` as footprints, for overlap checks (the robot model's
+    :meth:`~ocl.robots.RobotModel.footprint`; for the planar gripper: palm and fingers)."""
+    return robot_model(scene).footprint(np.asarray(joints, dtype=float))
 
 
 def perturb(scene: Scene, obs: Observation, rng: np.random.Generator, n: int,

@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 
-from ocl.robot import gripper_footprint, gripper_point  # noqa: E402
+from ocl.robots import robot_model  # noqa: E402
 from ocl.scene import Box, Cylinder, Scene  # noqa: E402
 
 STATIC_COLOR = "#b89a72"
@@ -72,17 +72,35 @@ def draw_static(ax: Axes, scene: Scene) -> None:
 
 def draw_robot(ax: Axes, scene: Scene, joints: np.ndarray, *, alpha: float = 1.0,
                color: str = "#444a55") -> None:
-    """The gripper's boxes at joint values ``joints`` and its gripper point G."""
-    for corners in gripper_footprint(scene, joints):
-        ax.add_patch(Polygon(corners, closed=True, fc=color, ec="black", lw=0.6, alpha=alpha))
-    g, _ = gripper_point(scene, np.asarray(joints))
+    """The robot's footprint boxes at joint values ``joints`` (the robot model's: palm and
+    fingers of the planar gripper, the low links of an arm) and its gripper point G."""
+    model = robot_model(scene)
+    for part in model.footprint(np.asarray(joints, dtype=float)):
+        hx, hy = part.shape.half_extents[:2]  # type: ignore[union-attr]
+        c, s = math.cos(part.pose.yaw), math.sin(part.pose.yaw)
+        corners = [(part.pose.x + c * px - s * py, part.pose.y + s * px + c * py)
+                   for px, py in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))]
+        if model.gripper_parts is None or part.name in model.gripper_parts:
+            ax.add_patch(Polygon(corners, closed=True, fc=color, ec="black", lw=0.6,
+                                 alpha=alpha))
+        else:  # an arm's links: outlined, so that they hide no object
+            ax.add_patch(Polygon(corners, closed=True, fill=False, ec=color, lw=0.6,
+                                 alpha=alpha, ls="--"))
+    g = model.frame_from_joints(np.asarray(joints, dtype=float)).point
     ax.plot(g[0], g[1], marker="+", color="white" if alpha > 0.5 else color, ms=5)
+
+
+def _gripper_path(scene: Scene, joints: np.ndarray) -> np.ndarray:
+    """G (T, 3) along joint values (T, n_q)."""
+    return robot_model(scene).frame_from_joints(np.asarray(joints, dtype=float)).point
 
 
 def setup_axes(ax: Axes, scene: Scene, title: str | None = None) -> None:
     sh = scene.shelf
     pad = 0.05
-    x0 = min(sh.x_min, scene.robot.initial[0] - 0.08) - pad
+    start = _gripper_path(scene, np.array(scene.robot.initial))
+    x0 = min(sh.x_min, float(start[0]) - 0.2 if scene.robot.is_arm
+             else scene.robot.initial[0] - 0.08) - pad
     ax.set_xlim(x0, sh.x_max + sh.wall_thickness + pad)
     ax.set_ylim(sh.y_min - sh.wall_thickness - pad, sh.y_max + sh.wall_thickness + pad)
     ax.set_aspect("equal")
@@ -144,12 +162,12 @@ def episode_figure(scene: Scene, report: object, path: str | Path) -> Path:
             ax.scatter(pts[:, 0], pts[:, 1], s=3, color=cmap(w), alpha=0.6, zorder=3,
                        label="sampled object positions (metrics)" if w == 0 else None)
     draw_objects(ax, scene, pos[-1], quat[-1], alpha=0.95)
-    plan_g, _ = gripper_point(scene, np.array(r.plan_joints))
+    plan_g = _gripper_path(scene, np.array(r.plan_joints))
     for a, b, robust in r.segments:
         ax.plot(plan_g[a:b + 1, 0], plan_g[a:b + 1, 1], lw=3, zorder=4,
                 color=ROBUST_COLOR if robust else NON_ROBUST_COLOR, solid_capstyle="round")
     ax.plot(plan_g[:, 0], plan_g[:, 1], "o", ms=3, color="black", zorder=5)
-    exec_g, _ = gripper_point(scene, np.array(r.executed_joints))
+    exec_g = _gripper_path(scene, np.array(r.executed_joints))
     ax.plot(exec_g[:, 0], exec_g[:, 1], "--", color="black", lw=1.2, zorder=6,
             label="executed gripper path (G)")
     draw_robot(ax, scene, np.array(r.executed_joints[0]), alpha=0.3)

@@ -6,6 +6,13 @@ import pytest
 
 from ocl.backend import available_backends
 from ocl.conformance import SIMPLE_CHECKS, check_backend, tolerance
+from ocl.conformance_robots import (
+    CROSS_ENGINE_TRACKING,
+    MEASURED,
+    ROBOT_CASES,
+    ROBOT_TOLERANCES,
+    cross_engine_tracking,
+)
 
 BACKENDS = available_backends()
 
@@ -27,6 +34,7 @@ CHECKS = [
     "no_false_static_contact",
     "topple_event",
     "blow_up_marked",
+    "gripper_frame",
 ]
 
 
@@ -59,3 +67,44 @@ def test_report_counts_failures() -> None:
     assert not by_name["velocity_tracking"].passed
     assert by_name["state_round_trip"].passed
     assert "FAIL" in str(rep)
+
+
+# ----------------------------------------------------------------- robot types (arms)
+
+ARM_ROBOTS = ["panda"]
+ARM_CHECKS = [*MEASURED, "gripper_frame", "push_moves_box", "static_contact_event",
+              "no_false_static_contact", "blow_up_marked"]
+
+
+@pytest.fixture(scope="module", params=[(b, r) for b in BACKENDS for r in ARM_ROBOTS],
+                ids=lambda p: f"{p[0]}-{p[1]}")
+def arm_report(request: pytest.FixtureRequest):
+    backend, robot = request.param
+    return check_backend(backend, robot=robot)
+
+
+@pytest.mark.parametrize("check", ARM_CHECKS)
+def test_arm_check(arm_report, check: str) -> None:
+    """The robot-dependent checks run for an arm as they do for the planar gripper."""
+    result = {r.name: r for r in arm_report.results}[check]
+    assert result.passed, str(arm_report)
+    assert arm_report.robot in ARM_ROBOTS
+
+
+def test_every_robot_tolerance_has_a_reason() -> None:
+    for (robot, _), tol in ROBOT_TOLERANCES.items():
+        assert robot in ROBOT_CASES
+        assert tol.value >= 0 and len(tol.reason) > 20
+    for robot in ARM_ROBOTS:
+        for check in [*MEASURED, "gripper_frame"]:
+            assert (robot, check) in ROBOT_TOLERANCES
+
+
+@pytest.mark.parametrize("robot", ["planar_gripper", *ARM_ROBOTS])
+def test_cross_engine_tracking(robot: str) -> None:
+    """Both engines drive the robot case's free-space sequence with G within 2 mm."""
+    if not {"mujoco", "pybullet"} <= set(BACKENDS):
+        pytest.skip("needs both engines")
+    t = cross_engine_tracking(robot=robot)
+    assert t.distance.shape == (len(ROBOT_CASES[robot].free),) and t.free_space
+    assert t.max_distance <= CROSS_ENGINE_TRACKING.value, t.distance

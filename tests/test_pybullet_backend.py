@@ -463,8 +463,9 @@ def test_unsupported_robot_and_mesh_are_clear_errors(tmp_path: Path) -> None:
         PyBulletBackend(arm)
     mesh = dataclasses.replace(scene.objects[0], shape=Mesh(str(tmp_path / "m.obj"), 1.0,
                                                             0.04, 0.04))
-    with pytest.raises(BackendError, match="mesh objects are not supported by the pybullet "
-                                           "backend yet"):
+    # A mesh without convex parts and mass properties (not made by ``ocl scene import``).
+    with pytest.raises(BackendError, match="has no convex parts or mass properties; make them "
+                                           "with 'ocl scene import'"):
         PyBulletBackend(scene.replace(objects=(mesh,)))
 
 

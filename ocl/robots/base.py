@@ -1,0 +1,148 @@
+"""The robot model: everything the core asks of a robot type, in one small interface.
+
+The planner, the costs, the executor, the uncertainty model and the figures never look at
+joint values directly; they ask the scene's :class:`RobotModel` (:func:`robot_model`):
+
+- :meth:`~RobotModel.gripper_frame`: the gripper point G, the forward axis and the "palm"
+  point behind G from which the goal angle φ is measured, for observations (...,);
+- :meth:`~RobotModel.frame_from_joints`: the same from joint values alone, with no engine
+  (analytic for the planar gripper, the URDF's forward kinematics for an arm);
+- :attr:`~RobotModel.goal_axes`: the world components ``r_GO`` is measured in;
+- :meth:`~RobotModel.initial_candidate`: the planner's initial controls (N, m);
+- :meth:`~RobotModel.footprint`: boxes of the robot in the x-y plane, for start checks and
+  for drawing perturbed states that do not overlap the robot;
+- :meth:`~RobotModel.metric_entries`: the robot's entries of a metric state
+  (``metric_joints``);
+- :attr:`~RobotModel.static_contact_links`: the links whose touching a static obstacle
+  counts as a collision (the backends sense exactly these).
+
+Two implementations: :class:`ocl.robots.planar.PlanarGripperModel` and
+:class:`ocl.robots.panda.PandaModel`. A new robot type adds one module and one entry in
+:data:`ROBOT_MODELS` (plus its build in each backend).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+from ocl.backend import Observation
+from ocl.errors import SceneError
+from ocl.scene import Box, Pose2D, Scene, SceneObject, footprints_overlap
+
+if TYPE_CHECKING:
+    from ocl.backend import PhysicsBackend
+
+
+@dataclass(frozen=True, eq=False)
+class GripperFrame:
+    """The gripper's frame as the costs see it, world frame, arrays (..., 3).
+
+    point: the gripper point G; axis: the forward unit axis; palm: the point on the forward
+    axis behind G (the palm centre / hand origin) from which the angle φ to the target is
+    measured — measured from G itself it would be undefined when G reaches the target.
+    """
+
+    point: np.ndarray
+    axis: np.ndarray
+    palm: np.ndarray
+
+
+class RobotModel(ABC):
+    """What the core needs of one robot type; see the module docstring.
+
+    One instance serves one scene; build it with :func:`robot_model`.
+    """
+
+    type: ClassVar[str] = "abstract"
+    goal_axes: ClassVar[tuple[int, ...]] = (0, 1, 2)
+    """World components of ``r_GO`` and φ (the planar gripper moves in x-y only)."""
+    static_contact_links: ClassVar[tuple[str, ...]] = ()
+    """Links that count for robot–static-obstacle contact."""
+    gripper_parts: ClassVar[tuple[str, ...] | None] = None
+    """Names of the :meth:`footprint` parts that are the gripper (figures fill them and
+    outline the rest); ``None``: every part."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.robot = scene.robot
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.robot.joint_names
+
+    @property
+    def n_joints(self) -> int:
+        return self.robot.n_joints
+
+    # -- kinematics ------------------------------------------------------------------------
+
+    @abstractmethod
+    def frame_from_joints(self, joints: np.ndarray) -> GripperFrame:
+        """The gripper frame at joint values ``joints`` (..., n_q), computed without an
+        engine."""
+
+    def gripper_frame(self, obs: Observation) -> GripperFrame:
+        """The gripper frame of observations (...,): the engine's G and axis when the
+        observation carries them, else :meth:`frame_from_joints`."""
+        if obs.gripper_point is None or obs.gripper_axis is None:
+            return self.frame_from_joints(obs.joints)
+        return GripperFrame(obs.gripper_point, obs.gripper_axis,
+                            obs.gripper_point - self.palm_offset * obs.gripper_axis)
+
+    @property
+    def palm_offset(self) -> float:
+        """m from the palm point back to G along the forward axis."""
+        return 0.0
+
+    # -- planning --------------------------------------------------------------------------
+
+    @abstractmethod
+    def initial_candidate(self, backend: PhysicsBackend, obs: Observation,
+                          horizon: int) -> np.ndarray:
+        """The planner's initial controls (horizon, n_q) from observation ``obs``: drive the
+        gripper to the pre-grasp pose (G on the target's centre, facing it) over the
+        horizon, within the velocity bounds. ``backend`` is the planning engine, for models
+        that need its kinematics."""
+
+    def metric_entries(self, obs: Observation) -> np.ndarray:
+        """(..., d) the robot's part of a metric state (used with ``metric_joints``)."""
+        return obs.joints
+
+    # -- geometry --------------------------------------------------------------------------
+
+    @abstractmethod
+    def footprint(self, joints: np.ndarray) -> list[SceneObject]:
+        """The robot at joint values ``joints`` (n_q,) as boxes in the x-y plane (the parts
+        low enough to meet objects on the shelf), for overlap checks."""
+
+    def start_overlaps(self) -> list[str]:
+        """What the robot overlaps at its initial joints: ``"<part> overlaps object X"`` /
+        ``"<part> overlaps the static obstacle X"`` (empty when it starts free)."""
+        scene = self.scene
+        parts = self.footprint(np.array(self.robot.initial))
+        out = []
+        for o in scene.objects:
+            out += [f"its {p.name} overlaps object {o.name!r}" for p in parts
+                    if footprints_overlap(p, o)]
+        for b in scene.static_boxes[1:]:  # the surface itself lies below the robot's parts
+            wall = SceneObject(b.name, Box(b.half_extents), Pose2D(b.pos[0], b.pos[1], b.yaw))
+            out += [f"its {p.name} overlaps the static obstacle {b.name!r}" for p in parts
+                    if footprints_overlap(p, wall)]
+        return out
+
+
+ROBOT_MODELS: dict[str, type[RobotModel]] = {}
+"""Robot type name -> model class (filled by :mod:`ocl.robots`)."""
+
+
+def robot_model(scene: Scene) -> RobotModel:
+    """The model of ``scene``'s robot."""
+    cls = ROBOT_MODELS.get(scene.robot.type)
+    if cls is None:
+        raise SceneError(f"scene {scene.name!r}: no robot model for type "
+                         f"{scene.robot.type!r}; known: {', '.join(ROBOT_MODELS)}")
+    return cls(scene)

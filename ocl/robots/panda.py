@@ -1,0 +1,200 @@
+"""The Franka Panda's model: URDF kinematics, an inverse-kinematics initial candidate.
+
+The arm is ``pybullet_data/franka_panda/panda.urdf`` (shipped with PyBullet), cleaned once
+(:mod:`ocl.robots.urdf`) and built from the same text by both engines. Controls are the
+seven arm joints' velocities; the two finger joints are held at half the scene's
+``finger_opening`` each. The base is fixed at the scene's ``robot.base = (x, y, z, yaw)``.
+
+- G is the origin of the URDF's ``panda_grasptarget`` frame (0.105 m along the hand's z
+  from ``panda_hand``, between the finger pads near their tips); the forward axis is that
+  frame's z (the approach direction); φ is measured from the hand origin (:attr:`palm_offset`
+  behind G). Observations from the backends carry G and the axis from the engine's own
+  kinematics; :meth:`PandaModel.frame_from_joints` is the URDF chain in numpy (no engine).
+- Initial candidate: a joint-space straight line, constant velocities over the horizon, to
+  an inverse-kinematics pre-grasp pose — G on the target's centre, the forward axis heading
+  from G to the target and pitched :data:`PREGRASP_PITCH` below horizontal, the fingers'
+  opening axis horizontal (so a standing object fits between them), rolled the way the hand
+  already is. The IK is damped least squares on the planning engine's Jacobians
+  (:mod:`ocl.robots.ik`). Why the pitch: with a horizontal hand the Panda's wrist (link 6,
+  joint 6's housing) hangs 0.136 m below G — joint 6 bends one way only — so G could not
+  come lower than 14 cm above a shelf it reaches into; pitched 0.5 rad down, the wrist rides
+  above the hand and G reaches an object's centre 6 cm above the surface. The goal angle φ
+  is measured from the hand origin on the forward axis, so the pitch costs nothing.
+- Metric-state entries: G (m), so that ``metric_joints`` weighs the arm in the same units
+  as the objects.
+- Static contact: every link with collision geometry (``link0``-``link7``, hand, fingers).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ocl.backend import Observation
+from ocl.robots import ik
+from ocl.robots.base import GripperFrame, RobotModel
+from ocl.robots.urdf import Urdf, load_urdf, mesh_vertices, pybullet_data_path, rpy_matrix
+from ocl.scene import ROBOT_JOINTS, ROBOT_KINDS, Box, Pose2D, Scene, SceneObject
+
+if TYPE_CHECKING:
+    from ocl.backend import PhysicsBackend
+
+URDF_FILE = "franka_panda/panda.urdf"
+"""The Panda's URDF inside ``pybullet_data``."""
+ARM_JOINTS = ROBOT_JOINTS["panda"]
+FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
+GRIPPER_LINK = "panda_grasptarget"
+"""The link whose frame origin is G and whose z axis is the forward axis."""
+HAND_LINK = "panda_hand"
+COLLISION_LINKS = ("panda_link0", "panda_link1", "panda_link2", "panda_link3", "panda_link4",
+                   "panda_link5", "panda_link6", "panda_link7", "panda_hand",
+                   "panda_leftfinger", "panda_rightfinger")
+SERVO_KP = 1.0e4
+"""N m/rad: stiffness of each arm joint's servo on the integrated velocity command."""
+SERVO_KV = 300.0
+"""N m s/rad: its velocity gain. Both engines apply the same law — drive the joint velocity
+toward ``u + (SERVO_KP / SERVO_KV) (q_ref − q)``, ``q_ref`` the integrated command, within
+the URDF's effort limit: MuJoCo as an ``intvelocity`` servo (``SERVO_KP``) plus a velocity
+feed-forward (``SERVO_KV``), PyBullet as the target of its velocity motors. Measured: with
+the URDF's 0.1 kg m² link inertias the wrist's reflected inertia is about 0.4-0.8 kg m², the
+explicit spring is stable at 5 ms steps, and this ratio (33 /s) makes the engines agree best
+when a wrist motor saturates (10-20 gave up to 2x larger differences)."""
+PREGRASP_PITCH = 0.5
+"""rad the pre-grasp's forward axis points below horizontal (see the module docstring)."""
+FOOTPRINT_MARGIN = 0.01
+"""m above the tallest object or wall up to which arm parts count for footprints."""
+
+
+def panda_urdf() -> Urdf:
+    """The cleaned Panda URDF (read once a process)."""
+    return load_urdf(pybullet_data_path() / URDF_FILE)
+
+
+def base_transform(base: tuple[float, float, float, float]) -> np.ndarray:
+    """(4, 4) world pose of the robot's root link from ``(x, y, z, yaw)``."""
+    x, y, z, yaw = base
+    t = np.eye(4)
+    t[:3, :3] = rpy_matrix((0.0, 0.0, yaw))
+    t[:3, 3] = (x, y, z)
+    return t
+
+
+@functools.cache
+def _link_points(link: str) -> np.ndarray:
+    """(n, 4) homogeneous collision-mesh vertices of ``link`` in its link frame."""
+    pts = []
+    for c in panda_urdf().link(link).collisions:
+        v = mesh_vertices(c.mesh) @ rpy_matrix(c.rpy).T + np.asarray(c.xyz)
+        pts.append(v)
+    v = np.concatenate(pts) if pts else np.zeros((0, 3))
+    return np.hstack([v, np.ones((len(v), 1))])
+
+
+class PandaModel(RobotModel):
+    """The Franka Panda on a fixed base, seven joint-velocity controls."""
+
+    type = "panda"
+    goal_axes = (0, 1, 2)
+    static_contact_links = COLLISION_LINKS
+    gripper_parts = ("robot_panda_hand", "robot_panda_leftfinger", "robot_panda_rightfinger")
+
+    def __init__(self, scene: Scene) -> None:
+        super().__init__(scene)
+        self.urdf = panda_urdf()
+        self.base = base_transform(self.robot.base)
+        kind = ROBOT_KINDS["panda"]
+        self.lower = np.array(kind.position_lower)
+        self.upper = np.array(kind.position_upper)
+
+    @property
+    def finger_position(self) -> float:
+        """Each finger joint's held value (m): half the opening."""
+        return self.robot.finger_opening / 2
+
+    @property
+    def palm_offset(self) -> float:
+        j = next(j for j in self.urdf.joints if j.child == GRIPPER_LINK)
+        return float(np.linalg.norm(j.xyz))
+
+    def link_frames(self, joints: np.ndarray) -> dict[str, np.ndarray]:
+        """World frames (..., 4, 4) of every link at arm joints (..., 7) (URDF chain)."""
+        joints = np.asarray(joints, dtype=float)
+        values = {n: joints[..., i] for i, n in enumerate(ARM_JOINTS)}
+        for n in FINGER_JOINTS:
+            values[n] = np.full(joints.shape[:-1], self.finger_position)
+        return self.urdf.link_frames(values, self.base)
+
+    def frame_from_joints(self, joints: np.ndarray) -> GripperFrame:
+        frames = self.link_frames(joints)
+        g = frames[GRIPPER_LINK]
+        return GripperFrame(g[..., :3, 3].copy(), g[..., :3, 2].copy(),
+                            frames[HAND_LINK][..., :3, 3].copy())
+
+    def metric_entries(self, obs: Observation) -> np.ndarray:
+        return self.gripper_frame(obs).point
+
+    # -- planning --------------------------------------------------------------------------
+
+    def pregrasp_rotation(self, point: np.ndarray, target: np.ndarray,
+                          current: np.ndarray | None = None) -> np.ndarray:
+        """(3, 3) gripper axes at the pre-grasp pose: forward (z) heading from ``point``
+        toward ``target``, :data:`PREGRASP_PITCH` below horizontal; opening axis (y)
+        horizontal, on the side of ``current``'s y (no half turn of the hand)."""
+        heading = math.atan2(target[1] - point[1], target[0] - point[0])
+        c = math.cos(PREGRASP_PITCH)
+        z = np.array([c * math.cos(heading), c * math.sin(heading), -math.sin(PREGRASP_PITCH)])
+        y = np.array([-math.sin(heading), math.cos(heading), 0.0])
+        if current is not None and float(current[:, 1] @ y) < 0:
+            y = -y
+        return np.column_stack([np.cross(y, z), y, z])
+
+    def pregrasp_joints(self, backend: PhysicsBackend, obs: Observation) -> ik.IKResult:
+        """Inverse kinematics from ``obs``'s joints to the pre-grasp pose (G on the target's
+        centre) on ``backend``'s kinematics."""
+        q0 = np.asarray(obs.joints, dtype=float)
+        here = backend.gripper_kinematics(q0)
+        target = np.asarray(obs.positions[self.scene.target_index], dtype=float)
+        rot = self.pregrasp_rotation(here.point, target, here.rotation)
+        return ik.solve(backend.gripper_kinematics, q0, target, rot, self.lower, self.upper)
+
+    def initial_candidate(self, backend: PhysicsBackend, obs: Observation,
+                          horizon: int) -> np.ndarray:
+        q0 = np.asarray(obs.joints, dtype=float)
+        goal = self.pregrasp_joints(backend, obs).joints
+        u = (goal - q0) / (horizon * self.scene.task.dt)
+        u = np.clip(u, self.robot.velocity_lower, self.robot.velocity_upper)
+        return np.tile(u, (horizon, 1))
+
+    # -- geometry --------------------------------------------------------------------------
+
+    def footprint(self, joints: np.ndarray) -> list[SceneObject]:
+        """One box per link, around the link's collision-mesh vertices that lie between the
+        shelf surface and :data:`FOOTPRINT_MARGIN` above the tallest object or wall, in the
+        frame of the gripper's heading (the approach direction; links of a reaching arm
+        line up with it, so these boxes hug them)."""
+        scene = self.scene
+        frames = self.link_frames(np.asarray(joints, dtype=float))
+        axis = frames[GRIPPER_LINK][:3, 2]
+        heading = math.atan2(axis[1], axis[0]) if np.hypot(axis[0], axis[1]) > 1e-6 else 0.0
+        c, s = math.cos(heading), math.sin(heading)
+        surface = scene.shelf.surface_z
+        tallest = max([2 * o.shape.half_height for o in scene.objects]
+                      + [scene.shelf.wall_height])
+        out = []
+        for link in COLLISION_LINKS:
+            pts = (_link_points(link) @ frames[link].T)[:, :3]
+            low = pts[(pts[:, 2] > surface) & (pts[:, 2] < surface + tallest
+                                                + FOOTPRINT_MARGIN)]
+            if len(low) == 0:
+                continue
+            a = low[:, 0] * c + low[:, 1] * s  # along the heading
+            b = -low[:, 0] * s + low[:, 1] * c
+            ca, cb = (a.max() + a.min()) / 2, (b.max() + b.min()) / 2
+            half = (max((a.max() - a.min()) / 2, 1e-4), max((b.max() - b.min()) / 2, 1e-4),
+                    max((low[:, 2].max() - low[:, 2].min()) / 2, 1e-4))
+            out.append(SceneObject(f"robot_{link}", Box(half),  # type: ignore[arg-type]
+                                   Pose2D(ca * c - cb * s, ca * s + cb * c, heading)))
+        return out

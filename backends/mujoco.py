@@ -87,16 +87,6 @@ ROBOT_ROOT = {"planar_gripper": "robot_x", "panda": _mujoco_arm.ROOT_BODY}
 is the static-contact event)."""
 
 
-def _box_inertia(mass: float, h: tuple[float, float, float]) -> list[float]:
-    hx, hy, hz = h
-    return [mass / 3 * (hy**2 + hz**2), mass / 3 * (hx**2 + hz**2), mass / 3 * (hx**2 + hy**2)]
-
-
-def _cylinder_inertia(mass: float, r: float, hh: float) -> list[float]:
-    side = mass * (3 * r**2 + (2 * hh) ** 2) / 12
-    return [side, side, mass * r**2 / 2]
-
-
 class MuJoCoBackend(PhysicsBackend):
     """A scene in MuJoCo; see the module docstring for the modelling choices."""
 
@@ -240,11 +230,10 @@ class MuJoCoBackend(PhysicsBackend):
             if isinstance(shape, Box):
                 geom.type = mujoco.mjtGeom.mjGEOM_BOX
                 geom.size = list(shape.half_extents)
-                inertia = _box_inertia(m, shape.half_extents)
             else:
                 geom.type = mujoco.mjtGeom.mjGEOM_CYLINDER
                 geom.size = [shape.radius, shape.half_height, 0]
-                inertia = _cylinder_inertia(m, shape.radius, shape.half_height)
+            inertia = list(shape.solid_inertia(m))
             body.pos = [o.pose.x, o.pose.y, self.scene.resting_z(o, s)]
             geom.friction = [mu, 0.005, 0.0001]
             body.mass, body.inertia, body.ipos = m, inertia, [0, 0, 0]

@@ -222,17 +222,6 @@ def _robot_state(scene: Scene, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     return np.concatenate([q, qd, qd, q, [w, w], [0.0, 0.0]])
 
 
-def solid_inertia(shape: Box | Cylinder, mass: float) -> tuple[float, float, float]:
-    """Diagonal inertia (3,) about the centre of a uniform solid box or upright cylinder."""
-    if isinstance(shape, Box):
-        hx, hy, hz = shape.half_extents
-        return (mass / 3 * (hy**2 + hz**2), mass / 3 * (hx**2 + hz**2),
-                mass / 3 * (hx**2 + hy**2))
-    r, h = shape.radius, shape.half_height
-    side = mass * (r**2 / 4 + h**2 / 3)  # m (3 r^2 + L^2) / 12 with the full length L = 2 h
-    return (side, side, mass * r**2 / 2)
-
-
 def _yaw_quat_xyzw(yaw: float) -> tuple[float, float, float, float]:
     return (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
 
@@ -435,7 +424,7 @@ class _World:
         if obj.movable:
             # Bullet derives an inertia from the collision shape; the analytic one of the
             # solid primitive replaces it, identically in every world.
-            dyn = {"mass": mass, "localInertiaDiagonal": solid_inertia(shape, mass),
+            dyn = {"mass": mass, "localInertiaDiagonal": shape.solid_inertia(mass),
                    "linearDamping": 0.0, "angularDamping": 0.0,
                    "activationState": pb.ACTIVATION_STATE_DISABLE_SLEEPING}
         pb.changeDynamics(body, -1, lateralFriction=self.params.friction[k], restitution=0.0,

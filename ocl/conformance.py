@@ -177,7 +177,8 @@ def _roll(be: PhysicsBackend, controls: np.ndarray) -> list[Observation]:
 def _obs_diff(a: Observation, b: Observation) -> float:
     """Largest absolute difference over every field both carry (G and axis included)."""
     fa, fb = a.fields(), b.fields()
-    return max(float(np.max(np.abs(fa[f] - fb[f]))) for f in fa if f in fb)
+    return max(float(np.max(np.abs(fa[f] - fb[f]))) if fa[f].size else 0.0
+               for f in fa if f in fb)
 
 
 def check_state_round_trip(make: Factory) -> tuple[float, str]:

@@ -23,14 +23,13 @@ from typing import Any
 import numpy as np
 
 from ocl.backend import (
-    Observation,
     PhysicsBackend,
     RolloutBatch,
     WorldParams,
     backend_class,
     draw_world_params,
 )
-from ocl.conformance import Tolerance, tiny_scene
+from ocl.conformance import Tolerance, _obs_diff, _roll, tiny_scene
 from ocl.robots import ik, robot_model
 from ocl.scene import Scene, from_dict, load, to_dict
 
@@ -145,19 +144,7 @@ def robot_case(robot: str) -> RobotCase:
 # ----------------------------------------------------------------------------------- checks
 
 
-def _roll(be: PhysicsBackend, controls: np.ndarray) -> list[Observation]:
-    out = [be.observe()]
-    for u in controls:
-        be.step(u)
-        out.append(be.observe())
-    return out
-
-
-def obs_diff(a: Observation, b: Observation) -> float:
-    """Largest absolute difference over every field both observations carry."""
-    fa, fb = a.fields(), b.fields()
-    return max(float(np.max(np.abs(fa[f] - fb[f]))) if fa[f].size else 0.0
-               for f in fa if f in fb)
+obs_diff = _obs_diff
 
 
 def _reach(be: PhysicsBackend, point: np.ndarray, steps: int) -> np.ndarray:

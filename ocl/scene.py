@@ -58,6 +58,12 @@ class Box:
     def scaled(self, s: float) -> Box:
         return Box(tuple(h * s for h in self.half_extents))  # type: ignore[arg-type]
 
+    def solid_inertia(self, mass: float) -> tuple[float, float, float]:
+        """Diagonal inertia (kg m²) about the centre of a uniform solid box of ``mass``."""
+        hx, hy, hz = self.half_extents
+        return (mass / 3 * (hy**2 + hz**2), mass / 3 * (hx**2 + hz**2),
+                mass / 3 * (hx**2 + hy**2))
+
 
 @dataclass(frozen=True)
 class Cylinder:
@@ -73,6 +79,13 @@ class Cylinder:
 
     def scaled(self, s: float) -> Cylinder:
         return Cylinder(self.radius * s, self.half_height * s)
+
+    def solid_inertia(self, mass: float) -> tuple[float, float, float]:
+        """Diagonal inertia (kg m²) about the centre of a uniform solid upright cylinder:
+        ``m (3 r² + L²) / 12`` about x and y with the full length ``L = 2 h``."""
+        r, h = self.radius, self.half_height
+        side = mass * (r**2 / 4 + h**2 / 3)
+        return (side, side, mass * r**2 / 2)
 
 
 @dataclass(frozen=True)

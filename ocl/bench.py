@@ -250,7 +250,10 @@ def run(what: str, scene: str = "default", repeats: int = 3,
     for name in names:
         result["backends"][name] = (bench_backend(name, scene, repeats) if what == "backends"
                                     else bench_planner(name, scene, repeats))
-    result["peak_memory_mib"] = round(peak_memory_mib(), 1)
+    # The whole run's peak: worker processes are gone by now, so take the largest of the
+    # per-backend peaks (measured while their workers were alive) and this process's own.
+    result["peak_memory_mib"] = round(max([peak_memory_mib()] + [
+        r.get("peak_memory_mib", 0.0) for r in result["backends"].values()]), 1)
     return result
 
 

@@ -48,7 +48,9 @@ class PlannerConfig:
     terminal set (``alpha = 10``) uses a fifth of the feasibility budget ``beta = 50``,
     leaving the rest to the running costs, and one collision or topple exceeds it alone.
     Execution: ``mpc_iterations`` (STO iterations per MPC step), ``cc_step_budget``
-    (most CC actions, as a multiple of N), ``obs_position_noise`` (m) and
+    (most CC actions, as a multiple of N), ``ocl_recovery`` (OCL runs an infeasible plan's
+    end with MPC and continues with CC's MPC within the same budget if the goal does not
+    hold; see :mod:`ocl.executor`), ``obs_position_noise`` (m) and
     ``obs_yaw_noise`` (rad), the executor's observation noise (uniform, per object).
     ``seed`` seeds every random draw of a planning call.
     """
@@ -80,6 +82,7 @@ class PlannerConfig:
     w_phi: float = 0.019
     v_f: float = 1.0
     mpc_iterations: int = 10
+    ocl_recovery: bool = True
     cc_step_budget: float = 2.0
     obs_position_noise: float = 0.003
     obs_yaw_noise: float = 0.03
@@ -141,7 +144,7 @@ def _check_value(name: str, v: Any, source: str) -> None:
     elif name in _CHOICES:
         if v not in _CHOICES[name]:
             raise bad(f"one of {', '.join(_CHOICES[name])}")
-    elif name == "metric_joints":
+    elif name in ("metric_joints", "ocl_recovery"):
         if not isinstance(v, bool):
             raise bad("true or false")
     elif name == "metric_orientation_scale":

@@ -21,7 +21,15 @@ Methods, all sharing one :class:`~ocl.planner.Planner`:
   the planned state at ``q`` (for the last segment, ``q = N``, the task's own goal cost).
 
 MPC re-plans run ``mpc_iterations`` STO iterations each (the first plan of every method
-runs the full ``I_max``). Planning time is the wall time before the first action; execution
+runs the full ``I_max``).
+
+Beyond the paper (``ocl_recovery``, on by default): when RobustSTO returns an *infeasible*
+plan, its last segment is run with MPC even if robust (an open-loop end that misses the goal
+is robust in vain), and when OCL's plan is spent without the goal holding, OCL continues
+with CC's receding-horizon MPC within the same step budget as CC (``cc_step_budget × N``).
+Without it OCL is held to N actions while CC gets 2N, and an infeasible plan dooms it.
+
+Planning time is the wall time before the first action; execution
 time is the motion time (actions × dt) plus the wall time spent re-planning during
 execution.
 """
@@ -189,13 +197,17 @@ class Episode:
             segments = [Segment(0, n, self.method == "ol")]
         if self.method == "cc":
             segments = [Segment(0, n, False)]
+        if self.method == "ocl" and not first.feasible and self.config.ocl_recovery:
+            segments = _distrust_the_end(segments)
         self.progress(Event("segments", {"segments": segments, "plan": first}))
 
+        budget = max(1, math.ceil(self.config.cc_step_budget * n))
         replan_time = 0.0
         open_loop = 0
         mpc_steps = 0
         if self.method == "cc":
-            replan_time, mpc_steps = self._closed_loop(pb, world, first, rng)
+            replan_time = self._closed_loop(pb, world, first.controls, rng, budget)
+            mpc_steps = world.actions
         else:
             for seg in segments:
                 self.progress(Event("segment", {"segment": seg}))
@@ -208,10 +220,16 @@ class Episode:
                     dt, steps = self._segment_mpc(pb, world, first, seg, rng)
                     replan_time += dt
                     mpc_steps += steps
+            if self.method == "ocl" and self.config.ocl_recovery and world.actions < budget:
+                # Beyond the paper: if the plan's end missed the goal, keep going with the
+                # receding-horizon MPC that CC uses, within the same step budget.
+                before = world.actions
+                replan_time += self._closed_loop(pb, world, None, rng, budget - before)
+                mpc_steps += world.actions - before
         return self._report(first, world, segments, planning_time, replan_time, open_loop,
                             mpc_steps, true_params)
 
-    def _mpc_plan(self, pb: PhysicsBackend, obs: Observation, initial: np.ndarray,
+    def _mpc_plan(self, pb: PhysicsBackend, obs: Observation, initial: np.ndarray | None,
                   desired: DesiredState | None, rng: np.random.Generator) -> PlanResult:
         state = pb.state_from_observation(obs)
         saved = pb.get_state()
@@ -223,27 +241,31 @@ class Episode:
         finally:
             pb.set_state(saved)
 
-    def _closed_loop(self, pb: PhysicsBackend, world: ExecutionWorld, first: PlanResult,
-                     rng: np.random.Generator) -> tuple[float, int]:
-        """CC: execute the first action, observe, re-plan (receding horizon), repeat."""
-        n = self.scene.task.horizon
-        budget = max(1, math.ceil(self.config.cc_step_budget * n))
-        plan = first.controls
+    def _closed_loop(self, pb: PhysicsBackend, world: ExecutionWorld,
+                     plan: np.ndarray | None, rng: np.random.Generator, steps: int) -> float:
+        """Receding-horizon MPC for at most ``steps`` actions: observe, stop if the goal
+        holds, re-plan with STO over N steps from the observed state, act the first control.
+
+        ``plan`` given (CC): its first control is executed at once, as planned before the
+        first action. ``None`` (OCL's recovery): every action is re-planned, starting from
+        the robot model's default candidate. Returns the wall time spent re-planning.
+        """
         spent = 0.0
-        for k in range(budget):
-            if k > 0:
+        for k in range(steps):
+            if k > 0 or plan is None:
                 obs = world.observe()
                 if goal_cost(self.scene, obs, self.config) <= self.config.alpha:
                     break
                 t = time.perf_counter()
                 # Shift by one step and pad with a stop: the warm start still reaches the
                 # goal where the last plan did, and stays there.
-                warm = np.concatenate([plan[1:], np.zeros_like(plan[-1:])], axis=0)
+                warm = (None if plan is None else
+                        np.concatenate([plan[1:], np.zeros_like(plan[-1:])], axis=0))
                 plan = self._mpc_plan(pb, obs, warm, None, rng).controls
                 spent += time.perf_counter() - t
             world.act(plan[0])
-            self.progress(Event("action", {"k": k, "open_loop": False}))
-        return spent, world.actions
+            self.progress(Event("action", {"k": world.actions - 1, "open_loop": False}))
+        return spent
 
     def _segment_mpc(self, pb: PhysicsBackend, world: ExecutionWorld, first: PlanResult,
                      seg: Segment, rng: np.random.Generator) -> tuple[float, int]:
@@ -301,6 +323,18 @@ class Episode:
             executed_joints=traj.joints.tolist(), executed_positions=traj.positions.tolist(),
             executed_quaternions=traj.quaternions.tolist(),
             true_params=true_params.to_dict(), config=self.config.to_dict())
+
+
+def _distrust_the_end(segments: list[Segment]) -> list[Segment]:
+    """An infeasible plan does not reach the goal, so its last segment is not to be run
+    open-loop however robust it is: make it non-robust (merged with a non-robust segment
+    before it, as GetSegments merges)."""
+    last = segments[-1]
+    if not last.robust:
+        return segments
+    if len(segments) > 1 and not segments[-2].robust:
+        return [*segments[:-2], Segment(segments[-2].start, last.end, False)]
+    return [*segments[:-1], Segment(last.start, last.end, False)]
 
 
 def save_gif(frames: list[np.ndarray], path: str, frame_time: float) -> None:

@@ -126,3 +126,28 @@ def test_video_of_the_execution_world(tmp_path, execute) -> None:
 def test_video_must_be_a_gif() -> None:
     with pytest.raises(ExecutionError, match="only GIF videos"):
         run_episode(free_scene(), "ol", video="run.mp4")
+
+
+def test_an_infeasible_plans_end_is_not_trusted_open_loop() -> None:
+    from ocl.executor import _distrust_the_end
+    from ocl.graph import Segment
+
+    assert _distrust_the_end([Segment(0, 5, True)]) == [Segment(0, 5, False)]
+    assert _distrust_the_end([Segment(0, 2, True), Segment(2, 4, False), Segment(4, 5, True)]
+                             ) == [Segment(0, 2, True), Segment(2, 5, False)]
+    assert _distrust_the_end([Segment(0, 3, True), Segment(3, 5, False)]) == [
+        Segment(0, 3, True), Segment(3, 5, False)]
+
+
+def test_ocl_recovery_stays_within_the_cc_budget() -> None:
+    # An unreachable goal (I_max = 0 and a blocked straight reach): with recovery OCL keeps
+    # re-planning up to CC's budget; without it, it stops after the plan's N actions.
+    cfg = TINY.replace(i_max=0, cc_step_budget=1.6)
+    on = run_episode(reach_scene(), "ocl", plan_backend="mujoco", exec_backend="mujoco",
+                     seed=2, config=cfg)
+    off = run_episode(reach_scene(), "ocl", plan_backend="mujoco", exec_backend="mujoco",
+                      seed=2, config=cfg.replace(ocl_recovery=False))
+    assert off.actions == 5
+    assert 5 <= on.actions <= 8
+    if not on.success:
+        assert on.actions == 8  # kept going until the budget ran out

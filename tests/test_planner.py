@@ -39,14 +39,18 @@ def backend(request):
         yield be
 
 
-def test_one_batch_per_iteration_of_the_paper_size(backend) -> None:
+@pytest.mark.parametrize("world_nominal", ["per_world", "shared"])
+def test_one_batch_per_iteration_of_the_stated_size(backend, world_nominal) -> None:
+    c = SMALL.replace(world_nominal=world_nominal)
     counting = CountingBackend(backend)
-    result = Planner(counting, SMALL, "robust").plan(backend.observe())
+    result = Planner(counting, c, "robust").plan(backend.observe())
     assert len(counting.batches) == len(result.iterations)
-    c = SMALL
-    assert counting.batches[0].size == (1 + c.n_c) * (c.n_w + 1)
+    # per_world (SPEC 5): every world has its own nominal; shared: the paper's count
+    per_sample = ((1 + c.n_c) * (c.n_w + 1) if world_nominal == "per_world"
+                  else 1 + c.n_c * (c.n_w + 1))
+    assert counting.batches[0].size == per_sample
     for b in counting.batches[1:]:
-        assert b.size == c.s * (1 + c.n_c) * (c.n_w + 1)
+        assert b.size == c.s * per_sample
         assert len(b.worlds) == c.n_w + 1
     # worlds are drawn once per planning call, not per iteration
     assert all(b.worlds == counting.batches[0].worlds for b in counting.batches)

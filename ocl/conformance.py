@@ -203,22 +203,26 @@ def check_replay(make: Factory) -> tuple[float, str]:
         return max(_obs_diff(a, b) for a, b in zip(first, second, strict=True)), "mid-push"
 
 
+def batch_vs_sequential(be: PhysicsBackend, seed: int, b: int, lower: list[float],
+                        upper: list[float], *, contacts: bool = True) -> float:
+    """Largest difference between ``be``'s parallel rollout of ``b`` random control
+    sequences over 3 worlds and the sequential reference; inf if their events differ."""
+    rng = np.random.default_rng(seed)
+    worlds = (WorldParams.nominal(be.scene), *draw_world_params(be.scene, rng, 2))
+    s0 = be.get_state()
+    controls = rng.uniform(lower, upper, size=(b, 3, len(lower)))
+    batch = RolloutBatch(worlds, np.arange(b) % len(worlds), np.tile(s0, (b, 1)), controls)
+    fast = be.rollout(batch)
+    slow = PhysicsBackend._rollout(be, batch)
+    same = np.array_equal(fast.blown_up, slow.blown_up) and (
+        not contacts or np.array_equal(fast.static_contact, slow.static_contact))
+    return _obs_diff(fast.observations, slow.observations) if same else math.inf
+
+
 def check_batch_matches_sequential(make: Factory) -> tuple[float, str]:
-    scene = tiny_scene()
-    with make(scene, workers=2) as be:
-        rng = np.random.default_rng(7)
-        worlds = (WorldParams.nominal(scene), *draw_world_params(scene, rng, 2))
-        b = 6
-        s0 = be.get_state()
-        controls = rng.uniform([0.1, -0.2, -1.0], [0.5, 0.2, 1.0], size=(b, 3, 3))
-        batch = RolloutBatch(worlds, np.arange(b) % len(worlds), np.tile(s0, (b, 1)), controls)
-        fast = be.rollout(batch)
-        slow = PhysicsBackend._rollout(be, batch)
-        diff = _obs_diff(fast.observations, slow.observations)
-        if not np.array_equal(fast.static_contact, slow.static_contact) or not np.array_equal(
-                fast.blown_up, slow.blown_up):
-            diff = math.inf
-        return diff, f"{b} rollouts over {len(worlds)} worlds"
+    with make(tiny_scene(), workers=2) as be:
+        diff = batch_vs_sequential(be, 7, 6, [0.1, -0.2, -1.0], [0.5, 0.2, 1.0])
+        return diff, "6 rollouts over 3 worlds"
 
 
 def _dropped_box(make: Factory) -> tuple[PhysicsBackend, Observation, float]:
@@ -359,18 +363,9 @@ def check_mesh_replay(make: Factory) -> tuple[float, str]:
 
 def check_mesh_batch_matches_sequential(make: Factory) -> tuple[float, str]:
     with _mesh_scene() as scene, make(scene, workers=2) as be:
-        rng = np.random.default_rng(11)
-        worlds = (WorldParams.nominal(scene), *draw_world_params(scene, rng, 2))
-        b = 4
-        s0 = be.get_state()
-        controls = rng.uniform([0.2, -0.1, -0.5], [0.5, 0.1, 0.5], size=(b, 3, 3))
-        batch = RolloutBatch(worlds, np.arange(b) % len(worlds), np.tile(s0, (b, 1)), controls)
-        fast = be.rollout(batch)
-        slow = PhysicsBackend._rollout(be, batch)
-        diff = _obs_diff(fast.observations, slow.observations)
-        if not np.array_equal(fast.blown_up, slow.blown_up):
-            diff = math.inf
-        return diff, f"{b} pushes of the block over {len(worlds)} worlds (sizes scaled)"
+        diff = batch_vs_sequential(be, 11, 4, [0.2, -0.1, -0.5], [0.5, 0.1, 0.5],
+                                   contacts=False)
+        return diff, "4 pushes of the block over 3 worlds (sizes scaled)"
 
 
 def _settled_mesh(make: Factory, yaw: float = 0.0) -> tuple[Scene, Observation, Observation]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import os
 import signal
 import sqlite3
@@ -13,8 +12,8 @@ import time
 from pathlib import Path
 
 import pytest
+from _cli import run_cli
 
-import ocl.cli as cli
 from ocl.config import PlannerConfig
 from ocl.episode import EpisodeReport
 from ocl.errors import BackendError, ConfigError
@@ -229,50 +228,26 @@ def test_ray_executor_on_a_local_ray(tmp_path) -> None:
     assert not ray.is_initialized()  # the runner shut down the Ray it started
 
 
-def _main(argv: list[str]) -> int:
-    """``ocl.cli.main`` with the experiment commands registered (until cli.py wires them)."""
-    from ocl.cli_experiment import add_commands
-
-    original = cli.build_parser
-
-    def build() -> argparse.ArgumentParser:
-        parser = original()
-        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-        if "experiment" not in sub.choices:
-            scene = next(a for a in sub.choices["scene"]._actions
-                         if isinstance(a, argparse._SubParsersAction))
-            add_commands(sub, scene)
-        return parser
-
-    cli.build_parser = build
-    try:
-        return cli.main(argv)
-    except SystemExit as e:
-        return int(e.code or 0)
-    finally:
-        cli.build_parser = original
-
-
 def test_cli_experiment_and_report(tmp_path, capsys) -> None:
     out = tmp_path / "exp"
     argv = ["experiment", "--scenes", "1", "--methods", "OL,ocl", "--out", str(out),
             "--plan-backend", "mujoco", "--exec-backend", "mujoco", "--no-progress",
             "--set", "n_c=2", "--set", "n_w=1", "--set", "s=2", "--set", "i_max=1",
             "--set", "mpc_iterations=1"]
-    assert _main(argv) == 0
+    assert run_cli(argv) == 0
     text = capsys.readouterr().out
     assert "experiment: 2 episodes (2 run now, 0 already stored, 0 errors now)" in text
     assert "| OL |" in text and "| OCL |" in text and str(out / "summary.md") in text
-    assert _main(argv) == 2
+    assert run_cli(argv) == 2
     err = capsys.readouterr().err
     assert "already holds an experiment" in err and len(err.strip().splitlines()) == 1
-    assert _main([*argv, "--resume"]) == 0
+    assert run_cli([*argv, "--resume"]) == 0
     assert "(0 run now, 2 already stored" in capsys.readouterr().out
-    assert _main(["report", str(out)]) == 0
+    assert run_cli(["report", str(out)]) == 0
     assert "summary:" in capsys.readouterr().out
-    assert _main(["report", str(tmp_path / "nothing")]) == 2
+    assert run_cli(["report", str(tmp_path / "nothing")]) == 2
     assert "no such experiment folder" in capsys.readouterr().err
-    assert _main(["experiment", "--out", str(tmp_path / "e2"), "--workers", "0"]) == 2
+    assert run_cli(["experiment", "--out", str(tmp_path / "e2"), "--workers", "0"]) == 2
     assert "workers must be an integer >= 1, got 0" in capsys.readouterr().err
 
 

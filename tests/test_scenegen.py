@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
 import itertools
 
 import numpy as np
 import pytest
+from _cli import run_cli
 
-import ocl.cli as cli
 from ocl.backend import create_backend
 from ocl.errors import SceneError
 from ocl.events import tilt
@@ -96,33 +95,9 @@ def test_bad_values_raise_one_clear_error() -> None:
         generate_scene(0, base=small)
 
 
-def _main(argv: list[str]) -> int:
-    """``ocl.cli.main`` with the experiment commands registered (until cli.py wires them)."""
-    from ocl.cli_experiment import add_commands
-
-    original = cli.build_parser
-
-    def build() -> argparse.ArgumentParser:
-        parser = original()
-        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-        if "experiment" not in sub.choices:
-            scene = next(a for a in sub.choices["scene"]._actions
-                         if isinstance(a, argparse._SubParsersAction))
-            add_commands(sub, scene)
-        return parser
-
-    cli.build_parser = build
-    try:
-        return cli.main(argv)
-    except SystemExit as e:  # argparse's own errors (bad int, bad choice): exit 2
-        return int(e.code or 0)
-    finally:
-        cli.build_parser = original
-
-
 def test_cli_scene_generate(tmp_path, capsys) -> None:
     out = tmp_path / "s" / "gen.yaml"
-    assert _main(["scene", "generate", "--seed", "5", "--difficulty", "hard",
+    assert run_cli(["scene", "generate", "--seed", "5", "--difficulty", "hard",
                   "--out", str(out)]) == 0
     assert load(out) == generate_scene(5, difficulty="hard")
     assert "gen-hard-0005" in capsys.readouterr().out
@@ -130,8 +105,8 @@ def test_cli_scene_generate(tmp_path, capsys) -> None:
                      (["--seed", "1", "--objects", "99"], "objects (besides the target)"),
                      (["--seed", "x"], "invalid int value"),
                      (["--seed", "1", "--difficulty", "nope"], "invalid choice")):
-        assert _main(["scene", "generate", *bad, "--out", str(tmp_path / "bad.yaml")]) == 2
+        assert run_cli(["scene", "generate", *bad, "--out", str(tmp_path / "bad.yaml")]) == 2
         err = capsys.readouterr().err
         assert msg in err and len(err.strip().splitlines()) == 1, err
-    assert _main(["scene", "generate", "--seed", "1", "--out", str(tmp_path / "x.txt")]) == 2
+    assert run_cli(["scene", "generate", "--seed", "1", "--out", str(tmp_path / "x.txt")]) == 2
     assert "expected a .yaml, .yml or .json" in capsys.readouterr().err

@@ -1,0 +1,13 @@
+"""Calling the ``ocl`` command line in-process from tests."""
+
+from __future__ import annotations
+
+from ocl import cli
+
+
+def run_cli(argv: list[str]) -> int:
+    """``ocl.cli.main(argv)``, with argparse's own exits (bad int, bad choice) as a code."""
+    try:
+        return cli.main(argv)
+    except SystemExit as e:
+        return int(e.code or 0)

@@ -190,17 +190,23 @@ def check_state_round_trip(make: Factory) -> tuple[float, str]:
         return float(np.max(np.abs(be.get_state() - s))), f"state of {s.size} floats"
 
 
+def replay_mid_push(be: PhysicsBackend) -> tuple[float, list[Observation]]:
+    """Push for one step (contacts live), save the state, replay 3 steps from it twice:
+    the largest difference between the replays, and the first replay."""
+    be.step([0.4, 0.0, 0.0])
+    s = be.get_state()
+    u = np.array([[0.4, 0.05, 0.2]] * 3)
+    be.set_state(s)
+    first = _roll(be, u)
+    be.set_state(s)
+    second = _roll(be, u)
+    return max(_obs_diff(a, b) for a, b in zip(first, second, strict=True)), first
+
+
 def check_replay(make: Factory) -> tuple[float, str]:
     """Restore a state mid-push, replay, compare with the first replay from it."""
     with make(tiny_scene()) as be:
-        be.step([0.4, 0.0, 0.0])  # gripper reaches the box: contacts are live
-        s = be.get_state()
-        u = np.array([[0.4, 0.05, 0.2]] * 3)
-        be.set_state(s)
-        first = _roll(be, u)
-        be.set_state(s)
-        second = _roll(be, u)
-        return max(_obs_diff(a, b) for a, b in zip(first, second, strict=True)), "mid-push"
+        return replay_mid_push(be)[0], "mid-push"
 
 
 def batch_vs_sequential(be: PhysicsBackend, seed: int, b: int, lower: list[float],
@@ -349,15 +355,8 @@ def _mesh_scene(yaw: float = 0.0) -> Iterator[Scene]:
 def check_mesh_replay(make: Factory) -> tuple[float, str]:
     """As :func:`check_replay`, with the gripper pushing the compound mesh."""
     with _mesh_scene() as scene, make(scene) as be:
-        be.step([0.4, 0.0, 0.0])  # the fingers reach the block: contacts are live
-        s = be.get_state()
-        u = np.array([[0.4, 0.05, 0.2]] * 3)
-        be.set_state(s)
-        first = _roll(be, u)
-        be.set_state(s)
-        second = _roll(be, u)
+        diff, first = replay_mid_push(be)
         moved = float(np.linalg.norm(first[-1].positions[0] - first[0].positions[0]))
-        diff = max(_obs_diff(a, b) for a, b in zip(first, second, strict=True))
         return diff, f"mid-push, the block moved {moved:.3f} m"
 
 
@@ -463,19 +462,24 @@ def _boolean_checks(make: Factory) -> dict[str, tuple[bool, str]]:
         out["topple_event"] = (top, "a pole released at 20° tilt falls over")
 
     with make(tiny_scene()) as be:
-        s0 = be.get_state()
-        obs = be.observe()
-        lin = obs.linear_velocities.copy()
-        lin[0] = [1e6, 0, 0]
-        bad = be.state_from_observation(obs.replace(linear_velocities=lin))
-        batch = RolloutBatch((be.params,), np.zeros(2, dtype=int), np.stack([s0, bad]),
-                             np.zeros((2, 2, 3)))
-        res = be.rollout(batch)
-        finite = bool(np.all(res.observations[0].is_finite()))
-        out["blow_up_marked"] = (
-            bool(res.blown_up[1]) and not bool(res.blown_up[0]) and finite,
-            f"blown_up {res.blown_up.tolist()}, sane rollout untouched: {finite}")
+        out["blow_up_marked"] = blow_up_check(be)
     return out
+
+
+def blow_up_check(be: PhysicsBackend) -> tuple[bool, str]:
+    """Roll out a sane state and one with an absurd object velocity in one batch: only the
+    second is marked blown up, and the first is reported untouched."""
+    s0 = be.get_state()
+    obs = be.observe()
+    lin = obs.linear_velocities.copy()
+    lin[0] = [1e6, 0, 0]
+    bad = be.state_from_observation(obs.replace(linear_velocities=lin))
+    batch = RolloutBatch((be.params,), np.zeros(2, dtype=int), np.stack([s0, bad]),
+                         np.zeros((2, 2, be.scene.robot.n_joints)))
+    res = be.rollout(batch)
+    finite = bool(np.all(res.observations[0].is_finite()))
+    return (bool(res.blown_up[1]) and not bool(res.blown_up[0]) and finite,
+            f"blown_up {res.blown_up.tolist()}, sane rollout untouched: {finite}")
 
 
 def check_backend(backend: str | type[PhysicsBackend], *, robot: str = "planar_gripper",

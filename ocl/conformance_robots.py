@@ -29,7 +29,7 @@ from ocl.backend import (
     backend_class,
     draw_world_params,
 )
-from ocl.conformance import Tolerance, _obs_diff, _roll, tiny_scene
+from ocl.conformance import Tolerance, _obs_diff, _roll, blow_up_check, tiny_scene
 from ocl.robots import ik, robot_model
 from ocl.scene import Scene, from_dict, load, to_dict
 
@@ -305,19 +305,7 @@ def boolean_checks(make: Factory, case: RobotCase) -> dict[str, tuple[bool, str]
         out["no_false_static_contact"] = (not any(hits), f"free-space motion: contact per "
                                                          f"step {hits}")
     with make(case.scene()) as be:
-        s0 = be.get_state()
-        obs = be.observe()
-        lin = obs.linear_velocities.copy()
-        lin[0] = [1e6, 0, 0]
-        bad = be.state_from_observation(obs.replace(linear_velocities=lin))
-        m = scene.robot.n_joints
-        batch = RolloutBatch((be.params,), np.zeros(2, dtype=int), np.stack([s0, bad]),
-                             np.zeros((2, 2, m)))
-        res = be.rollout(batch)
-        finite = bool(np.all(res.observations[0].is_finite()))
-        out["blow_up_marked"] = (
-            bool(res.blown_up[1]) and not bool(res.blown_up[0]) and finite,
-            f"blown_up {res.blown_up.tolist()}, sane rollout untouched: {finite}")
+        out["blow_up_marked"] = blow_up_check(be)
     return out
 
 

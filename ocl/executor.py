@@ -190,13 +190,9 @@ class Episode:
         first = self._planner(pb, PLANNER_METHOD[self.method]).plan(
             observed, rng=rng, progress=self._on_iteration("plan"))
         planning_time = time.perf_counter() - t0
-        segments: list[Segment]
-        if self.method in ("rol", "cp", "ocl"):
-            segments = first.segments() if self.method == "ocl" else [Segment(0, n, True)]
-        else:
-            segments = [Segment(0, n, self.method == "ol")]
-        if self.method == "cc":
-            segments = [Segment(0, n, False)]
+        # OCL cuts its plan; the open-loop methods run it whole; CC is all closed-loop.
+        segments = (first.segments() if self.method == "ocl"
+                    else [Segment(0, n, self.method != "cc")])
         if self.method == "ocl" and not first.feasible and self.config.ocl_recovery:
             segments = _distrust_the_end(segments)
         self.progress(Event("segments", {"segments": segments, "plan": first}))
@@ -204,10 +200,8 @@ class Episode:
         budget = max(1, math.ceil(self.config.cc_step_budget * n))
         replan_time = 0.0
         open_loop = 0
-        mpc_steps = 0
         if self.method == "cc":
             replan_time = self._closed_loop(pb, world, first.controls, rng, budget)
-            mpc_steps = world.actions
         else:
             for seg in segments:
                 self.progress(Event("segment", {"segment": seg}))
@@ -217,17 +211,14 @@ class Episode:
                         open_loop += 1
                         self.progress(Event("action", {"k": k, "open_loop": True}))
                 else:
-                    dt, steps = self._segment_mpc(pb, world, first, seg, rng)
-                    replan_time += dt
-                    mpc_steps += steps
+                    replan_time += self._segment_mpc(pb, world, first, seg, rng)
             if self.method == "ocl" and self.config.ocl_recovery and world.actions < budget:
                 # Beyond the paper: if the plan's end missed the goal, keep going with the
                 # receding-horizon MPC that CC uses, within the same step budget.
-                before = world.actions
-                replan_time += self._closed_loop(pb, world, None, rng, budget - before)
-                mpc_steps += world.actions - before
+                replan_time += self._closed_loop(pb, world, None, rng,
+                                                 budget - world.actions)
         return self._report(first, world, segments, planning_time, replan_time, open_loop,
-                            mpc_steps, true_params)
+                            true_params)
 
     def _mpc_plan(self, pb: PhysicsBackend, obs: Observation, initial: np.ndarray | None,
                   desired: DesiredState | None, rng: np.random.Generator) -> PlanResult:
@@ -268,8 +259,9 @@ class Episode:
         return spent
 
     def _segment_mpc(self, pb: PhysicsBackend, world: ExecutionWorld, first: PlanResult,
-                     seg: Segment, rng: np.random.Generator) -> tuple[float, int]:
-        """OCL's non-robust segment p→q: shrinking-horizon MPC toward the plan's state at q."""
+                     seg: Segment, rng: np.random.Generator) -> float:
+        """OCL's non-robust segment p→q: shrinking-horizon MPC toward the plan's state at q.
+        Returns the wall time spent re-planning."""
         n = self.scene.task.horizon
         desired = None if seg.end == n else DesiredState.of(first.nominal[seg.end])
         plan = first.controls[seg.start:seg.end]
@@ -282,12 +274,12 @@ class Episode:
             world.act(plan[0])
             self.progress(Event("action", {"k": k, "open_loop": False}))
             plan = plan[1:]
-        return spent, seg.end - seg.start
+        return spent
 
     # ------------------------------------------------------------------------------ report
 
     def _report(self, plan: PlanResult, world: ExecutionWorld, segments: list[Segment],
-                planning_time: float, replan_time: float, open_loop: int, mpc_steps: int,
+                planning_time: float, replan_time: float, open_loop: int,
                 true_params: WorldParams) -> EpisodeReport:
         scene = self.scene
         final = world.trajectory[-1]

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import sys
 from types import TracebackType
-from typing import Any
+from typing import Any, Self
 
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 
-class PlanProgress:
-    """One bar for a planning call: iterations done, current cost and metrics."""
+class _Display:
+    """A transient rich progress display on stderr, off when disabled or not a terminal."""
 
-    def __init__(self, title: str, total: int, *, enabled: bool = True) -> None:
+    def __init__(self, *, enabled: bool) -> None:
         self.enabled = enabled and sys.stderr.isatty()
         self.console = Console(stderr=True)
         self._progress = Progress(TextColumn("{task.description}"), BarColumn(),
@@ -21,15 +21,22 @@ class PlanProgress:
                                   TextColumn("{task.fields[info]}"), TimeElapsedColumn(),
                                   console=self.console, transient=True,
                                   disable=not self.enabled)
-        self._task = self._progress.add_task(title, total=total, info="")
 
-    def __enter__(self) -> PlanProgress:
+    def __enter__(self) -> Self:
         self._progress.__enter__()
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         self._progress.__exit__(exc_type, exc, tb)
+
+
+class PlanProgress(_Display):
+    """One bar for a planning call: iterations done, current cost and metrics."""
+
+    def __init__(self, title: str, total: int, *, enabled: bool = True) -> None:
+        super().__init__(enabled=enabled)
+        self._task = self._progress.add_task(title, total=total, info="")
 
     def update(self, stats: Any) -> None:
         """Called with each :class:`ocl.planner.IterationStats`."""
@@ -38,28 +45,14 @@ class PlanProgress:
         self._progress.update(self._task, completed=stats.iteration, info=info)
 
 
-class EpisodeProgress:
+class EpisodeProgress(_Display):
     """Planning iterations, then segments and actions of one episode."""
 
     def __init__(self, method: str, *, enabled: bool = True) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
-        self.console = Console(stderr=True)
+        super().__init__(enabled=enabled)
         self.method = method
-        self._progress = Progress(TextColumn("{task.description}"), BarColumn(),
-                                  TextColumn("{task.completed}/{task.total}"),
-                                  TextColumn("{task.fields[info]}"), TimeElapsedColumn(),
-                                  console=self.console, transient=True,
-                                  disable=not self.enabled)
         self._plan = self._progress.add_task(f"{method.upper()} planning", total=None, info="")
         self._act: Any = None
-
-    def __enter__(self) -> EpisodeProgress:
-        self._progress.__enter__()
-        return self
-
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
-        self._progress.__exit__(exc_type, exc, tb)
 
     def update(self, event: Any) -> None:
         """Called with each :class:`ocl.executor.Event`."""

@@ -1,6 +1,6 @@
 """The Franka Panda in MuJoCo: the cleaned URDF attached to the scene's spec.
 
-Modelling choices (measured in ``tests/test_panda.py`` and ENGINE_NOTES.md):
+Modelling choices (measured in ``tests/test_panda.py``; see also ``docs/design.md``):
 
 - The URDF text is :meth:`ocl.robots.urdf.Urdf.text` (absolute mesh paths, no visuals, no
   PyBullet contact blocks, massless links without inertia), parsed by ``MjSpec.from_string``
@@ -28,8 +28,8 @@ Modelling choices (measured in ``tests/test_panda.py`` and ENGINE_NOTES.md):
 from __future__ import annotations
 
 import mujoco
-import numpy as np
 
+from ocl.geometry import yaw_quaternion
 from ocl.robots.panda import (
     ARM_JOINTS,
     FINGER_JOINTS,
@@ -61,7 +61,7 @@ def build_panda(spec: mujoco.MjSpec, scene: Scene) -> None:
     for eq in list(child.equalities):  # the fingers' mimic: each finger is held instead
         child.delete(eq)
     x, y, z, yaw = scene.robot.base
-    frame = spec.worldbody.add_frame(pos=[x, y, z], quat=[np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)])
+    frame = spec.worldbody.add_frame(pos=[x, y, z], quat=list(yaw_quaternion(yaw)))
     spec.attach(child, frame=frame, prefix=PREFIX)
     for body in spec.bodies:
         if body.name.startswith(PREFIX):

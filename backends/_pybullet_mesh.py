@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from ocl.errors import BackendError
+from ocl.geometry import quat_conj, quat_mul, rotate
 from ocl.scene import Mesh, SceneObject
 
 Frame = tuple[np.ndarray, np.ndarray]
@@ -70,29 +71,13 @@ def frame_of(shape: Any) -> Frame | None:
     return c, q
 
 
-def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Quaternion product ``a * b`` (wxyz)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
-
-
-def _conj(q: np.ndarray) -> np.ndarray:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return _mul(_mul(q, np.array([0.0, *v])), _conj(q))[1:]
-
-
 def to_bullet(s: np.ndarray, frame: Frame) -> tuple[list, list, list, list]:
     """Body-frame object state ``s`` (13,) -> Bullet's position, quaternion xyzw, linear and
     angular velocity."""
     c, qp = frame
     q = s[3:7] / np.linalg.norm(s[3:7])
-    arm = _rotate(q, c)
-    w, x, y, z = _mul(q, qp)
+    arm = rotate(q, c)
+    w, x, y, z = quat_mul(q, qp)
     lin = s[7:10] + np.cross(s[10:13], arm)
     return (list(s[0:3] + arm), [x, y, z, w], list(lin), list(s[10:13]))
 
@@ -101,9 +86,9 @@ def from_bullet(pos: Any, xyzw: Any, lin: Any, ang: Any, frame: Frame) -> np.nda
     """Bullet's pose and velocities -> the body-frame object state (13,)."""
     c, qp = frame
     x, y, z, w = xyzw
-    q = _mul(np.array([w, x, y, z]), _conj(qp))
+    q = quat_mul(np.array([w, x, y, z]), quat_conj(qp))
     q /= np.linalg.norm(q)
-    arm = _rotate(q, c)
+    arm = rotate(q, c)
     ang = np.asarray(ang, dtype=float)
     return np.concatenate([np.asarray(pos) - arm, q, np.asarray(lin) - np.cross(ang, arm),
                            ang])
@@ -123,8 +108,8 @@ def build_object(pb: ModuleType, kw: dict[str, Any], obj: SceneObject, shape: Me
         offset, turn = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]
     else:  # the parts in the Bullet (principal) frame: the inverse of that frame
         c, qp = frame
-        inv = _conj(qp)
-        offset = list(-_rotate(inv, c))
+        inv = quat_conj(qp)
+        offset = list(-rotate(inv, c))
         turn = [inv[1], inv[2], inv[3], inv[0]]
     scale = [shape.scale] * 3
     col = pb.createCollisionShapeArray(

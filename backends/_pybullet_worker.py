@@ -4,7 +4,7 @@ PyBullet holds the GIL and has no native batching, so :class:`RolloutPool` runs 
 ``size`` persistent processes, each holding one ``DIRECT`` client for the backend's scene.
 A batch is cut into one contiguous chunk of rows per worker. Every row's state load rebuilds
 the world from scratch in whatever world parameters the row names (that is what makes a
-load exact, see :meth:`ocl.backends.pybullet._World._build`), so one client serves every
+load exact, see :meth:`ocl.backends._pybullet_world._World._build`), so one client serves every
 world and there is nothing to gain from grouping rows by world. Chunks and results travel
 pickled over pipes: about 0.5 MB for an 84 x 5 planner batch, against 0.7 s of physics, so
 shared memory would not pay for itself.
@@ -35,7 +35,7 @@ from ocl.backend import Observation, WorldParams
 from ocl.errors import BackendError
 from ocl.scene import Scene
 
-from .pybullet import _World
+from ._pybullet_world import _World
 
 POLL_S = 1.0
 """s between a waiting worker's checks that its parent is still alive."""

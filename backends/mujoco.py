@@ -1,37 +1,8 @@
-"""MuJoCo backend: scenes built with ``mujoco.MjSpec``, batched rollouts on native threads.
-
-Modelling choices (measured facts in ENGINE_NOTES.md):
-
-- Elliptic friction cone and the ``implicitfast`` integrator. The default pyramidal cone
-  slides up to 41% too far at 45° to its axes; kv = 1000 with Euler went unstable.
-- Joint-velocity control that *holds position*, like PyBullet's velocity constraint: each
-  joint has an ``intvelocity`` actuator (the command integrated into a stiff position servo)
-  plus a ``velocity`` actuator on the same command as feed-forward, so a ramp is tracked
-  without lag and a contact cannot drag the robot off its integrated path. A plain velocity
-  actuator is a damper ``kv (u - q̇)`` that lets contacts push the robot away. The joint's
-  total actuator force is limited to :data:`ocl.robot.SLIDE_FORCE_LIMIT` /
-  :data:`ocl.robot.YAW_TORQUE_LIMIT`, the same limits PyBullet's motors get.
-- Friction: MuJoCo combines two geoms' friction by max, or takes the one of higher
-  ``priority``. Object geoms get ``priority = 1``, so an object's μ governs its contacts with
-  the shelf and the robot (μ = 1 there); object–object pairs take max(μ_a, μ_b) (PyBullet:
-  the product, see its backend). ``condim = 3``: sliding friction only, as in PyBullet with
-  spinning and rolling friction 0.
-- Mass and inertia are set explicitly from the analytic solid (never inferred), size by
-  recompiling the spec; one compiled model per world, cached. Mesh objects
-  (:mod:`ocl.backends._mujoco_mesh`): one collision geom per convex part, the importer's
-  mass properties set explicitly, mesh scale recompiled per world.
-- Exact state: ``mjSTATE_INTEGRATION`` (includes the warm start and the servo's integrated
-  position), so restore-then-replay is bit for bit.
-- Static contact: a ``contact`` sensor matching the robot's subtree against the static body,
-  read at every physics step.
-- The gripper point G and forward axis: a site on the gripper (planar gripper: G on the
-  gripper body, its z axis along the gripper's forward x; Panda: the ``panda_grasptarget``
-  frame), read by ``framepos``/``framezaxis`` sensors. MuJoCo computes sensors at the start
-  of a step, from the state the previous step left, so a batched rollout runs one extra
-  physics step (0.5% more) and observation ``t`` takes G from sensor row ``t * substeps``
-  — the engine's own kinematics of exactly the recorded state, at no extra cost. A single
-  observation computes the same with ``mj_kinematics`` on a scratch ``MjData``.
-- Robots: ``planar_gripper`` (built here) and ``panda`` (:mod:`ocl.backends._mujoco_arm`).
+"""MuJoCo adapter of the backend contract (:class:`MuJoCoBackend`): scenes built with
+``mujoco.MjSpec``, one compiled model per world, batched rollouts on native threads
+(``mujoco.rollout``). The modelling choices (cone, integrator, velocity servos, friction
+priority, exact state, sensors for G) are in ``docs/design.md`` ("MuJoCo"); mesh objects
+and the Panda are built by :mod:`ocl.backends._mujoco_mesh` and :mod:`ocl.backends._mujoco_arm`.
 """
 
 from __future__ import annotations
@@ -53,7 +24,8 @@ from ocl.backend import (
     WorldParams,
 )
 from ocl.errors import BackendError
-from ocl.robot import (
+from ocl.geometry import rotate, yaw_quaternion
+from ocl.robots.planar import (
     CARRIAGE_INERTIA,
     CARRIAGE_MASS,
     SLIDE_FORCE_LIMIT,
@@ -88,7 +60,7 @@ is the static-contact event)."""
 
 
 class MuJoCoBackend(PhysicsBackend):
-    """A scene in MuJoCo; see the module docstring for the modelling choices."""
+    """A scene in MuJoCo; the modelling choices: docs/design.md ("MuJoCo")."""
 
     name = "mujoco"
 
@@ -137,7 +109,7 @@ class MuJoCoBackend(PhysicsBackend):
         for b in scene.static_boxes:
             static.add_geom(name=b.name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(b.pos),
                             size=list(b.half_extents),
-                            quat=[np.cos(b.yaw / 2), 0, 0, np.sin(b.yaw / 2)],
+                            quat=list(yaw_quaternion(b.yaw)),
                             friction=[1.0, 0.005, 0.0001], rgba=[0.75, 0.62, 0.45, 1])
 
         if scene.robot.type == "panda":
@@ -149,7 +121,7 @@ class MuJoCoBackend(PhysicsBackend):
         for o in scene.objects:
             body = spec.worldbody.add_body(name=f"obj_{o.name}")
             body.pos = [o.pose.x, o.pose.y, scene.resting_z(o)]
-            body.quat = [np.cos(o.pose.yaw / 2), 0, 0, np.sin(o.pose.yaw / 2)]
+            body.quat = list(yaw_quaternion(o.pose.yaw))
             body.explicitinertial = True
             if o.movable:
                 body.add_freejoint(name=f"free_{o.name}")
@@ -297,6 +269,8 @@ class MuJoCoBackend(PhysicsBackend):
 
     def _hold_fingers(self, d: mujoco.MjData) -> None:
         """Put an arm's finger joints at their held opening (their equality's value)."""
+        if not self._fingers:  # the planar gripper has no finger joints
+            return
         for adr, w in zip(self._fingers, _mujoco_arm.finger_qpos(self.scene), strict=False):
             d.qpos[adr] = w
 
@@ -369,7 +343,7 @@ class MuJoCoBackend(PhysicsBackend):
             lin[..., i, :] = qvel[..., v:v + 3]
             ang[..., i, :] = qvel[..., v + 3:v + 6]
         quat /= np.linalg.norm(quat, axis=-1, keepdims=True)
-        ang = _rotate(quat, ang)  # free-joint angular velocity is body-local in MuJoCo
+        ang = rotate(quat, ang)  # free-joint angular velocity is body-local in MuJoCo
         n = self._n_joints
         g, axis = gripper if gripper is not None else self._gripper_frames(qpos)
         return Observation(qpos[..., :n].copy(), qvel[..., :n].copy(), pos, quat, lin, ang,
@@ -387,7 +361,7 @@ class MuJoCoBackend(PhysicsBackend):
         self._hold_fingers(d)
         quat = np.asarray(obs.quaternions, dtype=float)
         quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
-        local_ang = _rotate(quat, np.asarray(obs.angular_velocities), inverse=True)
+        local_ang = rotate(quat, np.asarray(obs.angular_velocities), inverse=True)
         for i in range(len(self.scene.objects)):
             a, v = self._obj_qpos[i], self._obj_qvel[i]
             if a < 0:
@@ -476,7 +450,7 @@ class MuJoCoBackend(PhysicsBackend):
         t0 = batch.initial_states[:, :1]
         expected = t0 + self.scene.task.dt * np.arange(1, n + 1)[None]
         sane[:, 1:] &= np.abs(at_steps[:, :, 0] - expected) < 0.5 * self.scene.task.timestep
-        blown = ~sane.all(axis=1)
+        blown = np.asarray(~sane.all(axis=1))
         if blown.any():
             obs = _hold_last_sane(obs, sane)
             contact &= np.cumprod(sane[:, 1:], axis=1).astype(bool)
@@ -491,14 +465,6 @@ class MuJoCoBackend(PhysicsBackend):
             self._pool = None
         self._datas.clear()
         super().close()
-
-
-def _rotate(quat: np.ndarray, v: np.ndarray, inverse: bool = False) -> np.ndarray:
-    """Rotate vectors ``v`` (..., 3) by unit quaternions ``quat`` (..., 4), wxyz."""
-    w = quat[..., :1]
-    xyz = -quat[..., 1:] if inverse else quat[..., 1:]
-    t = 2 * np.cross(xyz, v)
-    return v + w * t + np.cross(xyz, t)
 
 
 def _hold_last_sane(obs: Observation, sane: np.ndarray) -> Observation:

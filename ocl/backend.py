@@ -14,14 +14,17 @@ joints are in :attr:`ocl.scene.Robot.joint_names` order.
 Registration: engines are found through the entry-point group ``ocl.backends``
 (``name = "package.module:Class"``); OCL's own MuJoCo and PyBullet adapters are registered
 exactly that way, so a third-party engine plugs in with three lines of ``pyproject.toml``.
+The contract is one module (a little over 500 lines) on purpose: an engine author reads and
+imports one file, ``from ocl.backend import PhysicsBackend``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import importlib.metadata
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from types import TracebackType
 from typing import Any, ClassVar
@@ -119,7 +122,7 @@ class Observation:
 
     The two gripper fields are optional (:data:`OPTIONAL_FIELDS`): OCL's backends fill them
     in every observation, hand-built observations may leave them out, and
-    :meth:`ocl.robots.RobotModel.gripper_frame` then computes them from the joints. They
+    :meth:`ocl.robots.base.RobotModel.gripper_frame` then computes them from the joints. They
     describe the joints they were observed with: after ``replace(joints=...)`` they are
     stale, so drop them (``replace(gripper_point=None, gripper_axis=None)``).
     """
@@ -156,7 +159,7 @@ class Observation:
         return self.joints.shape[:-1]
 
     def replace(self, **changes: np.ndarray | None) -> Observation:
-        return dataclasses.replace(self, **changes)
+        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
 
     def at_rest(self) -> Observation:
         """The same poses with every velocity zeroed."""
@@ -341,8 +344,8 @@ class PhysicsBackend(ABC):
 
     def step(self, u: Sequence[float] | np.ndarray) -> StepInfo:
         """Hold joint velocities ``u`` (clipped to nothing: the caller owns the bounds)."""
-        u = self._check_controls(np.asarray(u, dtype=float)[None, None])[0, 0]
-        contact = self._step(u)
+        controls = self._check_controls(np.asarray(u, dtype=float)[None, None])[0, 0]
+        contact = self._step(controls)
         return StepInfo(bool(contact), not bool(self.observe().is_finite()))
 
     def settle(self, duration: float = 1.0) -> None:
@@ -352,27 +355,33 @@ class PhysicsBackend(ABC):
         for _ in range(max(1, round(duration / self.scene.task.dt))):
             self.step(zero)
 
-    def state_from_observation(self, obs: Observation,
-                               params: WorldParams | None = None) -> np.ndarray:
-        """A full state, valid in world ``params`` (default: the live one), that puts the
-        world where ``obs`` says. The live world is left as it was."""
+    @contextlib.contextmanager
+    def preserved_state(self) -> Iterator[None]:
+        """Save the live world (its parameters and state), run the ``with`` body, restore
+        it, even if the body raises: ``with backend.preserved_state(): ...``."""
         saved_params, saved_state = self._params, self.get_state()
         try:
-            if params is not None and params != self._params:
-                self.set_params(params)
-            self.set_from_observation(obs)
-            return self.get_state()
+            yield
         finally:
             if self._params != saved_params:
                 self.set_params(saved_params)
             self.set_state(saved_state)
 
+    def state_from_observation(self, obs: Observation,
+                               params: WorldParams | None = None) -> np.ndarray:
+        """A full state, valid in world ``params`` (default: the live one), that puts the
+        world where ``obs`` says. The live world is left as it was."""
+        with self.preserved_state():
+            if params is not None and params != self._params:
+                self.set_params(params)
+            self.set_from_observation(obs)
+            return self.get_state()
+
     def states_from_observations(self, observations: Sequence[Observation],
                                  params: WorldParams | None = None) -> np.ndarray:
         """(n, n_state): :meth:`state_from_observation` for many observations of one world,
         switching the live world once."""
-        saved_params, saved_state = self._params, self.get_state()
-        try:
+        with self.preserved_state():
             if params is not None and params != self._params:
                 self.set_params(params)
             out = []
@@ -380,10 +389,6 @@ class PhysicsBackend(ABC):
                 self.set_from_observation(obs)
                 out.append(self.get_state())
             return np.array(out)
-        finally:
-            if self._params != saved_params:
-                self.set_params(saved_params)
-            self.set_state(saved_state)
 
     def rollout(self, batch: RolloutBatch) -> RolloutResult:
         """Roll out every (initial state, controls) pair of ``batch`` in its world."""
@@ -393,12 +398,11 @@ class PhysicsBackend(ABC):
     def _rollout(self, batch: RolloutBatch) -> RolloutResult:
         """Sequential reference: set world, restore state, step, observe. Adapters override
         this with a parallel version that must return the same result."""
-        saved_params, saved_state = self._params, self.get_state()
         b, n = batch.size, batch.horizon
         obs: list[list[Observation]] = []
         contact = np.zeros((b, n), dtype=bool)
         blown = np.zeros(b, dtype=bool)
-        try:
+        with self.preserved_state():
             order = np.argsort(batch.world_index, kind="stable")
             rows: dict[int, list[Observation]] = {}
             for i in order:
@@ -417,10 +421,6 @@ class PhysicsBackend(ABC):
                     traj.append(o if not blown[i] else traj[-1])
                 rows[int(i)] = traj
             obs = [rows[i] for i in range(b)]
-        finally:
-            if self._params != saved_params:
-                self.set_params(saved_params)
-            self.set_state(saved_state)
         stacked = Observation.stack([Observation.stack(t) for t in obs])
         return RolloutResult(stacked, contact, blown, b * n * self.scene.task.substeps)
 
@@ -493,6 +493,13 @@ def backend_class(name: str) -> type[PhysicsBackend]:
     if not (isinstance(cls, type) and issubclass(cls, PhysicsBackend)):
         raise BackendError(f"entry point {name!r} ({eps[name].value}) is not a PhysicsBackend")
     return cls
+
+
+def default_exec_backend(plan_backend: str) -> str:
+    """The engine that plays the real world by default when planning in ``plan_backend``:
+    the first other registered backend (by name), else ``plan_backend`` itself."""
+    others = [name for name in available_backends() if name != plan_backend]
+    return others[0] if others else plan_backend
 
 
 def create_backend(name: str, scene: Scene, params: WorldParams | None = None,

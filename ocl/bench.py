@@ -24,7 +24,8 @@ from ocl.backend import (
 )
 from ocl.config import PlannerConfig
 from ocl.errors import ConfigError
-from ocl.planner import Planner, PlanResult
+from ocl.methods import PlannerKind
+from ocl.planning.planner import Planner, PlanResult
 from ocl.scene import load
 
 BATCH = 84
@@ -154,7 +155,7 @@ class _Recorder:
 
 
 def _robust_plan(name: str, scene: Any, config: PlannerConfig, workers: int | None,
-                 method: str = "robust", replay: bool = False
+                 method: PlannerKind = "robust", replay: bool = False
                  ) -> tuple[PlanResult, float, float, float]:
     """One planning call: (plan, wall s, peak memory MiB of the process tree, and with
     ``replay`` the wall time of the engine's own batched calls on exactly the same batches)."""
@@ -204,12 +205,13 @@ def bench_planner(name: str, scene_name: str = "default", repeats: int = 1,
         "planning_time_s": {},
     }
     # (d) ol vs rol vs cp at the defaults (their own stop rules).
-    for label, method in (("ol", "sto"), ("rol", "robust"), ("cp", "cp")):
+    kinds: tuple[tuple[str, PlannerKind], ...] = (("ol", "sto"), ("rol", "robust"), ("cp", "cp"))
+    for label, method in kinds:
         p, w, _, _ = _robust_plan(name, scene, base, None, method)
         out["planning_time_s"][label] = round(w, 3)
     if scaling:
         # (e) seconds per RobustSTO iteration over N_c, N_w and 1 vs all workers.
-        table = []
+        table: list[dict[str, Any]] = []
         short = base.replace(threshold=1e-9, alpha=1e-9, i_max=2)
         for workers in (1, None):
             for n_c in (2, 4, 8):

@@ -5,7 +5,7 @@ section, in a config file (YAML/JSON mapping), and on the command line
 (``--set name=value``). Invalid names or values raise :class:`~ocl.errors.ConfigError`
 naming the parameter, where it came from and what is valid.
 
-Units (SPEC §7): the goal cost is ``||r_GO||²`` in **cm²** plus ``w_φ φ²`` with φ in
+Units (docs/design.md): the goal cost is ``||r_GO||²`` in **cm²** plus ``w_φ φ²`` with φ in
 **degrees**, so Table I's ``alpha = 10`` means "within about 3 cm and 15°" and
 ``beta = 50`` is exceeded by a single static collision (``v_c = 200``) or topple
 (``v_y = 200``). The disturbance cost is in **m²** per step, as in the paper.
@@ -30,12 +30,12 @@ class PlannerConfig:
     """All parameters of STO/RobustSTO, the robustness graph and the executor.
 
     Robustness graph: ``c_ro``, ``c_nr``; ``threshold`` τ on ``E^r_e`` (1.2, not the paper's
-    strict "< 1", which round-off decides in free space: see :mod:`ocl.graph`).
+    strict "< 1", which round-off decides in free space: see :mod:`ocl.planning.graph`).
     Divergence metrics: ``n_c`` = N_c perturbed initial states per world, ``n_w`` = N_w
     randomised worlds, ``combine`` how worlds are combined (``worst`` — the paper's max —,
     ``mean``, ``cvar:A``), ``world_nominal`` what world ``j``'s samples are compared with
     (``per_world``: the nominal controls rolled out from the observed state in world ``j``,
-    ``x̄^j`` of SPEC §5, the default; ``shared``: the nominal model's trajectory ``x̄`` for
+    ``x̄^j``, the default; ``shared``: the nominal model's trajectory ``x̄`` for
     every world, the paper's cost count ``S (1 + N_c (N_w + 1))``), ``metric_mode``
     (``active``/``all`` objects),
     ``active_threshold`` (m), ``metric_joints``, ``metric_orientation_scale`` (m per rad).
@@ -50,7 +50,7 @@ class PlannerConfig:
     Execution: ``mpc_iterations`` (STO iterations per MPC step), ``cc_step_budget``
     (most CC actions, as a multiple of N), ``ocl_recovery`` (OCL runs an infeasible plan's
     end with MPC and continues with CC's MPC within the same budget if the goal does not
-    hold; see :mod:`ocl.executor`), ``obs_position_noise`` (m) and
+    hold; see :mod:`ocl.execution.executor`), ``obs_position_noise`` (m) and
     ``obs_yaw_noise`` (rad), the executor's observation noise (uniform, per object).
     ``seed`` seeds every random draw of a planning call.
     """
@@ -94,7 +94,7 @@ class PlannerConfig:
         if self.c_ro >= self.c_nr:
             raise ConfigError(f"c_ro must be smaller than c_nr, got c_ro={self.c_ro}, "
                               f"c_nr={self.c_nr}")
-        from ocl.risk import get_combination
+        from ocl.planning.risk import get_combination
 
         get_combination(self.combine)
 

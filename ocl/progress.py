@@ -9,6 +9,8 @@ from typing import Any, Self
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
+from ocl.execution.progress_events import ActionTaken, Event, PlanIteration, SegmentsPlanned
+
 
 class _Display:
     """A transient rich progress display on stderr, off when disabled or not a terminal."""
@@ -39,7 +41,7 @@ class PlanProgress(_Display):
         self._task = self._progress.add_task(title, total=total, info="")
 
     def update(self, stats: Any) -> None:
-        """Called with each :class:`ocl.planner.IterationStats`."""
+        """Called with each :class:`ocl.planning.planner.IterationStats`."""
         metrics = "" if stats.E_e != stats.E_e else f" E^r_e {stats.E_e:.3f}"
         info = f"cost {stats.cost:.3g}{metrics}{' feasible' if stats.feasible else ''}"
         self._progress.update(self._task, completed=stats.iteration, info=info)
@@ -54,21 +56,21 @@ class EpisodeProgress(_Display):
         self._plan = self._progress.add_task(f"{method.upper()} planning", total=None, info="")
         self._act: Any = None
 
-    def update(self, event: Any) -> None:
-        """Called with each :class:`ocl.executor.Event`."""
-        d = event.data
-        if event.kind == "plan_iteration" and d["stage"] == "plan":
-            s = d["stats"]
-            metrics = "" if s.E_e != s.E_e else f" E^r_e {s.E_e:.3f}"
-            self._progress.update(self._plan, completed=s.iteration,
-                                  total=s.iteration if s.feasible else None,
-                                  info=f"cost {s.cost:.3g}{metrics}")
-        elif event.kind == "segments":
+    def update(self, event: Event) -> None:
+        """Called with each :mod:`progress event <ocl.execution.progress_events>`."""
+        if isinstance(event, PlanIteration):
+            if event.stage == "plan":
+                s = event.stats
+                metrics = "" if s.E_e != s.E_e else f" E^r_e {s.E_e:.3f}"
+                self._progress.update(self._plan, completed=s.iteration,
+                                      total=s.iteration if s.feasible else None,
+                                      info=f"cost {s.cost:.3g}{metrics}")
+        elif isinstance(event, SegmentsPlanned):
             segs = ", ".join(f"{a}-{b} {'open-loop' if r else 'MPC'}"
-                             for a, b, r in d["segments"])
+                             for a, b, r in event.segments)
             if self.enabled:
                 self.console.print(f"segments: {segs}")
             self._act = self._progress.add_task("executing", total=None, info="")
-        elif event.kind == "action" and self._act is not None:
-            mode = "open-loop" if d["open_loop"] else "MPC"
-            self._progress.update(self._act, advance=1, info=f"step {d['k']} ({mode})")
+        elif isinstance(event, ActionTaken) and self._act is not None:
+            mode = "open-loop" if event.open_loop else "MPC"
+            self._progress.update(self._act, advance=1, info=f"step {event.k} ({mode})")

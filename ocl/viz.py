@@ -8,25 +8,25 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle, Polygon, Rectangle
 
-from ocl.robots import robot_model  # noqa: E402
-from ocl.scene import Box, Cylinder, Scene  # noqa: E402
+from ocl.geometry import yaw_of
+from ocl.robots import robot_model
+from ocl.scene import Box, Cylinder, Scene
+
+if TYPE_CHECKING:
+    from ocl.execution.episode import EpisodeReport
 
 STATIC_COLOR = "#b89a72"
-
-
-def _yaw_of(quat: np.ndarray) -> float:
-    w, x, y, z = quat
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 def draw_objects(ax: Axes, scene: Scene, positions: np.ndarray | None = None,
@@ -39,8 +39,8 @@ def draw_objects(ax: Axes, scene: Scene, positions: np.ndarray | None = None,
             x, y, yaw = o.pose.x, o.pose.y, o.pose.yaw
         else:
             x, y = positions[k, :2]
-            yaw = _yaw_of(quaternions[k]) if quaternions is not None else 0.0
-        style = dict(alpha=alpha, lw=1.2 if o.name == scene.target else 0.8)
+            yaw = float(yaw_of(quaternions[k])) if quaternions is not None else 0.0
+        style: dict[str, Any] = dict(alpha=alpha, lw=1.2 if o.name == scene.target else 0.8)
         if outline_only:
             style.update(fill=False, ec=o.color[:3])
         else:
@@ -143,7 +143,7 @@ ROBUST_COLOR = "#d62728"
 NON_ROBUST_COLOR = "#1f77b4"
 
 
-def episode_figure(scene: Scene, report: object, path: str | Path) -> Path:
+def episode_figure(scene: Scene, report: EpisodeReport, path: str | Path) -> Path:
     """Top-down figure of an episode: the plan's gripper path coloured by segment, the
     executed path, the sampled object positions of the metric computation, and the objects
     at the start (faded) and the end (solid) of execution."""

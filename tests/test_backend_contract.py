@@ -16,7 +16,7 @@ from ocl.backend import (
     draw_world_params,
 )
 from ocl.errors import BackendError, SceneError
-from ocl.events import dropped, tilt, toppled
+from ocl.planning.events import dropped, tilt, toppled
 from ocl.scene import load
 
 

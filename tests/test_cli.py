@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -64,9 +65,8 @@ def _tiny_scene_file(tmp_path: Path, **robot) -> Path:
 
     scene = reach_scene()
     if robot:
-        scene = scene.replace(robot=scene.robot.__class__(
-            scene.robot.type, tuple(robot["initial"]), scene.robot.velocity_lower,
-            scene.robot.velocity_upper, scene.robot.gripper))
+        scene = scene.replace(robot=dataclasses.replace(scene.robot,
+                                                        initial=tuple(robot["initial"])))
     return save(scene, tmp_path / "tiny.yaml")
 
 

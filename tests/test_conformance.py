@@ -6,7 +6,7 @@ import pytest
 
 from ocl.backend import available_backends
 from ocl.conformance import SIMPLE_CHECKS, check_backend, tolerance
-from ocl.conformance_robots import (
+from ocl.conformance.robots import (
     CROSS_ENGINE_TRACKING,
     MEASURED,
     ROBOT_CASES,

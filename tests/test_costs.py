@@ -9,8 +9,8 @@ import pytest
 
 from ocl.backend import Observation
 from ocl.config import PlannerConfig
-from ocl.costs import DesiredState, evaluate, feasible, goal_cost, robust_objective
-from ocl.robot import gripper_point_offset
+from ocl.planning.costs import DesiredState, evaluate, feasible, goal_cost, robust_objective
+from ocl.robots.planar import gripper_point_offset
 from ocl.scene import load
 
 SCENE = load("default")
@@ -129,7 +129,7 @@ def test_feasibility_rules() -> None:
 def test_desired_state_cost_zero_at_the_desired_state() -> None:
     obs = rest_obs()[0, -1]
     d = DesiredState.of(obs)
-    from ocl.costs import desired_state_cost
+    from ocl.planning.costs import desired_state_cost
 
     assert desired_state_cost(SCENE, obs, d, CFG) == pytest.approx(0.0)
     moved = obs.positions.copy()

@@ -9,9 +9,10 @@ from _scenes import free_scene, reach_scene
 
 from ocl.config import PlannerConfig
 from ocl.conformance import tiny_scene
-from ocl.episode import EpisodeReport
 from ocl.errors import ExecutionError
-from ocl.executor import METHODS, run_episode
+from ocl.execution.episode import EpisodeReport
+from ocl.execution.executor import run_episode
+from ocl.methods import METHODS
 from ocl.scene import from_dict, to_dict
 
 TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=2, mpc_iterations=2, cc_step_budget=1.4)
@@ -129,8 +130,8 @@ def test_video_must_be_a_gif() -> None:
 
 
 def test_an_infeasible_plans_end_is_not_trusted_open_loop() -> None:
-    from ocl.executor import _distrust_the_end
-    from ocl.graph import Segment
+    from ocl.execution.executor import _distrust_the_end
+    from ocl.planning.graph import Segment
 
     assert _distrust_the_end([Segment(0, 5, True)]) == [Segment(0, 5, False)]
     assert _distrust_the_end([Segment(0, 2, True), Segment(2, 4, False), Segment(4, 5, True)]

@@ -15,18 +15,12 @@ import pytest
 from _cli import run_cli
 
 from ocl.config import PlannerConfig
-from ocl.episode import EpisodeReport
 from ocl.errors import BackendError, ConfigError
-from ocl.experiment import (
-    EpisodeOutcome,
-    EpisodeTask,
-    ResultStore,
-    run_experiment,
-    run_local,
-    run_task,
-)
+from ocl.execution.episode import EpisodeReport
+from ocl.experiment.runner import EpisodeTask, run_experiment, run_local, run_task
+from ocl.experiment.store import EpisodeOutcome, ResultStore
 from ocl.scene import from_dict, to_dict
-from ocl.scenegen import generate_scene
+from ocl.scene.generate import generate_scene
 
 TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, mpc_iterations=1, cc_step_budget=1.2)
 FAST = {"plan_backend": "mujoco", "exec_backend": "mujoco", "config": TINY}
@@ -130,7 +124,7 @@ def test_a_dying_worker_loses_only_its_episode(tmp_path) -> None:
 RUNNER = """
 import sys
 from ocl.config import PlannerConfig
-from ocl.experiment import run_experiment
+from ocl.experiment.runner import run_experiment
 
 if __name__ == "__main__":
     run_experiment(sys.argv[1], scenes=3, plan_backend="mujoco", exec_backend="mujoco",
@@ -252,11 +246,9 @@ def test_cli_experiment_and_report(tmp_path, capsys) -> None:
 
 
 def test_cli_lists_match_the_real_ones() -> None:
-    from ocl import cli_experiment
-    from ocl.executor import METHODS
-    from ocl.scenegen import DIFFICULTIES
+    from ocl.cli import experiment as cli_experiment
+    from ocl.scene.generate import DIFFICULTIES
 
-    assert METHODS == cli_experiment.METHODS
     assert tuple(DIFFICULTIES) == cli_experiment.LEVELS
     for d in DIFFICULTIES.values():
         assert f"{d.name}: {d.objects}" in cli_experiment.LEVELS_HELP

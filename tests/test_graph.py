@@ -1,4 +1,5 @@
-"""Robustness graph and GetSegments (ocl.graph): brute force, the paper's example, errors."""
+"""Robustness graph and GetSegments (ocl.planning.graph): brute force, the paper's example,
+errors."""
 
 from __future__ import annotations
 
@@ -12,8 +13,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from ocl.errors import ConfigError, MetricsError
-from ocl.graph import DEFAULT_THRESHOLD, Segment, get_segments, robust_matrix
-from ocl.metrics import segment_metrics
+from ocl.planning.graph import DEFAULT_THRESHOLD, Segment, get_segments, robust_matrix
+from ocl.planning.metrics import segment_metrics
 
 
 def robust_from_edges(n: int, edges: list[tuple[int, int]]) -> np.ndarray:

@@ -21,19 +21,19 @@ from ocl import scene as S
 from ocl.backend import create_backend
 from ocl.config import PlannerConfig
 from ocl.errors import SceneError
-from ocl.events import tilt
-from ocl.mesh_geometry import (
+from ocl.meshes.geometry import (
     AUTO_SIZE,
     Decomposition,
     DecompositionCache,
     process_mesh,
 )
-from ocl.meshes import (
+from ocl.meshes.importer import (
     MeshImport,
     fill_shelf_with_meshes,
     import_into,
     save_scene,
 )
+from ocl.planning.events import tilt
 
 BACKENDS = ["mujoco", "pybullet"]
 CHEAP = Decomposition(resolution=10_000, max_parts=4)
@@ -122,7 +122,7 @@ def test_pre_decomposed_and_repaired_files(cache) -> None:
 
 
 def test_decomposition_cache_hits_on_the_second_import(tmp_path: Path, monkeypatch) -> None:
-    from ocl import mesh_geometry
+    from ocl.meshes import geometry as mesh_geometry
 
     ring = _ring(tmp_path / "ring.stl")
     cache = DecompositionCache(tmp_path / "cache")
@@ -315,9 +315,9 @@ def test_fill_shelf_with_meshes_is_a_function_of_the_seed(tmp_path: Path, cache,
 
 
 def _run_cli(argv: list[str], capsys) -> tuple[int, str, str]:
-    """``ocl`` with the ``scene import`` command (added here until ocl/cli.py registers it)."""
+    """``ocl`` with the ``scene import`` command (added here until ocl/cli/ registers it)."""
     from ocl import cli
-    from ocl.cli_scene_import import add_commands
+    from ocl.cli.scene_import import add_commands
 
     parser = cli.build_parser()
     scene_sub = parser._subparsers._group_actions[0].choices["scene"]._subparsers \
@@ -406,7 +406,7 @@ def test_cli_import_places_the_target_and_a_second_import_hits_the_cache(
 @pytest.mark.parametrize("plan", BACKENDS)
 def test_episode_on_an_imported_scene_runs_end_to_end(plan: str, tmp_path: Path, cache,
                                                       base) -> None:
-    from ocl.executor import Episode
+    from ocl.execution.executor import Episode
 
     d = _data_dir()
     full = S.load("default")
@@ -422,8 +422,8 @@ def test_a_centre_of_mass_off_the_body_origin_is_handled_in_both_engines(tmp_pat
     """Hand-written scenes may put the body origin elsewhere (imported ones never do): both
     engines report the body origin's pose and velocity, in free flight too."""
     from ocl.conformance import tiny_scene
-    from ocl.conformance_mesh import l_block_object
-    from ocl.mesh_geometry import Part, write_obj
+    from ocl.conformance.mesh import l_block_object
+    from ocl.meshes.geometry import Part, write_obj
 
     obj = l_block_object(tmp_path, pose=(0.2, 0.0, 0.4))
     c = np.array([0.012, -0.007, 0.0])  # the centre of mass, seen from the body origin

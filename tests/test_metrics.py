@@ -1,4 +1,4 @@
-"""Divergence metrics (ocl.metrics): oracle, invariants, metric states, errors."""
+"""Divergence metrics (ocl.planning.metrics): oracle, invariants, metric states, errors."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from ocl.errors import ConfigError, MetricsError, OCLError
-from ocl.metrics import (
+from ocl.planning.metrics import (
     EPS,
     MetricStateConfig,
     distance_profile,
@@ -21,7 +21,7 @@ from ocl.metrics import (
     real_world_metric,
     segment_metrics,
 )
-from ocl.risk import CVaR, Mean
+from ocl.planning.risk import CVaR, Mean
 
 coords = st.floats(-10, 10, allow_nan=False, width=64)
 KINDS = ("expected", "maximal")

@@ -9,12 +9,13 @@ import pytest
 
 from ocl.backend import Observation, create_backend
 from ocl.config import PlannerConfig
-from ocl.costs import DesiredState, desired_state_cost, goal_cost
 from ocl.errors import ExecutionError, SceneError
-from ocl.executor import check_robot_start, run_episode
-from ocl.robots import PandaModel, robot_model
-from ocl.robots.panda import ARM_JOINTS, GRIPPER_LINK, panda_urdf
-from ocl.scene import ROBOT_KINDS, from_dict, load, save, to_dict
+from ocl.execution.executor import check_robot_start, run_episode
+from ocl.planning.costs import DesiredState, desired_state_cost, goal_cost
+from ocl.robots import robot_model
+from ocl.robots.panda import ARM_JOINTS, GRIPPER_LINK, PandaModel, panda_urdf
+from ocl.robots.panda import ROBOT_TYPE as PANDA
+from ocl.scene import from_dict, load, save, to_dict
 
 SCENE = load("panda_shelf")
 ENGINES = ("mujoco", "pybullet")
@@ -65,7 +66,7 @@ def test_scene_round_trip(tmp_path) -> None:
 
 def test_the_panda_limits_are_the_urdfs() -> None:
     urdf = panda_urdf()
-    kind = ROBOT_KINDS["panda"]
+    kind = PANDA
     for i, name in enumerate(ARM_JOINTS):
         j = urdf.joint(name)
         assert (kind.position_lower[i], kind.position_upper[i]) == (j.lower, j.upper)

@@ -9,7 +9,7 @@ from _scenes import free_scene, reach_scene
 from ocl.backend import PhysicsBackend, available_backends, create_backend
 from ocl.config import PlannerConfig
 from ocl.errors import PlanningError
-from ocl.planner import Planner, straight_candidate
+from ocl.planning.planner import Planner, straight_candidate
 
 BACKENDS = available_backends()
 
@@ -45,7 +45,7 @@ def test_one_batch_per_iteration_of_the_stated_size(backend, world_nominal) -> N
     counting = CountingBackend(backend)
     result = Planner(counting, c, "robust").plan(backend.observe())
     assert len(counting.batches) == len(result.iterations)
-    # per_world (SPEC 5): every world has its own nominal; shared: the paper's count
+    # per_world (docs/design.md): every world has its own nominal; shared: the paper's count
     per_sample = ((1 + c.n_c) * (c.n_w + 1) if world_nominal == "per_world"
                   else 1 + c.n_c * (c.n_w + 1))
     assert counting.batches[0].size == per_sample
@@ -124,6 +124,6 @@ def test_straight_candidate_reaches_the_target_in_free_space() -> None:
         assert np.allclose(u, u[0]) and u[0, 0] > 0 and abs(u[0, 1]) < 1e-12
         for step in u:
             be.step(step)
-        from ocl.costs import goal_cost
+        from ocl.planning.costs import goal_cost
 
         assert goal_cost(scene, be.observe(), PlannerConfig()) < 1.0

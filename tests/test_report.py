@@ -8,8 +8,7 @@ import math
 
 import pytest
 
-from ocl.experiment import EpisodeOutcome, ResultStore
-from ocl.report import (
+from ocl.experiment.report import (
     make_report,
     mean_interval,
     summarize,
@@ -17,6 +16,7 @@ from ocl.report import (
     t_quantile,
     wilson_interval,
 )
+from ocl.experiment.store import EpisodeOutcome, ResultStore
 
 
 @pytest.mark.parametrize(("p", "df", "expected"), [

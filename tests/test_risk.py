@@ -1,4 +1,4 @@
-"""Robustness strategies: how per-world metrics are combined (ocl.risk)."""
+"""Robustness strategies: how per-world metrics are combined (ocl.planning.risk)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from ocl.errors import ConfigError, MetricsError
-from ocl.risk import CVaR, Mean, WorldCombination, WorstCase, get_combination
+from ocl.planning.risk import CVaR, Mean, WorldCombination, WorstCase, get_combination
 
 VALUES = np.array([1.0, 4.0, 2.0, 3.0])
 finite = st.floats(-1e3, 1e3, allow_nan=False)

@@ -10,11 +10,11 @@ from _cli import run_cli
 
 from ocl.backend import create_backend
 from ocl.errors import SceneError
-from ocl.events import tilt
-from ocl.planner import straight_candidate
+from ocl.planning.events import tilt
+from ocl.planning.planner import straight_candidate
+from ocl.planning.uncertainty import robot_footprint_objects
 from ocl.scene import Shelf, footprints_overlap, load
-from ocl.scenegen import DIFFICULTIES, generate, generate_scene
-from ocl.uncertainty import robot_footprint_objects
+from ocl.scene.generate import DIFFICULTIES, generate, generate_scene
 
 CASES = [(seed, level) for level in DIFFICULTIES for seed in (0, 1, 2)]
 

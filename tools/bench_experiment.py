@@ -32,7 +32,8 @@ def child(args: argparse.Namespace) -> dict[str, Any]:
     """Run one experiment with ``args.workers`` workers; return its numbers."""
     from ocl.bench import peak_memory_mib
     from ocl.config import resolve_config
-    from ocl.experiment import ResultStore, run_experiment
+    from ocl.experiment.runner import run_experiment
+    from ocl.experiment.store import ResultStore
 
     config = resolve_config({}, None, args.set) if args.set else None
     peak = [0.0]

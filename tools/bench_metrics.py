@@ -19,8 +19,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ocl.graph import get_segments
-from ocl.metrics import segment_metrics
+from ocl.planning.graph import get_segments
+from ocl.planning.metrics import segment_metrics
 
 
 def best_of(fn: Callable[[], object], repeats: int) -> float:

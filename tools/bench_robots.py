@@ -28,7 +28,7 @@ from typing import Any
 from ocl.backend import available_backends, backend_class, create_backend
 from ocl.bench import bench_backend
 from ocl.config import resolve_config
-from ocl.planner import Planner
+from ocl.planning.planner import Planner
 from ocl.scene import load
 
 

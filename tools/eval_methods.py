@@ -15,7 +15,8 @@ import numpy as np
 
 from ocl import scene as scenes
 from ocl.bench import peak_memory_mib
-from ocl.executor import METHODS, run_episode
+from ocl.execution.executor import run_episode
+from ocl.methods import METHODS
 
 
 def main() -> None:

@@ -1,16 +1,54 @@
-"""Robot models: what the core needs of each robot type (see :mod:`ocl.robots.base`).
+"""Robot types: one module each, holding everything OCL knows about that robot.
 
-``robot_model(scene)`` returns the model of a scene's robot: the planar gripper
-(:mod:`ocl.robots.planar`) or the Franka Panda (:mod:`ocl.robots.panda`).
+A robot type's module (:mod:`ocl.robots.planar`, :mod:`ocl.robots.panda`) defines its scene
+fields and their validation, its kinematics and footprint, and its
+:class:`~ocl.robots.base.RobotModel` (what the core asks of a robot), all gathered in one
+:class:`~ocl.robots.base.RobotType` named ``ROBOT_TYPE``. :data:`ROBOT_TYPES` names the
+module of every type; the scene parser and :func:`robot_model` find a type through it.
+Adding a robot is one module here, one line in :data:`ROBOT_TYPES` and one adapter per
+engine.
+
+This package imports no robot module itself: a type's module is imported the first time the
+type is asked for, so that the scene layer (which the robot modules build on) can read the
+registry without importing the robots.
 """
 
 from __future__ import annotations
 
-from ocl.robots.base import ROBOT_MODELS, GripperFrame, RobotModel, robot_model
-from ocl.robots.panda import PandaModel
-from ocl.robots.planar import PlanarGripperModel
+import functools
+import importlib
+from typing import TYPE_CHECKING
 
-ROBOT_MODELS.update({PlanarGripperModel.type: PlanarGripperModel, PandaModel.type: PandaModel})
+from ocl.errors import SceneError
 
-__all__ = ["ROBOT_MODELS", "GripperFrame", "PandaModel", "PlanarGripperModel", "RobotModel",
-           "robot_model"]
+if TYPE_CHECKING:
+    from ocl.robots.base import RobotModel, RobotType
+    from ocl.scene.model import Scene
+
+ROBOT_TYPES: dict[str, str] = {
+    "planar_gripper": "ocl.robots.planar",
+    "panda": "ocl.robots.panda",
+}
+"""Robot type name -> the module that defines it (as its ``ROBOT_TYPE``)."""
+
+
+@functools.cache
+def robot_type(name: str) -> RobotType:
+    """The robot type called ``name`` (imports its module on first use)."""
+    if name not in ROBOT_TYPES:
+        raise SceneError(f"no robot type {name!r}; known: {', '.join(ROBOT_TYPES)}")
+    kind: RobotType = importlib.import_module(ROBOT_TYPES[name]).ROBOT_TYPE
+    return kind
+
+
+def robot_types() -> list[RobotType]:
+    """Every robot type, in :data:`ROBOT_TYPES` order."""
+    return [robot_type(name) for name in ROBOT_TYPES]
+
+
+def robot_model(scene: Scene) -> RobotModel:
+    """The model of ``scene``'s robot."""
+    return robot_type(scene.robot.type).model(scene)
+
+
+__all__ = ["ROBOT_TYPES", "robot_model", "robot_type", "robot_types"]

@@ -17,24 +17,25 @@ joint values directly; they ask the scene's :class:`RobotModel` (:func:`robot_mo
   counts as a collision (the backends sense exactly these).
 
 Two implementations: :class:`ocl.robots.planar.PlanarGripperModel` and
-:class:`ocl.robots.panda.PandaModel`. A new robot type adds one module and one entry in
-:data:`ROBOT_MODELS` (plus its build in each backend).
+:class:`ocl.robots.panda.PandaModel`. :class:`RobotType` gathers a type's scene fields, their
+validation and its model; see :mod:`ocl.robots` for how a new type is added.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from ocl.backend import Observation
-from ocl.errors import SceneError
-from ocl.scene import Box, Pose2D, Scene, SceneObject, footprints_overlap
+from ocl.scene.footprint import footprints_overlap
+from ocl.scene.model import Box, Pose2D, Scene, SceneObject
+from ocl.scene.parse import Field
 
 if TYPE_CHECKING:
-    from ocl.backend import PhysicsBackend
+    from ocl.backend import Observation, PhysicsBackend
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,14 +136,35 @@ class RobotModel(ABC):
         return out
 
 
-ROBOT_MODELS: dict[str, type[RobotModel]] = {}
-"""Robot type name -> model class (filled by :mod:`ocl.robots`)."""
+@dataclass(frozen=True)
+class RobotType:
+    """One robot type as the scene format and the core see it (one per module in
+    :mod:`ocl.robots`, as its ``ROBOT_TYPE``).
 
+    ``joint_names`` and the defaults of ``initial`` and the velocity bounds come before any
+    engine or URDF is read; arms also give their joint position and velocity limits, which
+    the scene parser enforces. ``fields`` are the type's own keys in a scene's ``robot:``
+    section, read by ``parse_params(section, field)`` into the frozen value that becomes
+    :attr:`ocl.scene.model.Robot.params` and written back by ``dump_params``;
+    ``fields_hint`` says in a few words which fields the type has (for the error on a field
+    of another type). ``model`` is the :class:`RobotModel` class.
+    """
 
-def robot_model(scene: Scene) -> RobotModel:
-    """The model of ``scene``'s robot."""
-    cls = ROBOT_MODELS.get(scene.robot.type)
-    if cls is None:
-        raise SceneError(f"scene {scene.name!r}: no robot model for type "
-                         f"{scene.robot.type!r}; known: {', '.join(ROBOT_MODELS)}")
-    return cls(scene)
+    name: str
+    joint_names: tuple[str, ...]
+    initial: tuple[float, ...]
+    velocity_lower: tuple[float, ...]
+    velocity_upper: tuple[float, ...]
+    fields: tuple[str, ...]
+    fields_hint: str
+    parse_params: Callable[[dict[str, Any], Field], Any]
+    dump_params: Callable[[Any], dict[str, Any]]
+    model: type[RobotModel]
+    position_lower: tuple[float, ...] | None = None
+    position_upper: tuple[float, ...] | None = None
+    velocity_limit: tuple[float, ...] | None = None
+
+    @property
+    def is_arm(self) -> bool:
+        """Whether the robot is an arm on a fixed base (it has joint position limits)."""
+        return self.position_lower is not None

@@ -29,22 +29,23 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ocl.backend import Observation
 from ocl.robots import ik
-from ocl.robots.base import GripperFrame, RobotModel
+from ocl.robots.base import GripperFrame, RobotModel, RobotType
 from ocl.robots.urdf import Urdf, load_urdf, mesh_vertices, pybullet_data_path, rpy_matrix
-from ocl.scene import ROBOT_JOINTS, ROBOT_KINDS, Box, Pose2D, Scene, SceneObject
+from ocl.scene.model import Box, Pose2D, Scene, SceneObject
+from ocl.scene.parse import Field, number, vector
 
 if TYPE_CHECKING:
-    from ocl.backend import PhysicsBackend
+    from ocl.backend import Observation, PhysicsBackend
 
 URDF_FILE = "franka_panda/panda.urdf"
 """The Panda's URDF inside ``pybullet_data``."""
-ARM_JOINTS = ROBOT_JOINTS["panda"]
+ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
 FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
 GRIPPER_LINK = "panda_grasptarget"
 """The link whose frame origin is G and whose z axis is the forward axis."""
@@ -64,6 +65,15 @@ explicit spring is stable at 5 ms steps, and this ratio (33 /s) makes the engine
 when a wrist motor saturates (10-20 gave up to 2x larger differences)."""
 PREGRASP_PITCH = 0.5
 """rad the pre-grasp's forward axis points below horizontal (see the module docstring)."""
+# The joint limits are the URDF's (``<limit lower upper velocity>``); tests/test_panda.py
+# checks them against the file. The default initial pose is the Panda's usual "ready" pose.
+READY = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
+VELOCITY_LIMIT = (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61)
+"""rad/s of each arm joint."""
+POSITION_LOWER = (-2.9671, -1.8326, -2.9671, -3.1416, -2.9671, -0.0873, -2.9671)
+POSITION_UPPER = (2.9671, 1.8326, 2.9671, 0.0, 2.9671, 3.8223, 2.9671)
+FINGER_TRAVEL = 0.04
+"""m: each finger joint's range is [0, 0.04], so the gap is at most 0.08 m."""
 FOOTPRINT_MARGIN = 0.01
 """m above the tallest object or wall up to which arm parts count for footprints."""
 
@@ -105,9 +115,8 @@ class PandaModel(RobotModel):
         super().__init__(scene)
         self.urdf = panda_urdf()
         self.base = base_transform(self.robot.base)
-        kind = ROBOT_KINDS["panda"]
-        self.lower = np.array(kind.position_lower)
-        self.upper = np.array(kind.position_upper)
+        self.lower = np.array(POSITION_LOWER)
+        self.upper = np.array(POSITION_UPPER)
 
     @property
     def finger_position(self) -> float:
@@ -195,6 +204,44 @@ class PandaModel(RobotModel):
             ca, cb = (a.max() + a.min()) / 2, (b.max() + b.min()) / 2
             half = (max((a.max() - a.min()) / 2, 1e-4), max((b.max() - b.min()) / 2, 1e-4),
                     max((low[:, 2].max() - low[:, 2].min()) / 2, 1e-4))
-            out.append(SceneObject(f"robot_{link}", Box(half),  # type: ignore[arg-type]
+            out.append(SceneObject(f"robot_{link}", Box(half),
                                    Pose2D(ca * c - cb * s, ca * s + cb * c, heading)))
         return out
+
+
+# ------------------------------------------------------------------------------ scene fields
+
+
+@dataclass(frozen=True)
+class PandaParams:
+    """The Panda's own scene fields: the fixed base's world pose ``(x, y, z, yaw)`` and the
+    gap ``finger_opening`` (m) the fingers are held open at (each finger joint at half)."""
+
+    base: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    finger_opening: float = 0.076
+
+
+def _parse_params(d: dict[str, Any], f: Field) -> PandaParams:
+    default = PandaParams()
+    base = vector(d["base"], f / "base", 4) if "base" in d else default.base
+    opening = default.finger_opening
+    if "finger_opening" in d:
+        opening = number(d["finger_opening"], f / "finger_opening", positive=True)
+        if opening > 2 * FINGER_TRAVEL:
+            raise (f / "finger_opening").fail(
+                f"a gap of at most {2 * FINGER_TRAVEL} m (each finger travels "
+                f"{FINGER_TRAVEL} m)", opening)
+    return PandaParams((base[0], base[1], base[2], base[3]), opening)
+
+
+def _dump_params(params: PandaParams) -> dict[str, Any]:
+    return {"base": list(params.base), "finger_opening": params.finger_opening}
+
+
+ROBOT_TYPE = RobotType(
+    name="panda", joint_names=ARM_JOINTS, initial=READY,
+    velocity_lower=tuple(-v for v in VELOCITY_LIMIT), velocity_upper=VELOCITY_LIMIT,
+    fields=("base", "finger_opening"), fields_hint="arms have 'base' and 'finger_opening'",
+    parse_params=_parse_params, dump_params=_dump_params, model=PandaModel,
+    position_lower=POSITION_LOWER, position_upper=POSITION_UPPER,
+    velocity_limit=VELOCITY_LIMIT)

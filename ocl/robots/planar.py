@@ -1,26 +1,151 @@
-"""The planar gripper's model: analytic kinematics, a straight-line initial candidate.
+"""The planar parallel-jaw gripper: its scene fields, geometry, mass, kinematics and model.
 
-Joints are the gripper frame's world ``(x, y, yaw)``, so G, the forward axis and the palm
-centre follow from joint values alone (:func:`ocl.robot.gripper_point`), identically in
-every engine; :meth:`PlanarGripperModel.gripper_frame` therefore always uses the joints
-(never an observation's engine-reported G), which keeps every cost exactly what it was
-before robot models existed.
+Joints are slide-x, slide-y (metres, world axes) and hinge-yaw (radians), so the joint
+values are the gripper frame's world ``(x, y, yaw)`` and G, the forward axis and the palm
+centre follow from them analytically, identically in every engine. Both engines build the
+robot from the numbers here: a chain of two massive, shapeless carriages (``slide_x``,
+``slide_y``) and the ``gripper`` link (palm and two fingers) turning about z.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ocl.backend import Observation
-from ocl.robot import gripper_boxes, gripper_height, gripper_point, gripper_point_offset
-from ocl.robots.base import GripperFrame, RobotModel
-from ocl.scene import Box, Pose2D, Scene, SceneObject
+from ocl.robots.base import GripperFrame, RobotModel, RobotType
+from ocl.scene.model import Box, Pose2D, Scene, SceneObject
+from ocl.scene.parse import Field, nonneg, parse_flat, positive, vector
 
 if TYPE_CHECKING:
-    from ocl.backend import PhysicsBackend
+    from ocl.backend import Observation, PhysicsBackend
+
+
+@dataclass(frozen=True)
+class GripperGeometry:
+    """The planar parallel-jaw gripper, in its own frame (x forward, z up).
+
+    The palm is a box centred at the robot frame's origin; two fingers of ``finger_length``
+    stick out forward from the palm's front face, ``opening`` apart (inner faces). The robot
+    frame moves at height ``z`` (palm centre), ``clearance`` above the shelf surface at its
+    lowest point. The gripper point G lies between the fingers, ``grasp_depth`` in front of
+    the palm's front face; the forward axis is the frame's +x.
+    """
+
+    palm_half_extents: tuple[float, float, float] = (0.02, 0.07, 0.03)
+    finger_length: float = 0.08
+    finger_half_thickness: float = 0.008
+    opening: float = 0.10
+    mass: float = 1.0
+    grasp_depth: float = 0.045
+    clearance: float = 0.004
+
+    @property
+    def finger_offset_y(self) -> float:
+        """|y| of each finger's centre line."""
+        return self.opening / 2 + self.finger_half_thickness
+
+
+@dataclass(frozen=True)
+class PlanarParams:
+    """The planar gripper's own scene fields (``robot.gripper``)."""
+
+    gripper: GripperGeometry = dataclasses.field(default_factory=GripperGeometry)
+
+
+CARRIAGE_MASS = 0.1
+"""kg of each of the two massive-but-invisible carriages under the gripper link."""
+CARRIAGE_INERTIA = (1e-4, 1e-4, 1e-4)
+"""kg m² diagonal inertia of each carriage."""
+SLIDE_FORCE_LIMIT = 200.0
+"""N: most force the x and y joint drives may apply (PyBullet's maxForce, MuJoCo's forcerange)."""
+YAW_TORQUE_LIMIT = 50.0
+"""N m: most torque the yaw drive may apply."""
+
+
+@dataclass(frozen=True)
+class LinkBox:
+    """A box of a robot link, in the link frame: centre ``pos`` and ``half_extents``."""
+
+    name: str
+    pos: tuple[float, float, float]
+    half_extents: tuple[float, float, float]
+
+
+def gripper_boxes(g: GripperGeometry) -> tuple[LinkBox, ...]:
+    """Palm, left finger, right finger, in the gripper frame (x forward, y left, z up)."""
+    px, py, pz = g.palm_half_extents
+    fl = g.finger_length / 2
+    fy = g.finger_offset_y
+    t = g.finger_half_thickness
+    return (
+        LinkBox("palm", (0.0, 0.0, 0.0), (px, py, pz)),
+        LinkBox("finger_left", (px + fl, fy, 0.0), (fl, t, pz)),
+        LinkBox("finger_right", (px + fl, -fy, 0.0), (fl, t, pz)),
+    )
+
+
+def gripper_mass_properties(g: GripperGeometry) -> tuple[float, np.ndarray, np.ndarray]:
+    """``(mass, com (3,), inertia (3,))`` of the gripper link: mass ``g.mass`` spread over
+    its boxes in proportion to volume; the inertia is the diagonal about the COM, in the
+    gripper frame's axes (the boxes are axis-aligned and symmetric in y, so it is diagonal).
+    """
+    boxes = gripper_boxes(g)
+    vols = np.array([8 * np.prod(b.half_extents) for b in boxes])
+    masses = g.mass * vols / vols.sum()
+    centres = np.array([b.pos for b in boxes])
+    com = (masses[:, None] * centres).sum(axis=0) / g.mass
+    inertia = np.zeros(3)
+    for m, b, c in zip(masses, boxes, centres, strict=True):
+        hx, hy, hz = b.half_extents
+        own = m / 3 * np.array([hy**2 + hz**2, hx**2 + hz**2, hx**2 + hy**2])
+        r = c - com
+        inertia += own + m * (np.dot(r, r) - r**2)  # parallel-axis theorem, diagonal part
+    return g.mass, com, inertia
+
+
+def gripper_height(scene: Scene) -> float:
+    """World z of the gripper frame: the palm's lowest face is ``clearance`` above the shelf."""
+    g = scene.robot.gripper
+    return scene.shelf.surface_z + g.clearance + g.palm_half_extents[2]
+
+
+def gripper_point_offset(g: GripperGeometry) -> float:
+    """x of the gripper point G in the gripper frame: ``grasp_depth`` past the palm's front."""
+    return g.palm_half_extents[0] + g.grasp_depth
+
+
+def gripper_point(scene: Scene, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gripper point G and forward unit axis, world frame, from joint values.
+
+    joints: (..., 3) planar-gripper joint values (x, y, yaw)
+    returns: G (..., 3), forward (..., 3)
+    """
+    joints = np.asarray(joints, dtype=float)
+    x, y, yaw = joints[..., 0], joints[..., 1], joints[..., 2]
+    off = gripper_point_offset(scene.robot.gripper)
+    c, s = np.cos(yaw), np.sin(yaw)
+    z = np.full_like(x, gripper_height(scene))
+    g = np.stack([x + off * c, y + off * s, z], axis=-1)
+    forward = np.stack([c, s, np.zeros_like(c)], axis=-1)
+    return g, forward
+
+
+def gripper_footprint(scene: Scene, joints: np.ndarray) -> list[np.ndarray]:
+    """World x-y corners (4, 2) of each gripper box at ``joints`` (3,), for figures and
+    overlap checks."""
+    x, y, yaw = (float(v) for v in joints)
+    c, s = np.cos(yaw), np.sin(yaw)
+    rot = np.array([[c, -s], [s, c]])
+    out = []
+    for b in gripper_boxes(scene.robot.gripper):
+        hx, hy = b.half_extents[:2]
+        corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]]) + b.pos[:2]
+        out.append(corners @ rot.T + [x, y])
+    return out
 
 
 def straight_candidate(scene: Scene, obs: Observation, horizon: int) -> np.ndarray:
@@ -77,3 +202,28 @@ class PlanarGripperModel(RobotModel):
 
     def footprint(self, joints: np.ndarray) -> list[SceneObject]:
         return gripper_footprint_objects(self.scene, joints)
+
+
+# ------------------------------------------------------------------------------ scene fields
+
+
+def _parse_params(d: dict[str, Any], f: Field) -> PlanarParams:
+    gripper = parse_flat(GripperGeometry, d.get("gripper"), f / "gripper", {
+        "palm_half_extents": lambda v, f: vector(v, f, 3, positive=True),
+        "finger_length": positive, "finger_half_thickness": positive, "opening": positive,
+        "mass": positive, "grasp_depth": nonneg, "clearance": nonneg,
+    })
+    return PlanarParams(gripper)
+
+
+def _dump_params(params: PlanarParams) -> dict[str, Any]:
+    g = dataclasses.asdict(params.gripper)
+    return {"gripper": {k: list(v) if isinstance(v, tuple) else v for k, v in g.items()}}
+
+
+ROBOT_TYPE = RobotType(
+    name="planar_gripper", joint_names=("slide_x", "slide_y", "yaw"),
+    initial=(-0.12, 0.0, 0.0), velocity_lower=(-0.5, -0.5, -math.pi),
+    velocity_upper=(0.5, 0.5, math.pi), fields=("gripper",),
+    fields_hint="the planar gripper has 'gripper'", parse_params=_parse_params,
+    dump_params=_dump_params, model=PlanarGripperModel)

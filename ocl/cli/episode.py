@@ -1,0 +1,136 @@
+"""The planning and execution commands: the main job (one episode) and ``ocl plan``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ocl.methods import METHODS, PLAN_METHODS, PLANNER_METHOD
+
+if TYPE_CHECKING:
+    from ocl.config import PlannerConfig
+    from ocl.planning.planner import PlanResult
+    from ocl.scene import Scene
+
+
+def _config(args: argparse.Namespace, scene: Scene) -> PlannerConfig:
+    from ocl.config import resolve_config
+
+    return resolve_config(scene.planner_overrides(), args.config, args.set,
+                          scene_source=str(scene.source), seed=args.seed)
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from ocl import scene as scenes
+    from ocl.backend import create_backend
+    from ocl.planning.planner import Planner
+    from ocl.progress import PlanProgress
+
+    scene = scenes.load(args.scene)
+    config = _config(args, scene)
+    with create_backend(args.backend, scene) as backend:
+        backend.settle()
+        planner = Planner(backend, config, PLANNER_METHOD[args.method])
+        with PlanProgress(f"{args.method.upper()} on {args.backend}", config.i_max,
+                          enabled=not args.json) as bar:
+            result = planner.plan(backend.observe(), progress=bar.update)
+    if args.json:
+        out = result.to_dict()
+        out.update(scene=scene.name, backend=args.backend, method=args.method, seed=config.seed)
+        print(json.dumps(out, indent=2))
+    else:
+        print(describe_plan(result, args.method))
+    return 0
+
+
+def describe_plan(result: PlanResult, method: str) -> str:
+    lines = [f"{method.upper()} plan: {'feasible' if result.feasible else 'NOT feasible'}, "
+             f"J = {result.J:.3g}, L_N = {result.terminal_cost:.3g} (alpha "
+             f"{result.config.alpha:g}), J < beta {result.config.beta:g}: "
+             f"{result.config.beta > result.J}"]
+    if result.segment_metrics is not None:
+        lines.append(f"  E^r_e = {result.E_e:.3f}, E^r_m = {result.E_m:.3f}, J_R = "
+                     f"{result.J_R:.3g}; robust (E^r_e <= {result.config.threshold:g}): "
+                     f"{result.robust}")
+        segs = ", ".join(f"{s.start}-{s.end} {'robust' if s.robust else 'non-robust'}"
+                         for s in result.segments())
+        lines.append(f"  segments: {segs}")
+    lines.append("  controls (joint velocities, m/s and rad/s, one row per control step):")
+    for t, u in enumerate(result.controls):
+        lines.append(f"    t={t}: " + "  ".join(f"{v:+.3f}" for v in u))
+    it = result.iterations
+    accepted = sum(s.accepted for s in it[1:])
+    lines.append(f"  {len(it) - 1} iterations ({accepted} accepted), {result.physics_steps} "
+                 f"physics steps in {result.planning_time:.2f} s "
+                 f"({result.physics_steps / max(result.planning_time, 1e-9):,.0f} steps/s)")
+    return "\n".join(lines)
+
+
+def add_config_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seed", type=int, help="seed of every random draw (default: config, 0)")
+    p.add_argument("--config", help="YAML/JSON file of planner parameters")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override one planner parameter (repeatable), e.g. --set n_c=8")
+
+
+def _run_main_job(args: argparse.Namespace) -> int:
+    from ocl import scene as scenes
+    from ocl.backend import backend_class, default_exec_backend
+    from ocl.execution.executor import Episode
+    from ocl.progress import EpisodeProgress
+
+    scene = scenes.load(args.scene)
+    backend_class(args.plan_backend)
+    exec_backend = args.exec_backend or default_exec_backend(args.plan_backend)
+    backend_class(exec_backend)
+    config = _config(args, scene)
+    out = Path(args.out) if args.out else None
+    with EpisodeProgress(args.method, enabled=not args.json) as bar:
+        episode = Episode(scene, args.method, plan_backend=args.plan_backend,
+                          exec_backend=exec_backend, seed=config.seed, config=config,
+                          progress=bar.update, video=args.video)
+        report = episode.run()
+    if out is not None:
+        from ocl.viz import episode_figure
+
+        out.mkdir(parents=True, exist_ok=True)
+        episode_figure(scene, report, out / "episode.png")
+        report.save(out / "report.json")
+    print(report.to_json() if args.json else report.summary())
+    if out is not None and not args.json:
+        print(f"  wrote       {out / 'report.json'}, {out / 'episode.png'}")
+    if args.video and not args.json:
+        print(f"  video       {args.video}")
+    return 0
+
+
+def add_main_job(parser: argparse.ArgumentParser) -> None:
+    """The main job's options, on the top-level parser."""
+    parser.add_argument("--scene", default="default",
+                        help="scene name or file for the main job (default: default)")
+    parser.add_argument("--plan-backend", default="mujoco",
+                        help="engine the robot plans in (default: mujoco)")
+    parser.add_argument("--exec-backend", default=None,
+                        help="engine that plays the real world (default: the other engine)")
+    parser.add_argument("--method", default="ocl", choices=list(METHODS),
+                        help="execution method (default: ocl)")
+    parser.add_argument("--out", help="folder for report.json and episode.png")
+    parser.add_argument("--json", action="store_true", help="print the episode report as JSON")
+    parser.add_argument("--video", metavar="PATH.gif",
+                        help="record the execution world as an animated GIF (25 fps)")
+    add_config_options(parser)
+    parser.set_defaults(handler=_run_main_job)
+
+
+def add_plan(sub: Any) -> None:
+    p = sub.add_parser("plan", help="plan once with STO/RobustSTO and print the plan")
+    p.add_argument("--scene", default="default", help="scene name or file (default: default)")
+    p.add_argument("--backend", default="mujoco", help="physics backend (default: mujoco)")
+    p.add_argument("--method", default="rol", choices=list(PLAN_METHODS),
+                   help="ol: STO on J; rol: RobustSTO on J_R; cp: RobustSTO with the "
+                        "nominal-model metrics only (default: rol)")
+    p.add_argument("--json", action="store_true", help="print the plan as JSON")
+    add_config_options(p)
+    p.set_defaults(handler=_cmd_plan)

@@ -1,0 +1,213 @@
+"""The experiment commands of the ``ocl`` CLI: ``experiment``, ``report``, ``scene generate``.
+
+:func:`add_commands` registers them on the main parser's subcommands and on the
+``ocl scene`` subcommands. Handlers are ``fn(args) -> int`` and raise
+:class:`~ocl.errors.OCLError` subclasses for user errors (one line, exit 2, in
+:func:`ocl.cli.main`).
+
+    ocl scene generate --seed 7 --difficulty hard --out scenes/gen7.yaml
+    ocl experiment --scenes 20 --methods ol,rol,cp,cc,ocl --seeds 1 --out runs/paper
+    ocl experiment --out runs/paper --resume            # after a crash or a kill
+    ocl report runs/paper
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ocl.errors import ConfigError, SceneError
+from ocl.methods import METHODS
+
+
+class ExperimentProgress:
+    """A rich bar on stderr (done / total, errors, ETA); one plain line per episode when
+    stderr is not a terminal, so that a batch job's log still shows progress."""
+
+    def __init__(self, *, enabled: bool = True) -> None:
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self.enabled, self.tty = enabled, sys.stderr.isatty()
+        self.console = Console(stderr=True)
+        self._bar = Progress(TextColumn("experiment"), BarColumn(),
+                             TextColumn("{task.completed}/{task.total} done"),
+                             TextColumn("{task.fields[errors]} errors"), TextColumn("ETA"),
+                             TimeRemainingColumn(), TimeElapsedColumn(),
+                             console=self.console, disable=not (enabled and self.tty))
+        self._task: Any = None
+
+    def __enter__(self) -> ExperimentProgress:
+        self._bar.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._bar.__exit__(None, None, None)
+
+    def __call__(self, t: Any) -> None:
+        """Called with each :class:`ocl.experiment.runner.Tick` (the first before any episode)."""
+        if self._task is None:
+            self._task = self._bar.add_task("", total=t.total, errors=0)
+            if self.enabled and t.skipped:
+                self.console.print(f"{t.skipped} episodes already stored, {t.total} to run",
+                                   markup=False, highlight=False)
+        self._bar.update(self._task, completed=t.done, errors=t.errors)
+        o = t.last
+        if o is not None and self.enabled and not self.tty:
+            what = "ok" if o.status == "ok" else f"ERROR {o.error}"
+            self.console.print(f"[{t.done}/{t.total}] {o.scene} {o.method} seed {o.seed}: "
+                               f"{what} ({o.finished_at - o.started_at:.1f} s)",
+                               markup=False, highlight=False, soft_wrap=True)
+
+
+def _methods(text: str) -> tuple[str, ...]:
+    return tuple(m.strip().lower() for m in text.split(",") if m.strip())
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    """``ocl experiment``: run the episodes into ``--out``, then write the report."""
+    from ocl.config import resolve_config
+    from ocl.experiment.report import make_report
+    from ocl.experiment.runner import run_experiment
+
+    config = (resolve_config({}, args.config, args.set)
+              if args.config is not None or args.set else None)
+    with ExperimentProgress(enabled=not args.no_progress) as bar:
+        result = run_experiment(
+            args.out, scenes=args.scenes, methods=_methods(args.methods), seeds=args.seeds,
+            plan_backend=args.plan_backend, exec_backend=args.exec_backend,
+            executor=args.executor, workers=args.workers, resume=args.resume,
+            retry_errors=args.retry_errors, difficulty=args.difficulty,
+            objects=args.objects, config=config, progress=bar)
+    report = make_report(result.out_dir)
+    print(f"experiment: {result.total} episodes ({result.ran} run now, {result.skipped} "
+          f"already stored, {result.errors} errors now) in {result.store}")
+    _print_report(report)
+    return 0
+
+
+def _print_report(report: Any) -> None:
+    text = report.summary_md.read_text()
+    table = [ln for ln in text.splitlines() if ln.startswith("|")]
+    errors = sum(s.errors for s in report.methods)
+    print("\n".join(table))
+    print(f"summary: {report.summary_md} (with the paper's claims and {errors} errors "
+          f"listed), {report.summary_csv}")
+    pngs = [p.name for p in report.figures if p.suffix == ".png"]
+    folder = report.summary_md.parent
+    print(f"figures: {folder}/{{{','.join(pngs)}}} (and .pdf)" if pngs else "figures: none")
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """``ocl report DIR``: statistics and figures from a result store."""
+    from ocl.experiment.report import make_report
+
+    folder = Path(args.dir)
+    if not folder.is_dir():
+        raise ConfigError(f"{folder}: no such experiment folder")
+    _print_report(make_report(folder))
+    return 0
+
+
+def cmd_scene_generate(args: argparse.Namespace) -> int:
+    """``ocl scene generate``: one blocked clutter scene from a seed, written to ``--out``."""
+    from ocl.scene import save
+    from ocl.scene.generate import generate
+
+    out = Path(args.out)
+    if out.suffix not in (".yaml", ".yml", ".json"):
+        raise SceneError(f"--out {out}: expected a .yaml, .yml or .json file name")
+    if out.is_dir():
+        raise SceneError(f"--out {out}: is a folder; give a file name")
+    if args.meshes:
+        return _generate_from_meshes(args, out)
+    generated = generate(args.seed, objects=args.objects, difficulty=args.difficulty)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save(generated.scene, out)
+    print(f"wrote {out}: {generated.summary()}")
+    return 0
+
+
+def _generate_from_meshes(args: argparse.Namespace, out: Path) -> int:
+    """``--meshes``: the default shelf filled with imported meshes; the deepest is the
+    target (:func:`ocl.meshes.importer.fill_shelf_with_meshes`)."""
+    from ocl.meshes.importer import fill_shelf_with_meshes, save_scene
+    from ocl.scene import load
+
+    count = args.objects if args.objects is not None else 6
+    scene = fill_shelf_with_meshes(load("default"), args.meshes, args.seed, out.parent,
+                                   count=count)
+    scene = scene.replace(name=f"meshes-{args.seed:04d}")
+    save_scene(scene, out)
+    print(f"wrote {out}: {len(scene.objects)} mesh objects from {args.meshes}, target "
+          f"{scene.target!r}")
+    return 0
+
+
+# Written out rather than imported from ocl.scene.generate, which loads numpy: registering
+# commands must not slow down every ``ocl`` call. The generator validates against the real
+# list; tests/test_experiment.py checks these agree.
+LEVELS = ("easy", "medium", "hard")
+LEVELS_HELP = "easy: 5 objects, 1 blocker; medium: 8, 1-2; hard: 11, 2-3"
+
+
+def add_commands(sub: Any, scene_sub: Any) -> None:
+    """Register ``experiment`` and ``report`` on ``sub`` (the ``ocl`` subcommands) and
+    ``generate`` on ``scene_sub`` (the ``ocl scene`` subcommands)."""
+    p = sub.add_parser("experiment", help="run methods x generated scenes x seeds into a "
+                                          "kill-safe result store, then write the report")
+    p.add_argument("--out", required=True, help="experiment folder (store, scenes, report)")
+    p.add_argument("--scenes", type=int, default=20,
+                   help="generated scenes, seeds 0..N-1 (default: 20)")
+    p.add_argument("--methods", default=",".join(METHODS),
+                   help=f"comma-separated methods (default: {','.join(METHODS)})")
+    p.add_argument("--seeds", type=int, default=1, help="episode seeds per scene and method "
+                                                        "(default: 1)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the experiment in --out: run only the missing episodes")
+    p.add_argument("--retry-errors", action="store_true",
+                   help="with --resume, also re-run episodes stored as errors")
+    p.add_argument("--executor", choices=["local", "ray"], default="local",
+                   help="local processes (default) or Ray tasks (RAY_ADDRESS, else a local "
+                        "Ray; pip install 'ocl[cluster]')")
+    p.add_argument("--workers", type=int,
+                   help="local: parallel episode processes (default 1); ray: most tasks in "
+                        "flight (default: the cluster decides)")
+    p.add_argument("--plan-backend", default="mujoco", help="planning engine (default mujoco)")
+    p.add_argument("--exec-backend", default=None,
+                   help="execution engine (default: the other engine)")
+    p.add_argument("--difficulty", choices=list(LEVELS), default="medium",
+                   help=f"generated scenes ({LEVELS_HELP}; default: medium)")
+    p.add_argument("--objects", type=int, help="objects besides the target (default: the "
+                                               "difficulty's)")
+    p.add_argument("--config", help="YAML/JSON file of planner parameters for every episode")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override one planner parameter (repeatable)")
+    p.add_argument("--no-progress", action="store_true", help="no progress display")
+    p.set_defaults(handler=cmd_experiment)
+
+    p = sub.add_parser("report", help="summary table and figures of an experiment folder")
+    p.add_argument("dir", help="the experiment folder (holding results.sqlite)")
+    p.set_defaults(handler=cmd_report)
+
+    p = scene_sub.add_parser("generate", help="generate a clutter scene whose straight "
+                                              "reach is blocked, from a seed")
+    p.add_argument("--seed", type=int, required=True, help="generator seed (>= 0)")
+    p.add_argument("--objects", type=int, help="objects besides the target (default: the "
+                                               "difficulty's)")
+    p.add_argument("--difficulty", choices=list(LEVELS), default="medium",
+                   help=f"{LEVELS_HELP} (default: medium)")
+    p.add_argument("--out", required=True, help="scene file to write (.yaml or .json)")
+    p.add_argument("--meshes", metavar="DIR_OR_PATTERN",
+                   help="fill the shelf with meshes from a folder or glob pattern instead "
+                        "(e.g. pybullet_data's random_urdfs/*/*.obj); --objects sets how many "
+                        "(default 6); needs pip install 'ocl[meshes]'")
+    p.set_defaults(handler=cmd_scene_generate)

@@ -1,0 +1,105 @@
+"""The inspection commands: ``ocl backends``, ``ocl scene show``, ``ocl bench``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ocl.scene import Scene
+
+
+def _cmd_backends(args: argparse.Namespace) -> int:
+    from ocl.backend import backend_versions
+
+    versions = backend_versions()
+    if args.json:
+        print(json.dumps(versions, indent=2))
+    else:
+        width = max((len(n) for n in versions), default=0)
+        for name, version in versions.items():
+            print(f"{name:<{width}}  {version}")
+    return 0
+
+
+def _cmd_scene_show(args: argparse.Namespace) -> int:
+    from ocl import scene as scenes
+    from ocl.viz import scene_figure
+
+    scene = scenes.load(args.scene)
+    out = Path(args.out) if args.out else Path(f"scene_{scene.name}.png")
+    print(describe_scene(scene))
+    scene_figure(scene, out)
+    print(f"figure: {out}")
+    return 0
+
+
+def describe_scene(scene: Scene) -> str:
+    """A human-readable summary of a scene."""
+    u, t, sh, r = scene.uncertainty, scene.task, scene.shelf, scene.robot
+    lines = [
+        f"scene {scene.name!r} ({scene.source or 'in memory'})",
+        f"  robot    {r.type}, initial {list(r.initial)}, velocity bounds "
+        f"{list(r.velocity_lower)} .. {list(r.velocity_upper)}",
+        f"  shelf    x {sh.x_min:g}..{sh.x_max:g} m, y {sh.y_min:g}..{sh.y_max:g} m, surface "
+        f"z {sh.surface_z:g} m, walls {', '.join(sh.walls) or 'none'}; "
+        f"{len(scene.obstacles)} extra obstacles",
+        f"  task     N = {t.horizon} steps of dt = {t.dt:g} s ({t.horizon * t.dt:g} s), "
+        f"timestep {t.timestep:g} s ({t.substeps} substeps)",
+        f"  bounds   mass {list(u.mass)} kg, friction {list(u.friction)}, size scale "
+        f"{list(u.size_scale)}; pose noise {u.pose.position:g} m, {u.pose.yaw:g} rad",
+        f"  objects  {len(scene.objects)} (target {scene.target!r}):",
+    ]
+    for o in scene.objects:
+        s = o.shape
+        if s.kind == "box":
+            dims = f"half extents {list(s.half_extents)}"
+        elif s.kind == "cylinder":
+            dims = f"radius {s.radius:g}, half height {s.half_height:g}"
+        else:
+            dims = f"{Path(s.file).name} x{s.scale:g}"
+        flag = " *target*" if o.name == scene.target else ("" if o.movable else " (fixed)")
+        lines.append(f"    {o.name:<16} {s.kind:<8} {dims:<34} at ({o.pose.x:.3f}, "
+                     f"{o.pose.y:.3f}, {o.pose.yaw:.2f}) m={o.mass:g} kg mu={o.friction:g}"
+                     f"{flag}")
+    return "\n".join(lines)
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from ocl import bench
+
+    backends = args.backend.split(",") if args.backend else None
+    result = bench.run(args.what, scene=args.scene, repeats=args.repeats, backends=backends)
+    print(json.dumps(result, indent=2) if args.json else bench.format_result(result))
+    return 0
+
+
+def add_commands(sub: Any) -> Any:
+    """Register ``backends``, ``scene show`` and ``bench`` on ``sub``; return the ``scene``
+    subcommands (other modules add theirs)."""
+    p = sub.add_parser("backends", help="list the registered physics engines")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(handler=_cmd_backends)
+
+    scene = sub.add_parser("scene", help="inspect scenes").add_subparsers(
+        dest="scene_command", metavar="SUBCOMMAND", required=True)
+    p = scene.add_parser("show", help="print a scene summary and write a top-down PNG")
+    p.add_argument("scene", help="a scene file (YAML/JSON) or a shipped scene name")
+    p.add_argument("--out", help="PNG path (default: scene_<name>.png)")
+    p.set_defaults(handler=_cmd_scene_show)
+    return scene
+
+
+def add_bench(sub: Any) -> None:
+    p = sub.add_parser("bench", help="benchmarks (not tests): physics throughput, memory")
+    p.add_argument("what", choices=["backends", "planner"],
+                   help="backends: physics steps/s single-core vs batched; planner: RobustSTO "
+                        "efficiency against the batched limit, ol/rol/cp planning times, "
+                        "N_c x N_w x workers scaling, peak memory")
+    p.add_argument("--backend", help="comma-separated backends (default: every registered)")
+    p.add_argument("--scene", default="default", help="scene name or file")
+    p.add_argument("--repeats", type=int, default=3, help="timing repeats (best is kept)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(handler=_cmd_bench)

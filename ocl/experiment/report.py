@@ -1,0 +1,426 @@
+"""Statistics and figures of an experiment (paper Sec. VII, Figs. 5 and 6).
+
+:func:`make_report` reads ``out_dir/results.sqlite`` (see :mod:`ocl.experiment.runner`) and writes
+
+- ``summary.md`` and ``summary.csv``: per method (OL, ROL, CP, CC, OCL, in the paper's
+  order) the episodes, errors, successes, the success rate with its Wilson 95% interval, the
+  planning and execution times as means with 95% Student-t intervals, the share of actions
+  executed open-loop, and the mean expected divergence ``E_e`` (for CP the *normal* metric of
+  the nominal model alone, for ROL and OCL the *real-world* ``E^r_e``); then the paper's
+  claims set beside ours, and every crashed episode with its message;
+- figures, each as PNG and PDF: ``success_rate``, ``planning_time``, ``execution_time``,
+  ``ocl_open_closed`` (the open/closed-loop split of OCL's actions), ``divergence`` (normal,
+  CP, vs real, ROL) and ``overview`` (the first three side by side, as the paper's Fig. 5).
+
+Crashed episodes (status ``error``) have no outcome: they are counted and listed, and left
+out of every rate, mean and interval. The report is a pure function of the store: run twice,
+it writes the same summary. Figures are drawn on matplotlib's object API (no pyplot, no
+global backend switch) and written atomically.
+
+The t quantile needs no SciPy: the Student-t CDF is ``1 - I_x(df/2, 1/2) / 2`` with
+``x = df / (df + t²)`` (the regularised incomplete beta, by its continued fraction), inverted
+by bisection to machine precision.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ocl.experiment.store import STORE, ResultStore, StoredEpisode
+
+Z95 = 1.959963984540054
+"""The standard normal's 0.975 quantile."""
+PAPER_ORDER = ("ol", "rol", "cp", "cc", "ocl")
+COLORS = {"ol": "#8c8c8c", "rol": "#d62728", "cp": "#ff7f0e", "cc": "#1f77b4",
+          "ocl": "#2ca02c"}
+
+# ------------------------------------------------------------------------------ statistics
+
+
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion; ``(nan, nan)`` for ``n = 0``."""
+    if n == 0:
+        return (math.nan, math.nan)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    # At 0 or n successes the bound is exactly 0 or 1; the formula would give it ± round-off.
+    return (0.0 if successes == 0 else max(0.0, centre - half),
+            1.0 if successes == n else min(1.0, centre + half))
+
+
+def _beta_cf(a: float, b: float, x: float) -> float:
+    """Continued fraction of the incomplete beta (modified Lentz)."""
+    tiny, c, d = 1e-300, 1.0, 1.0 - (a + b) * x / (a + 1)
+    d = 1 / (d if abs(d) > tiny else tiny)
+    h = d
+    for m in range(1, 500):
+        for num in (m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
+                    -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1))):
+            d = 1 + num * d
+            d = 1 / (d if abs(d) > tiny else tiny)
+            c = 1 + num / c
+            c = c if abs(c) > tiny else tiny
+            h *= d * c
+        if abs(d * c - 1) < 1e-15:
+            break
+    return h
+
+
+def betainc(a: float, b: float, x: float) -> float:
+    """The regularised incomplete beta function ``I_x(a, b)``."""
+    if x <= 0:
+        return 0.0
+    if x >= 1:
+        return 1.0
+    log_front = (math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x)
+                 + b * math.log1p(-x))
+    # The continued fraction converges fast for x < (a + 1) / (a + b + 2); use symmetry else.
+    if x < (a + 1) / (a + b + 2):
+        return math.exp(log_front) * _beta_cf(a, b, x) / a
+    return 1 - math.exp(log_front) * _beta_cf(b, a, 1 - x) / b
+
+
+def t_cdf(t: float, df: float) -> float:
+    """The Student-t distribution function with ``df`` degrees of freedom."""
+    # Near t = 0 the tail form cancels (1 - ~0.5); there P(|T| < t) = I_{t²/(df+t²)}(½, df/2).
+    if t * t < df:
+        half = 0.5 * betainc(0.5, df / 2, t * t / (df + t * t))
+        return 0.5 + half if t >= 0 else 0.5 - half
+    tail = 0.5 * betainc(df / 2, 0.5, df / (df + t * t))
+    return 1 - tail if t >= 0 else tail
+
+
+def t_quantile(p: float, df: float) -> float:
+    """The ``p`` quantile of Student's t with ``df > 0`` degrees of freedom."""
+    if not 0 < p < 1 or not df > 0:
+        raise ValueError(f"t_quantile needs 0 < p < 1 and df > 0, got p={p}, df={df}")
+    if p < 0.5:
+        return -t_quantile(1 - p, df)
+    lo, hi = 0.0, 1.0
+    while t_cdf(hi, df) < p:
+        lo, hi = hi, 2 * hi
+    for _ in range(200):
+        mid = (lo + hi) / 2
+        if mid in (lo, hi):
+            break
+        lo, hi = (mid, hi) if t_cdf(mid, df) < p else (lo, mid)
+    return (lo + hi) / 2
+
+
+@dataclass(frozen=True)
+class Interval:
+    """An estimate with its 95% interval over ``n`` values (``nan`` bounds when undefined)."""
+
+    value: float
+    low: float
+    high: float
+    n: int
+
+
+def mean_interval(values: Sequence[float], level: float = 0.95,
+                  bounds: tuple[float, float] = (-math.inf, math.inf)) -> Interval:
+    """Mean with the Student-t interval ``x̄ ± t_{(1+level)/2, n-1} s / √n``, clipped to
+    ``bounds``, the values' possible range (a share cannot exceed 100%)."""
+    n = len(values)
+    if n == 0:
+        return Interval(math.nan, math.nan, math.nan, 0)
+    mean = math.fsum(values) / n
+    if n == 1:
+        return Interval(mean, math.nan, math.nan, 1)
+    s = math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (n - 1))
+    half = t_quantile((1 + level) / 2, n - 1) * s / math.sqrt(n)
+    return Interval(mean, max(bounds[0], mean - half), min(bounds[1], mean + half), n)
+
+
+# ------------------------------------------------------------------------------- summaries
+
+
+@dataclass(frozen=True)
+class MethodSummary:
+    """One method's row of the summary (rates and shares as fractions, times in s)."""
+
+    method: str
+    episodes: int
+    errors: int
+    successes: int
+    success_rate: Interval
+    planning_time: Interval
+    execution_time: Interval
+    open_loop_fraction: Interval
+    E_e: Interval
+
+    @property
+    def label(self) -> str:
+        return self.method.upper()
+
+
+def _order(methods: set[str]) -> list[str]:
+    return [m for m in PAPER_ORDER if m in methods] + sorted(methods - set(PAPER_ORDER))
+
+
+def summarize(rows: Sequence[StoredEpisode]) -> list[MethodSummary]:
+    """Per-method statistics of stored episodes, in the paper's method order."""
+    out = []
+    for m in _order({r.method for r in rows}):
+        ok = [r.report for r in rows if r.method == m and r.status == "ok" and r.report]
+        wins = sum(bool(r["success"]) for r in ok)
+        lo, hi = wilson_interval(wins, len(ok))
+        e_e = [float(r["E_e"]) for r in ok if r.get("E_e") is not None
+               and math.isfinite(float(r["E_e"]))]
+        out.append(MethodSummary(
+            m, len(ok), sum(r.method == m and r.status != "ok" for r in rows), wins,
+            Interval(wins / len(ok) if ok else math.nan, lo, hi, len(ok)),
+            mean_interval([float(r["planning_time"]) for r in ok], bounds=(0, math.inf)),
+            mean_interval([float(r["execution_time"]) for r in ok], bounds=(0, math.inf)),
+            mean_interval([float(r["open_loop_fraction"]) for r in ok], bounds=(0, 1)),
+            mean_interval(e_e, bounds=(0, math.inf))))
+    return out
+
+
+def _fmt(i: Interval, scale: float = 1.0, digits: int = 3) -> str:
+    if i.n == 0 or not math.isfinite(i.value):
+        return "–"
+    v = f"{i.value * scale:.{digits}g}"
+    if not math.isfinite(i.low):
+        return v
+    return f"{v} [{i.low * scale:.{digits}g}, {i.high * scale:.{digits}g}]"
+
+
+def _paper_lines(by: dict[str, MethodSummary]) -> list[str]:
+    """The paper's claims (Sec. VII) beside this run's numbers, where both methods ran."""
+    def rate(m: str) -> float:
+        return 100 * by[m].success_rate.value if m in by and by[m].episodes else math.nan
+
+    lines = []
+    pairs = [("ocl", "cc", "similar (OCL close to CC)"), ("ocl", "ol", "about +35 points"),
+             ("rol", "cp", "about +10 points")]
+    for a, b, claim in pairs:
+        d = rate(a) - rate(b)
+        if math.isfinite(d):
+            lines.append(f"- success, {a.upper()} − {b.upper()}: {d:+.0f} percentage points "
+                         f"(paper: {claim})")
+    if "ocl" in by and "cc" in by:
+        x, y = by["ocl"].execution_time.value, by["cc"].execution_time.value
+        if math.isfinite(x) and math.isfinite(y) and y > 0:
+            lines.append(f"- execution time, OCL vs CC: {100 * (x / y - 1):+.0f}% "
+                         f"(paper: about −40%)")
+    if "ocl" in by and math.isfinite(by["ocl"].open_loop_fraction.value):
+        lines.append(f"- OCL's actions executed open-loop: "
+                     f"{_fmt(by['ocl'].open_loop_fraction, 100)}% (paper: 38%, ±13.8)")
+    if "cp" in by and "rol" in by and by["cp"].E_e.n and by["rol"].E_e.n:
+        lines.append(f"- expected divergence: CP's normal Ê_e {_fmt(by['cp'].E_e)}, ROL's "
+                     f"real-world E^r_e {_fmt(by['rol'].E_e)} (paper: CP's lower, yet ROL "
+                     f"succeeds more)")
+    return lines
+
+
+def summary_markdown(rows: Sequence[StoredEpisode], meta: dict[str, Any],
+                     figures: Sequence[str] = ()) -> str:
+    """The text of ``summary.md``."""
+    stats = summarize(rows)
+    errors = [r for r in rows if r.status != "ok"]
+    scenes = sorted({r.scene for r in rows})
+    seeds = sorted({r.seed for r in rows})
+    out = ["# OCL experiment summary", "",
+           f"{len(rows)} episodes stored ({len(rows) - len(errors)} ok, {len(errors)} errors) "
+           f"over {len(scenes)} scenes × {len(stats)} methods × {len(seeds)} seed(s); planned "
+           f"in {meta.get('plan_backend', '?')}, executed in {meta.get('exec_backend', '?')}; "
+           f"scene difficulty {meta.get('difficulty') or 'given scenes'}.", "",
+           "Success rate with its Wilson 95% interval; times and shares as means with their "
+           "95% Student-t intervals, over the episodes that ran (errors excluded). E_e: "
+           "CP's normal metric (nominal model only), ROL's and OCL's real-world E^r_e.", "",
+           "| method | episodes | errors | successes | success rate (%) | planning time (s) "
+           "| execution time (s) | open-loop actions (%) | E_e |",
+           "|---|---:|---:|---:|---|---|---|---|---|"]
+    for s in stats:
+        out.append(f"| {s.label} | {s.episodes} | {s.errors} | {s.successes} | "
+                   f"{_fmt(s.success_rate, 100)} | {_fmt(s.planning_time)} | "
+                   f"{_fmt(s.execution_time)} | {_fmt(s.open_loop_fraction, 100)} | "
+                   f"{_fmt(s.E_e)} |")
+    paper = _paper_lines({s.method: s for s in stats})
+    if paper:
+        out += ["", "## Against the paper's claims (Sec. VII)", "", *paper]
+    out += ["", f"## Errors ({len(errors)})", ""]
+    if errors:
+        out += ["| scene | method | seed | message |", "|---|---|---:|---|"]
+        for r in errors:
+            msg = (r.error or "").splitlines()[0] if r.error else ""
+            msg = (msg[:197] + "...") if len(msg) > 200 else msg
+            out.append(f"| {r.scene} | {r.method.upper()} | {r.seed} | "
+                       f"{msg.replace('|', '/')} |")
+    else:
+        out.append("None.")
+    if figures:
+        out += ["", "## Figures", "", *(f"- `{f}`" for f in figures)]
+    return "\n".join(out) + "\n"
+
+
+def summary_csv(rows: Sequence[StoredEpisode]) -> str:
+    """The text of ``summary.csv``: one row per method; empty cells where undefined."""
+    def num(v: float) -> str:
+        return f"{v:.6g}" if math.isfinite(v) else ""
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    stats_cols = ("success_rate", "planning_time", "execution_time", "open_loop_fraction",
+                  "E_e")
+    w.writerow(["method", "episodes", "errors", "successes",
+                *(f"{c}{x}" for c in stats_cols for x in ("", "_ci_low", "_ci_high"))])
+    for s in summarize(rows):
+        cells = [s.label, s.episodes, s.errors, s.successes]
+        for c in stats_cols:
+            i = getattr(s, c)
+            cells += [num(i.value), num(i.low), num(i.high)]
+        w.writerow(cells)
+    return buf.getvalue()
+
+
+# --------------------------------------------------------------------------------- figures
+
+
+def _bars(ax: Any, stats: list[MethodSummary], field: str, scale: float = 1.0) -> None:
+    """One bar per method with its interval as error bars (none where undefined)."""
+    shown = [s for s in stats if getattr(s, field).n > 0]
+    xs = range(len(shown))
+    vals = [getattr(s, field).value * scale for s in shown]
+    err = [[max(0.0, v - getattr(s, field).low * scale) if math.isfinite(getattr(s, field).low)
+            else 0.0 for s, v in zip(shown, vals, strict=True)],
+           [max(0.0, getattr(s, field).high * scale - v) if math.isfinite(getattr(s, field).high)
+            else 0.0 for s, v in zip(shown, vals, strict=True)]]
+    ax.bar(xs, vals, yerr=err, capsize=5, color=[COLORS.get(s.method, "#555555")
+                                                 for s in shown], edgecolor="black", lw=0.6)
+    ax.set_xticks(list(xs), [s.label for s in shown])
+    ax.set_xlabel("method")
+    ax.grid(axis="y", alpha=0.3)
+    ax.set_axisbelow(True)
+
+
+def _draw_success(ax: Any, stats: list[MethodSummary]) -> None:
+    _bars(ax, stats, "success_rate", 100)
+    shown = [s for s in stats if s.episodes]
+    ax.set_xticks(range(len(shown)), [f"{s.label}\n{s.successes}/{s.episodes}" for s in shown])
+    ax.set_ylim(0, 105)
+    ax.set_ylabel("success rate (%)")
+    ax.set_title("Success rate (95% Wilson interval)", fontsize=10)
+
+
+def _draw_time(ax: Any, stats: list[MethodSummary], field: str, what: str) -> None:
+    _bars(ax, stats, field)
+    ax.set_ylim(bottom=0)
+    ax.set_ylabel(f"{field.replace('_', ' ')} (s)")
+    ax.set_title(f"{what}\n(mean, 95% t-interval)", fontsize=10)
+
+
+def _save(fig: Any, out_dir: Path, stem: str) -> list[str]:
+    """Write ``stem``.png and .pdf atomically, with no timestamp in the files."""
+    names = []
+    for ext, meta in (("png", {"Software": None}), ("pdf", {"CreationDate": None})):
+        path = out_dir / f"{stem}.{ext}"
+        tmp = path.with_name(f".{path.stem}.tmp.{ext}")
+        try:
+            fig.savefig(tmp, dpi=150, bbox_inches="tight", metadata=meta)
+            tmp.replace(path)
+        finally:
+            tmp.unlink(missing_ok=True)
+        names.append(path.name)
+    return names
+
+
+def write_figures(stats: list[MethodSummary], out_dir: Path) -> list[str]:
+    """Every figure there is data for; returns the file names written."""
+    from matplotlib.figure import Figure
+
+    by = {s.method: s for s in stats if s.episodes}
+    stats = [s for s in stats if s.episodes]
+    if not stats:
+        return []
+    names: list[str] = []
+    fig = Figure(figsize=(4.5, 3.6))
+    _draw_success(fig.subplots(), stats)
+    names += _save(fig, out_dir, "success_rate")
+    fig = Figure(figsize=(4.5, 3.6))
+    _draw_time(fig.subplots(), stats, "planning_time", "Planning time: wall time before the "
+                                                       "first action")
+    names += _save(fig, out_dir, "planning_time")
+    fig = Figure(figsize=(4.5, 3.6))
+    _draw_time(fig.subplots(), stats, "execution_time", "Execution time: motion + "
+                                                        "re-planning during execution")
+    names += _save(fig, out_dir, "execution_time")
+    fig = Figure(figsize=(12.5, 3.8), layout="constrained")
+    a, b, c = fig.subplots(1, 3)
+    _draw_success(a, stats)
+    _draw_time(b, stats, "planning_time", "Planning time")
+    _draw_time(c, stats, "execution_time", "Execution time")
+    names += _save(fig, out_dir, "overview")
+    if "ocl" in by:
+        i = by["ocl"].open_loop_fraction
+        split = [Interval(i.value, i.low, i.high, i.n),
+                 Interval(1 - i.value, 1 - i.high, 1 - i.low, i.n)]
+        fig = Figure(figsize=(4.5, 3.6))
+        ax = fig.subplots()
+        err = [[0 if not math.isfinite(x.low) else 100 * (x.value - x.low) for x in split],
+               [0 if not math.isfinite(x.high) else 100 * (x.high - x.value) for x in split]]
+        ax.bar([0, 1], [100 * x.value for x in split], yerr=err, capsize=5,
+               color=["#d62728", "#1f77b4"], edgecolor="black", lw=0.6)
+        for k, x in enumerate(split):
+            ax.annotate(f"{100 * x.value:.0f}%", (k, 100 * x.value / 2), ha="center",
+                        color="white", fontweight="bold")
+        ax.set_xticks([0, 1], ["open-loop\n(robust segments)", "closed-loop\n(MPC)"])
+        ax.set_ylim(0, 105)
+        ax.set_ylabel("share of OCL's actions per episode (%)")
+        ax.set_title(f"OCL: open- vs closed-loop actions\n(mean over {i.n} episodes, "
+                     f"95% t-interval)", fontsize=10)
+        names += _save(fig, out_dir, "ocl_open_closed")
+    pairs = [(m, lbl) for m, lbl in (("cp", "CP: normal $\\hat{E}_e$\n(nominal model only)"),
+                                     ("rol", "ROL: real-world $E^r_e$\n(worst of all worlds)"))
+             if m in by and by[m].E_e.n]
+    if pairs:
+        fig = Figure(figsize=(4.5, 3.6))
+        ax = fig.subplots()
+        _bars(ax, [by[m] for m, _ in pairs], "E_e")
+        ax.set_xticks(range(len(pairs)), [lbl for _, lbl in pairs])
+        ax.axhline(1.0, color="black", lw=0.8, ls=":")
+        ax.set_ylabel("expected divergence $E_e$ (ratio; 1 = none)")
+        ax.set_title("Normal vs real-world divergence of the plan\n(mean, 95% t-interval)",
+                     fontsize=10)
+        names += _save(fig, out_dir, "divergence")
+    return names
+
+
+# ---------------------------------------------------------------------------------- report
+
+
+@dataclass(frozen=True)
+class Report:
+    """What :func:`make_report` wrote, and the statistics it wrote them from."""
+
+    summary_md: Path
+    summary_csv: Path
+    figures: tuple[Path, ...]
+    methods: tuple[MethodSummary, ...]
+
+
+def _write(path: Path, text: str) -> Path:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+    return path
+
+
+def make_report(out_dir: str | Path) -> Report:
+    """Read ``out_dir/results.sqlite``; write the summary and the figures into ``out_dir``."""
+    out_dir = Path(out_dir)
+    with ResultStore(out_dir / STORE, create=False) as store:
+        rows, meta = store.rows(), store.meta()
+    stats = summarize(rows)
+    figures = write_figures(stats, out_dir)
+    md = _write(out_dir / "summary.md", summary_markdown(rows, meta, figures))
+    sv = _write(out_dir / "summary.csv", summary_csv(rows))
+    return Report(md, sv, tuple(out_dir / f for f in figures), tuple(stats))

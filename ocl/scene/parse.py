@@ -1,0 +1,397 @@
+"""Scene files to :class:`~ocl.scene.model.Scene` values: every field validated.
+
+A bad value raises one :class:`~ocl.errors.SceneError` naming the file, the field and what
+was expected; nothing half-loads. The robot section's generic part (type, initial joints,
+velocity bounds) is read here; each robot type's own fields are read by its module in
+:mod:`ocl.robots` (:attr:`~ocl.robots.base.RobotType.parse_params`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ocl.errors import SceneError
+from ocl.robots import ROBOT_TYPES, robot_type, robot_types
+from ocl.scene.footprint import footprints_overlap
+from ocl.scene.model import (
+    Box,
+    Cylinder,
+    MassProperties,
+    Mesh,
+    Pose2D,
+    PoseNoise,
+    Robot,
+    Scene,
+    SceneObject,
+    Shape,
+    Shelf,
+    StaticBox,
+    Task,
+    Uncertainty,
+)
+
+
+class Field:
+    """Where a value came from, for error messages: ``file: objects[2].mass``."""
+
+    def __init__(self, source: str, path: str = "") -> None:
+        self.source, self.path = source, path
+
+    def __truediv__(self, key: str | int) -> Field:
+        if isinstance(key, int):
+            return Field(self.source, f"{self.path}[{key}]")
+        return Field(self.source, f"{self.path}.{key}" if self.path else key)
+
+    def fail(self, expected: str, got: Any = dataclasses.MISSING) -> SceneError:
+        where = f"{self.source}: {self.path or '<top level>'}"
+        if got is dataclasses.MISSING:
+            return SceneError(f"{where}: {expected}")
+        return SceneError(f"{where}: expected {expected}, got {_show(got)}")
+
+
+def _show(v: Any) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def mapping(v: Any, f: Field, keys: Sequence[str], required: Sequence[str] = ()) -> dict:
+    if not isinstance(v, Mapping):
+        raise f.fail("a mapping", v)
+    unknown = [k for k in v if k not in keys]
+    if unknown:
+        raise (f / str(unknown[0])).fail(
+            f"unknown field; valid fields here: {', '.join(keys)}")
+    for k in required:
+        if k not in v:
+            raise (f / k).fail("missing required field")
+    return dict(v)
+
+
+def number(v: Any, f: Field, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise f.fail("a finite number", v)
+    if positive and v <= 0:
+        raise f.fail("a positive number", v)
+    if nonneg and v < 0:
+        raise f.fail("a non-negative number", v)
+    return float(v)
+
+
+def integer(v: Any, f: Field, *, minimum: int = 0) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+        raise f.fail(f"an integer >= {minimum}", v)
+    return int(v)
+
+
+def vector(v: Any, f: Field, n: int | None = None, **kw: bool) -> tuple[float, ...]:
+    if not isinstance(v, list | tuple) or (n is not None and len(v) != n):
+        raise f.fail(f"a list of {n} numbers" if n else "a list of numbers", v)
+    return tuple(number(x, f / i, **kw) for i, x in enumerate(v))
+
+
+def positive(v: Any, f: Field) -> float:
+    return number(v, f, positive=True)
+
+
+def nonneg(v: Any, f: Field) -> float:
+    return number(v, f, nonneg=True)
+
+
+def vector3(v: Any, f: Field, **kw: bool) -> tuple[float, float, float]:
+    x, y, z = vector(v, f, 3, **kw)
+    return (x, y, z)
+
+
+def vector4(v: Any, f: Field, **kw: bool) -> tuple[float, float, float, float]:
+    a, b, c, d = vector(v, f, 4, **kw)
+    return (a, b, c, d)
+
+
+def interval(v: Any, f: Field, *, positive: bool = True) -> tuple[float, float]:
+    lo, hi = vector(v, f, 2)
+    if positive and lo <= 0:
+        raise f.fail("a positive lower bound [l, u]", list(v))
+    if lo > hi:
+        raise f.fail(f"expected bounds [l, u] with l <= u, got inverted bounds [{lo}, {hi}]")
+    return (lo, hi)
+
+
+def string(v: Any, f: Field) -> str:
+    if not isinstance(v, str) or not v:
+        raise f.fail("a non-empty string", v)
+    return v
+
+
+def boolean(v: Any, f: Field) -> bool:
+    if not isinstance(v, bool):
+        raise f.fail("true or false", v)
+    return v
+
+
+def _parse_shape(d: dict, f: Field, base: Path | None) -> Shape:
+    kind = d.get("shape")
+    if kind == "box":
+        return Box(vector3(d.get("half_extents"), f / "half_extents", positive=True))
+    if kind == "cylinder":
+        if "radius" not in d or "half_height" not in d:
+            missing = "radius" if "radius" not in d else "half_height"
+            raise (f / missing).fail("missing required field for a cylinder")
+        return Cylinder(number(d["radius"], f / "radius", positive=True),
+                        number(d["half_height"], f / "half_height", positive=True))
+    if kind == "mesh":
+        file = string(d.get("file"), f / "file")
+        path = Path(file)
+        if not path.is_absolute() and base is not None:
+            path = base / path
+        if not path.is_file():
+            raise (f / "file").fail(f"mesh file {file!r} not found (looked at {path})")
+        raw_parts = d.get("parts", [])
+        if not isinstance(raw_parts, list) or not all(isinstance(p, str) for p in raw_parts):
+            raise (f / "parts").fail("a list of convex part files (OBJ)", raw_parts)
+        parts = tuple(_mesh_path(p, f / "parts" / i, base) for i, p in enumerate(raw_parts))
+        mp = d.get("mass_properties")
+        mass_properties = (_parse_mass_properties(mp, f / "mass_properties")
+                           if mp is not None else None)
+        simulable = bool(parts) and mass_properties is not None
+        height = number(d.get("half_height", 0.0), f / "half_height",
+                         nonneg=not simulable, positive=simulable)
+        radius = number(d.get("footprint_radius", 0.0), f / "footprint_radius",
+                         nonneg=not simulable, positive=simulable)
+        return Mesh(str(path), number(d.get("scale", 1.0), f / "scale", positive=True),
+                    height, radius, parts=parts, mass_properties=mass_properties)
+    raise (f / "shape").fail("one of 'box', 'cylinder', 'mesh'", kind)
+
+
+def _mesh_path(v: Any, f: Field, base: Path | None) -> str:
+    """A mesh file that exists, resolved against the scene file's folder."""
+    file = string(v, f)
+    path = Path(file)
+    if not path.is_absolute() and base is not None:
+        path = base / path
+    if not path.is_file():
+        raise f.fail(f"mesh file {file!r} not found (looked at {path})")
+    return str(path)
+
+
+INERTIA_SLACK = 1e-6
+"""Relative slack of the triangle inequality checked on principal moments (round-off)."""
+
+
+def _parse_mass_properties(v: Any, f: Field) -> MassProperties:
+    d = mapping(v, f, ("inertia", "com", "frame", "volume"), required=("inertia",))
+    i1, i2, i3 = vector(d["inertia"], f / "inertia", 3, positive=True)
+    if max(i1, i2, i3) > (i1 + i2 + i3 - max(i1, i2, i3)) * (1 + INERTIA_SLACK):
+        raise (f / "inertia").fail("principal moments of a rigid body (each at most the sum "
+                                   "of the other two)", [i1, i2, i3])
+    com = vector3(d.get("com", [0.0, 0.0, 0.0]), f / "com")
+    frame = vector4(d.get("frame", [1.0, 0.0, 0.0, 0.0]), f / "frame")
+    if abs(math.sqrt(sum(q * q for q in frame)) - 1.0) > 1e-6:
+        raise (f / "frame").fail("a unit quaternion [w, x, y, z]", list(frame))
+    return MassProperties((i1, i2, i3), com, frame,
+                          number(d.get("volume", 0.0), f / "volume", nonneg=True))
+
+
+_OBJECT_KEYS = ("name", "shape", "half_extents", "radius", "half_height", "file", "scale",
+                "footprint_radius", "parts", "mass_properties", "pose", "mass", "friction",
+                "color", "movable")
+
+
+def _parse_object(v: Any, f: Field, base: Path | None) -> SceneObject:
+    d = mapping(v, f, _OBJECT_KEYS, required=("name", "shape", "pose"))
+    x, y, yaw = vector(d["pose"], f / "pose", 3)
+    color = vector4(d.get("color", [0.6, 0.6, 0.65, 1.0]), f / "color")
+    if any(not 0 <= c <= 1 for c in color):
+        raise (f / "color").fail("RGBA values in [0, 1]", list(color))
+    return SceneObject(
+        name=string(d["name"], f / "name"),
+        shape=_parse_shape(d, f, base),
+        pose=Pose2D(x, y, yaw),
+        mass=number(d.get("mass", 0.6), f / "mass", positive=True),
+        friction=number(d.get("friction", 0.3), f / "friction", positive=True),
+        color=color,
+        movable=boolean(d.get("movable", True), f / "movable"),
+    )
+
+
+def parse_flat(cls: type, v: Any, f: Field, parsers: dict[str, Any]) -> Any:
+    """Parse a flat mapping into dataclass ``cls``; absent keys keep their defaults."""
+    keys = [fl.name for fl in dataclasses.fields(cls) if fl.name != "kind"]
+    d = mapping(v if v is not None else {}, f, keys)
+    return cls(**{k: parsers[k](val, f / k) for k, val in d.items()})
+
+
+_ROBOT_KEYS = ("type", "initial", "velocity_bounds")
+"""The robot section's generic fields; each robot type adds its own (``RobotType.fields``)."""
+
+
+def _parse_robot(v: Any, f: Field) -> Robot:
+    types = robot_types()
+    own = tuple(k for t in types for k in t.fields)
+    d = mapping(v if v is not None else {}, f, _ROBOT_KEYS + own)
+    rtype = d.get("type", "planar_gripper")
+    if rtype not in ROBOT_TYPES:
+        raise (f / "type").fail(f"one of {', '.join(map(repr, ROBOT_TYPES))}", rtype)
+    kind = robot_type(rtype)
+    for key in own:
+        if key in d and key not in kind.fields:
+            raise (f / key).fail(f"not a field of robot type {rtype!r} "
+                                 f"({'; '.join(t.fields_hint for t in types)})")
+    names = kind.joint_names
+    n = len(names)
+    initial = vector(d["initial"], f / "initial", n) if "initial" in d else kind.initial
+    if kind.position_lower is not None and kind.position_upper is not None:
+        for i, (q, lo, hi) in enumerate(zip(initial, kind.position_lower,
+                                            kind.position_upper, strict=True)):
+            if not lo <= q <= hi:
+                raise (f / "initial" / i).fail(
+                    f"joint {names[i]} within its limits [{lo}, {hi}] rad, got {q}")
+    lower, upper = kind.velocity_lower, kind.velocity_upper
+    if "velocity_bounds" in d:
+        fb = f / "velocity_bounds"
+        b = mapping(d["velocity_bounds"], fb, ("lower", "upper"), ("lower", "upper"))
+        lower = vector(b["lower"], fb / "lower", n)
+        upper = vector(b["upper"], fb / "upper", n)
+        for i, (lo, hi) in enumerate(zip(lower, upper, strict=True)):
+            if not lo < 0 < hi:
+                raise (fb / "lower").fail(
+                    f"lower < 0 < upper for joint {i} ({names[i]}), "
+                    f"got lower={lo}, upper={hi}")
+            if kind.velocity_limit is not None and max(-lo, hi) > kind.velocity_limit[i]:
+                raise (fb / "upper").fail(
+                    f"bounds within the URDF's velocity limit of joint {names[i]} "
+                    f"(+-{kind.velocity_limit[i]} rad/s), got lower={lo}, upper={hi}")
+    return Robot(rtype, initial, lower, upper, kind.parse_params(d, f))
+
+
+def _parse_walls(v: Any, f: Field) -> tuple[str, ...]:
+    if not isinstance(v, list | tuple) or any(w not in ("back", "left", "right") for w in v):
+        raise f.fail("a list drawn from 'back', 'left', 'right'", v)
+    return tuple(v)
+
+
+def _parse_static(v: Any, f: Field) -> tuple[Shelf, tuple[StaticBox, ...]]:
+    d = mapping(v if v is not None else {}, f, ("shelf", "obstacles"))
+    shelf = parse_flat(Shelf, d.get("shelf"), f / "shelf", {
+        "x_min": number, "depth": positive, "y_center": number, "width": positive,
+        "surface_z": number, "thickness": positive, "wall_height": positive,
+        "wall_thickness": positive, "walls": _parse_walls,
+    })
+    obstacles = []
+    raw = d.get("obstacles", [])
+    if not isinstance(raw, list):
+        raise (f / "obstacles").fail("a list", raw)
+    for i, o in enumerate(raw):
+        fo = f / "obstacles" / i
+        od = mapping(o, fo, ("name", "pos", "half_extents", "yaw"),
+                      ("name", "pos", "half_extents"))
+        obstacles.append(StaticBox(string(od["name"], fo / "name"),
+                                   vector3(od["pos"], fo / "pos"),
+                                   vector3(od["half_extents"], fo / "half_extents",
+                                           positive=True),
+                                   number(od.get("yaw", 0.0), fo / "yaw")))
+    return shelf, tuple(obstacles)
+
+
+def _parse_noise(v: Any, f: Field) -> PoseNoise:
+    d = mapping(v, f, ("position", "yaw"))
+    base = PoseNoise()
+    return PoseNoise(number(d.get("position", base.position), f / "position", nonneg=True),
+                     number(d.get("yaw", base.yaw), f / "yaw", nonneg=True))
+
+
+def _parse_uncertainty(v: Any, f: Field) -> Uncertainty:
+    d = mapping(v if v is not None else {}, f,
+                 ("pose", "per_object", "mass", "friction", "size_scale"))
+    base = Uncertainty()
+    per = d.get("per_object", {})
+    if not isinstance(per, Mapping):
+        raise (f / "per_object").fail("a mapping from object name to {position, yaw}", per)
+    return Uncertainty(
+        pose=_parse_noise(d["pose"], f / "pose") if "pose" in d else base.pose,
+        per_object=tuple((str(k), _parse_noise(n, f / "per_object" / str(k)))
+                         for k, n in per.items()),
+        mass=interval(d["mass"], f / "mass") if "mass" in d else base.mass,
+        friction=interval(d["friction"], f / "friction") if "friction" in d
+        else base.friction,
+        size_scale=interval(d["size_scale"], f / "size_scale") if "size_scale" in d
+        else base.size_scale,
+    )
+
+
+def _parse_task(v: Any, f: Field) -> Task:
+    task = parse_flat(Task, v, f, {
+        "timestep": positive, "dt": positive, "horizon": lambda v, f: integer(v, f, minimum=1),
+        "goal_alpha": positive, "topple_angle": positive, "drop_margin": positive,
+    })
+    ratio = task.dt / task.timestep
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        raise (f / "dt").fail(
+            f"expected a whole multiple of timestep={task.timestep}, got dt={task.dt} "
+            f"(ratio {ratio:.4g})")
+    return task
+
+
+_TOP_KEYS = ("name", "robot", "static", "objects", "target", "uncertainty", "task", "planner")
+
+
+def from_dict(data: Any, source: str = "<scene>", base_dir: Path | None = None) -> Scene:
+    """Build and validate a :class:`Scene` from plain data (as read from YAML/JSON)."""
+    f = Field(source)
+    d = mapping(data, f, _TOP_KEYS, required=("objects", "target"))
+    shelf, obstacles = _parse_static(d.get("static"), f / "static")
+    raw_objects = d["objects"]
+    if not isinstance(raw_objects, list) or not raw_objects:
+        raise (f / "objects").fail("a non-empty list of objects", raw_objects)
+    objects = tuple(_parse_object(o, f / "objects" / i, base_dir)
+                    for i, o in enumerate(raw_objects))
+    names = [o.name for o in objects]
+    for i, n in enumerate(names):
+        if names.index(n) != i:
+            raise (f / "objects" / i / "name").fail(f"unique object names ({n!r} repeats)")
+    target = string(d["target"], f / "target")
+    if target not in names:
+        raise (f / "target").fail(f"the name of an object ({', '.join(names)})", target)
+    uncertainty = _parse_uncertainty(d.get("uncertainty"), f / "uncertainty")
+    for name, _ in uncertainty.per_object:
+        if name not in names:
+            raise (f / "uncertainty" / "per_object" / name).fail(
+                f"the name of an object ({', '.join(names)})")
+    planner = d.get("planner", {}) or {}
+    if not isinstance(planner, Mapping):
+        raise (f / "planner").fail("a mapping of planner parameters", planner)
+    scene = Scene(
+        name=string(d.get("name", Path(source).stem), f / "name"),
+        robot=_parse_robot(d.get("robot"), f / "robot"),
+        shelf=shelf,
+        objects=objects,
+        target=target,
+        obstacles=obstacles,
+        uncertainty=uncertainty,
+        task=_parse_task(d.get("task"), f / "task"),
+        planner=tuple(sorted(planner.items())),
+        source=source,
+    )
+    _check_layout(scene, f)
+    return scene
+
+
+def _check_layout(scene: Scene, f: Field) -> None:
+    """Reject scenes that cannot be simulated: objects off the shelf or overlapping."""
+    sh = scene.shelf
+    for i, o in enumerate(scene.objects):
+        inside = (sh.x_min <= o.pose.x <= sh.x_max and sh.y_min <= o.pose.y <= sh.y_max)
+        if not inside:
+            raise (f / "objects" / i / "pose").fail(
+                f"a position on the shelf surface (x in [{sh.x_min}, {sh.x_max}], "
+                f"y in [{sh.y_min}, {sh.y_max}]), got ({o.pose.x}, {o.pose.y})")
+        for j in range(i):
+            p = scene.objects[j]
+            if footprints_overlap(o, p):
+                raise (f / "objects" / i / "pose").fail(
+                    f"objects {p.name!r} and {o.name!r} overlap at their initial poses")
+
+

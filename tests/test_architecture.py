@@ -148,3 +148,20 @@ def test_public_api() -> None:
 def test_methods_module_is_numpy_free() -> None:
     out = _fresh("import sys, ocl.methods; print('numpy' in sys.modules)")
     assert out.strip() == "False"
+
+
+def test_the_readme_table_matches_the_tree() -> None:
+    """Every module is in README's "Concepts and where they live" table, and every module
+    the table links exists."""
+    import re
+
+    readme = (ROOT / "README.md").read_text()
+    table = readme[readme.index("## Concepts and where they live"):]
+    table = table[:table.index("\n## ", 5)]
+    linked = set(re.findall(r"\]\(((?:ocl|backends)/[\w/]*\.py)\)", table))
+    assert all((ROOT / p).is_file() for p in linked), sorted(p for p in linked
+                                                              if not (ROOT / p).is_file())
+    files = {p.relative_to(ROOT).as_posix() for d in ("ocl", "backends")
+             for p in (ROOT / d).rglob("*.py") if p.name not in ("__init__.py", "__main__.py")}
+    missing = sorted(files - linked)
+    assert not missing, missing

@@ -108,3 +108,42 @@ def test_cross_engine_tracking(robot: str) -> None:
     t = cross_engine_tracking(robot=robot)
     assert t.distance.shape == (len(ROBOT_CASES[robot].free),) and t.free_space
     assert t.max_distance <= CROSS_ENGINE_TRACKING.value, t.distance
+
+
+def test_check_names_are_unique_across_the_suite() -> None:
+    """Every check function of the suite has its own name, and a report never names two
+    results alike (an arm's versions of the planar checks replace them, they do not join)."""
+    import ast
+    from pathlib import Path
+
+    import ocl.conformance
+
+    folder = Path(ocl.conformance.__file__).parent
+    names = [node.name for path in sorted(folder.glob("*.py"))
+             for node in ast.parse(path.read_text()).body
+             if isinstance(node, ast.FunctionDef) and node.name.startswith("check_")]
+    assert len(names) == len(set(names)), sorted(n for n in names if names.count(n) > 1)
+    from ocl.conformance import SIMPLE_CHECKS, TOLERANCES
+
+    assert set(SIMPLE_CHECKS) <= set(TOLERANCES)
+
+
+def test_conformance_modules_share_helpers_only_through_common() -> None:
+    import ast
+    from pathlib import Path
+
+    import ocl.conformance
+
+    folder = Path(ocl.conformance.__file__).parent
+    for path in folder.glob("*.py"):
+        if path.name == "__init__.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
+                    "ocl.conformance"):
+                assert node.module == "ocl.conformance._common", (path.name, node.module)
+
+
+def test_a_report_names_each_check_once(report) -> None:
+    names = [r.name for r in report.results]
+    assert len(names) == len(set(names)), names

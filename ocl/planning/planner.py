@@ -17,7 +17,7 @@ iteration's single call. By default (``world_nominal = "per_world"``, docs/desig
 metric compares its ``N_c`` perturbed rollouts with its own nominal trajectory ``x̄^j`` (the
 nominal controls rolled out from the observed state in world ``j``): ``(N_w + 1)(1 + N_c)``
 rollouts per sample, ``S (N_w + 1)(1 + N_c)`` per iteration (100 at Table I values). This
-is the definition the spec's threshold of 1.2 was calibrated on: within every world,
+is the definition the default threshold of 1.2 was calibrated on: within every world,
 *contraction* of the state uncertainty is measured. ``world_nominal = "shared"`` compares
 every world's samples with the nominal model's ``x̄`` instead — the paper's cost count
 ``S (1 + N_c (N_w + 1))`` (84) —, which also charges the offset between a world's outcome

@@ -1,4 +1,5 @@
-"""The Franka Panda's model: URDF kinematics, an inverse-kinematics initial candidate.
+"""The Franka Panda: its scene fields, URDF kinematics, footprint and an inverse-kinematics
+initial candidate.
 
 The arm is ``pybullet_data/franka_panda/panda.urdf`` (shipped with PyBullet), cleaned once
 (:mod:`ocl.robots.urdf`) and built from the same text by both engines. Controls are the

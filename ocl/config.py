@@ -71,6 +71,22 @@ class PlannerConfig:
     s: int = 4
     i_max: int = 10
     sampling_scale: float = 0.25
+    preset: str = "default"
+    sto_s: int | None = 16
+    sto_i_max: int | None = 30
+    sto_stage: bool = True
+    acceptance: str = "feasible_first"
+    goal_margin: float = 0.5
+    optimizer: str = "greedy"
+    elites: int = 4
+    cem_smoothing: float = 0.7
+    noise_floor: float = 0.2
+    noise_decay: float = 1.0
+    detours: int = 1
+    detour_scale: float = 0.5
+    fresh_candidate: bool = True
+    robust_sampling_ratio: float = 0.5
+    v_p: float = 20.0
     sampling_std: tuple[float, ...] | None = None
     v_e: float = 2.0
     v_m: float = 0.5
@@ -98,6 +114,16 @@ class PlannerConfig:
 
         get_combination(self.combine)
 
+    @property
+    def sto_samples(self) -> int:
+        """S of every STO search (``sto_s``, or ``s`` when that is null)."""
+        return self.s if self.sto_s is None else self.sto_s
+
+    @property
+    def sto_iterations(self) -> int:
+        """I_max of every STO search (``sto_i_max``, or ``i_max`` when that is null)."""
+        return self.i_max if self.sto_i_max is None else self.sto_i_max
+
     def replace(self, **changes: Any) -> PlannerConfig:
         return dataclasses.replace(self, **changes)
 
@@ -108,21 +134,48 @@ class PlannerConfig:
         return d
 
     @classmethod
+    def from_preset(cls, name: str = "default", **changes: Any) -> PlannerConfig:
+        """The preset's values (``default``: the defaults; ``paper``: the paper's Table I
+        search, see :data:`PRESETS`), with ``changes`` on top."""
+        _check_value("preset", name, "preset")
+        return cls(**{**PRESETS[name], "preset": name, **changes})
+
+    @classmethod
     def from_sources(cls, *layers: tuple[str, Mapping[str, Any]]) -> PlannerConfig:
-        """Defaults, overridden by each ``(source name, mapping)`` layer in turn."""
+        """Defaults, overridden by each ``(source name, mapping)`` layer in turn. A
+        ``preset`` named by any layer (the last one wins) replaces the defaults underneath
+        every layer: values set explicitly anywhere still override it."""
         values: dict[str, Any] = {}
         for source, mapping in layers:
             for key, raw in mapping.items():
                 values[key] = _parse(key, raw, source)
-        return cls(**values)
+        return cls.from_preset(values.pop("preset", "default"), **values)
 
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "default": {},
+    # The paper's search (Alg. 2, Table I), exactly as OCL ran it before the default preset
+    # existed: one candidate, greedy acceptance on the objective alone, stop at the first
+    # feasible (and robust) plan, no STO stage before RobustSTO.
+    "paper": {"s": 4, "i_max": 10, "sto_s": None, "sto_i_max": None, "sto_stage": False,
+              "acceptance": "cost", "goal_margin": 1.0, "optimizer": "greedy", "elites": 1,
+              "noise_decay": 1.0, "detours": 0, "fresh_candidate": False,
+              "robust_sampling_ratio": 1.0, "v_p": 0.0},
+}
+"""Named bases for a config: ``default`` (the dataclass defaults) and ``paper``."""
 
 _POSITIVE = {"c_ro", "c_nr", "threshold", "alpha", "beta", "sampling_scale", "cc_step_budget",
-             "active_threshold"}
+             "active_threshold", "detour_scale", "robust_sampling_ratio"}
+_FRACTIONS = {"goal_margin", "cem_smoothing", "noise_decay"}  # in (0, 1]
 _NONNEG = {"v_e", "v_m", "v_j", "v_a", "v_c", "v_d", "v_y", "w_phi", "v_f",
-           "obs_position_noise", "obs_yaw_noise"}
-_COUNTS = {"n_c": 1, "n_w": 0, "s": 1, "i_max": 0, "mpc_iterations": 1, "seed": 0}
-_CHOICES = {"metric_mode": ("active", "all"), "world_nominal": ("per_world", "shared")}
+           "obs_position_noise", "obs_yaw_noise", "v_p", "noise_floor"}
+_COUNTS = {"n_c": 1, "n_w": 0, "s": 1, "i_max": 0, "mpc_iterations": 1, "seed": 0,
+           "elites": 1, "detours": 0}
+_OPTIONAL_COUNTS = {"sto_s": 1, "sto_i_max": 0}  # None: the same as s / i_max
+_CHOICES = {"metric_mode": ("active", "all"), "world_nominal": ("per_world", "shared"),
+            "acceptance": ("cost", "feasible_first"), "optimizer": ("greedy", "cem"),
+            "preset": ("default", "paper")}
+_BOOLS = {"metric_joints", "ocl_recovery", "sto_stage", "fresh_candidate"}
 _FIELDS = {f.name: f for f in dataclasses.fields(PlannerConfig)}
 
 
@@ -134,6 +187,13 @@ def _check_value(name: str, v: Any, source: str) -> None:
     if name in _COUNTS:
         if isinstance(v, bool) or not isinstance(v, int) or v < _COUNTS[name]:
             raise bad(f"an integer >= {_COUNTS[name]}")
+    elif name in _OPTIONAL_COUNTS:
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int)
+                              or v < _OPTIONAL_COUNTS[name]):
+            raise bad(f"an integer >= {_OPTIONAL_COUNTS[name]} or null")
+    elif name in _FRACTIONS:
+        if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v <= 1:
+            raise bad("a number in (0, 1]")
     elif name in _POSITIVE or name in _NONNEG:
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise bad("a finite number")
@@ -144,7 +204,7 @@ def _check_value(name: str, v: Any, source: str) -> None:
     elif name in _CHOICES:
         if v not in _CHOICES[name]:
             raise bad(f"one of {', '.join(_CHOICES[name])}")
-    elif name in ("metric_joints", "ocl_recovery"):
+    elif name in _BOOLS:
         if not isinstance(v, bool):
             raise bad("true or false")
     elif name == "metric_orientation_scale":
@@ -172,7 +232,8 @@ def _parse(key: str, raw: Any, source: str) -> Any:
             raise ConfigError(f"{source}: planner parameter {key}: cannot parse {raw!r}") from None
     if key == "sampling_std" and isinstance(raw, list):
         raw = tuple(raw)
-    if key in _POSITIVE | _NONNEG and isinstance(raw, int) and not isinstance(raw, bool):
+    if key in _POSITIVE | _NONNEG | _FRACTIONS and isinstance(raw, int) \
+            and not isinstance(raw, bool):
         raw = float(raw)
     _check_value(key, raw, source)
     return raw

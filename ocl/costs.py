@@ -129,6 +129,32 @@ def evaluate(scene: Scene, obs: Observation, static_contact: np.ndarray,
     return Costs(running, {"c_a": c_a, "c_c": c_c, "c_d": c_d, "c_y": c_y}, terminal, total)
 
 
+def pregrasp_intrusion(scene: Scene, obs: Observation) -> np.ndarray:
+    """How far non-target movable objects sit inside the gripper's pre-grasp region, the
+    space between the palm point and G where the target belongs (observations (...,)).
+
+    Per object: ``max(0, 1 - l / w)`` if its centre projects onto the palm→G segment, where
+    ``l`` is its distance from the segment and ``w`` the robot's
+    :attr:`~ocl.robots.RobotModel.pregrasp_half_width`; summed over objects (...,). The
+    paper's main failure mode — "a different object in its grippers" — scores 1 or near it.
+    """
+    model = robot_model(scene)
+    ax = list(model.goal_axes)
+    frame = model.gripper_frame(obs)
+    palm, g = frame.palm[..., ax], frame.point[..., ax]
+    seg = g - palm
+    length = np.linalg.norm(seg, axis=-1, keepdims=True)
+    axis = seg / np.maximum(length, 1e-12)
+    others = np.array(scene.movable_mask)
+    others[scene.target_index] = False
+    p = obs.positions[..., others, :][..., ax] - palm[..., None, :]
+    s = np.einsum("...ki,...i->...k", p, axis)
+    lateral = np.linalg.norm(p - s[..., None] * axis[..., None, :], axis=-1)
+    inside = (s >= 0) & (s <= length)
+    depth = np.clip(1.0 - lateral / model.pregrasp_half_width, 0.0, 1.0)
+    return np.sum(np.where(inside, depth, 0.0), axis=-1)
+
+
 def robust_objective(j: np.ndarray, e_e: np.ndarray, e_m: np.ndarray,
                      config: PlannerConfig) -> np.ndarray:
     """``J_R = v_e (E^r_e)² + v_m (E^r_m)² + v_j J``."""

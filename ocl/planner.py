@@ -1,28 +1,23 @@
 """STO and RobustSTO: sampling-based trajectory optimisation on batched rollouts (Alg. 2).
 
-One planning call:
+One planning call draws its worlds (the nominal model ``f`` and, for RobustSTO, ``N_w``
+randomised worlds) and ``N_c`` perturbed initial states once, shared by every iteration
+(common random numbers), then searches controls with one batch of rollouts per iteration.
 
-1. draws the worlds once — the nominal model ``f`` and, for RobustSTO, ``N_w`` randomised
-   worlds within the scene's bounds (the CP variant uses ``f`` alone) — and ``N_c``
-   perturbed initial states within the state uncertainty, shared by every world and every
-   iteration (common random numbers: two candidates are compared on the same draws);
-2. iteration 0 rolls out the initial candidate ``U``; every later iteration draws ``S``
-   Gaussian perturbations ``δU^s ~ N(0, ν²)``, clips ``U + δU^s`` to the velocity bounds,
-   rolls every sample out and keeps the cheapest if it lowers the cost (greedy);
-3. stops when the plan is feasible (and, for RobustSTO, ``E^r_e <= threshold``) or after
-   ``I_max`` sampling iterations.
+Two searches share one loop (:class:`Search`):
 
-**One batch per iteration.** Every rollout a sample needs goes to the backend in the
-iteration's single call. By default (``world_nominal = "per_world"``, SPEC §5) world ``j``'s
-metric compares its ``N_c`` perturbed rollouts with its own nominal trajectory ``x̄^j`` (the
-nominal controls rolled out from the observed state in world ``j``): ``(N_w + 1)(1 + N_c)``
-rollouts per sample, ``S (N_w + 1)(1 + N_c)`` per iteration (100 at Table I values). This
-is the definition the spec's threshold of 1.2 was calibrated on: within every world,
-*contraction* of the state uncertainty is measured. ``world_nominal = "shared"`` compares
-every world's samples with the nominal model's ``x̄`` instead — the paper's cost count
-``S (1 + N_c (N_w + 1))`` (84) —, which also charges the offset between a world's outcome
-and the plan's; measured on the default scene it puts nearly every push above 1.5, so it is
-an option, not the default.
+- **STO** scores samples by ``J`` on one rollout each in the nominal model;
+- **RobustSTO** scores them by ``J_R`` on the ``(N_w + 1)(1 + N_c)`` rollouts their
+  divergence metrics need (``1 + N_c`` for the CP variant, which uses ``f`` alone).
+
+The paper's algorithm (``preset: paper``) runs one of them from the robot's straight
+candidate, greedily: ``S`` Gaussian samples around the current plan, the cheapest replaces it
+if it lowers the cost, stop at the first feasible (and robust) plan or after ``I_max``
+iterations. The default preset adds, each a config parameter (see ``docs/design.md``,
+"Search"): several initial candidates (detours), feasibility-first ranking with a goal
+margin, an elite (CEM) update with adapted noise, a penalty on non-target objects in the
+gripper's pre-grasp region, and, for RobustSTO, a cheap STO stage whose best plans seed the
+robust stage.
 """
 
 from __future__ import annotations
@@ -37,7 +32,7 @@ import numpy as np
 
 from ocl.backend import Observation, PhysicsBackend, RolloutBatch, WorldParams, draw_world_params
 from ocl.config import PlannerConfig
-from ocl.costs import Costs, DesiredState, evaluate, feasible, robust_objective
+from ocl.costs import DesiredState, evaluate, feasible, pregrasp_intrusion, robust_objective
 from ocl.errors import PlanningError
 from ocl.graph import Segment, get_segments
 from ocl.metrics import metric_states, segment_metrics
@@ -47,12 +42,30 @@ from ocl.robots.planar import straight_candidate as _planar_straight_candidate
 from ocl.uncertainty import perturb, rest_in_world
 
 Method = Literal["sto", "robust", "cp"]
-METHODS: tuple[str, ...] = ("sto", "robust", "cp")
+
+
+@dataclass(frozen=True)
+class PlannerKind:
+    """What a planner method scores: ``robust`` — divergence metrics and ``J_R`` (else
+    ``J`` alone); ``randomised`` — over ``N_w`` randomised worlds besides ``f`` (else ``f``
+    only, the CP variant's "normal" metrics)."""
+
+    name: str
+    robust: bool
+    randomised: bool
+
+
+KINDS: dict[str, PlannerKind] = {
+    "sto": PlannerKind("sto", robust=False, randomised=False),
+    "robust": PlannerKind("robust", robust=True, randomised=True),
+    "cp": PlannerKind("cp", robust=True, randomised=False),
+}
+METHODS: tuple[str, ...] = tuple(KINDS)
 
 
 @dataclass(frozen=True)
 class IterationStats:
-    """One iteration of the optimiser. Iteration 0 evaluates the initial candidate."""
+    """One iteration of the optimiser. Iteration 0 evaluates the initial candidates."""
 
     iteration: int
     cost: float
@@ -66,6 +79,8 @@ class IterationStats:
     wall_time: float
     physics_steps: int
     rollouts: int
+    stage: str = "main"
+    """``sto`` for the STO stage of a RobustSTO plan, else ``main``."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,9 +137,15 @@ class PlanResult:
             "segments": ([s._asdict() for s in self.segments()]
                          if self.segment_metrics is not None else None),
             "planning_time": self.planning_time, "physics_steps": self.physics_steps,
-            "iterations": [{k: _num(v) if isinstance(v, float) else v
-                            for k, v in s.__dict__.items()} for s in self.iterations],
+            "iterations": [_iteration_dict(s) for s in self.iterations],
         }
+
+
+def _iteration_dict(s: IterationStats) -> dict[str, Any]:
+    d = {k: _num(v) if isinstance(v, float) else v for k, v in s.__dict__.items()}
+    if s.stage == "main":  # reports of single-stage plans keep their historical shape
+        del d["stage"]
+    return d
 
 
 def _num(v: float) -> float | None:
@@ -139,6 +160,29 @@ def straight_candidate(scene: Any, obs: Observation, horizon: int) -> np.ndarray
     The planner asks the scene's robot model for its candidate
     (:meth:`ocl.robots.RobotModel.initial_candidate`); this is the planar gripper's."""
     return _planar_straight_candidate(scene, obs, horizon)
+
+
+def detour_candidates(initial: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                      levels: int, scale: float) -> np.ndarray:
+    """Variants of ``initial`` (N, m) that swing out and back along each joint: for every
+    joint ``j``, sign ``±`` and level ``l = 1..levels``, add ``± l/levels · scale · b_j``
+    times a one-period sine over the horizon (out in the first half, back in the second, so
+    the joint ends where the initial candidate ends, up to clipping). For the planar
+    gripper the y joint gives left and right detours around a blocker, the yaw joint
+    swinging approaches. ``(2 m levels, N, m)``, clipped to ``[lower, upper]``."""
+    n, m = initial.shape
+    if levels <= 0 or n < 2:
+        return np.zeros((0, n, m))
+    bound = np.maximum(upper, -lower)
+    wave = np.sin(2 * np.pi * (np.arange(n) + 0.5) / n)  # sums to zero over the horizon
+    out = []
+    for j in range(m):
+        for level in range(1, levels + 1):
+            for sign in (1.0, -1.0):
+                u = initial.copy()
+                u[:, j] += sign * level / levels * scale * bound[j] * wave
+                out.append(u)
+    return np.clip(np.stack(out), lower, upper)
 
 
 Progress = Callable[[IterationStats], None]
@@ -160,18 +204,163 @@ class _Layout:
         return int(self.states.shape[0])
 
 
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """A scored batch of ``S`` control samples (S, N, m).
+
+    cost: (S,) the objective (``J`` for STO, ``J_R`` for RobustSTO/CP); J, terminal (``L_N``),
+    E_e, E_m (NaN for STO), feasible: (S,); nominal: Observation (S, N+1, ...);
+    matrices: per sample ``(E^r_e, E^r_m)`` (N+1, N+1) or ``None``; samples: per sample the
+    perturbed rollouts (W, N_c, N+1, ...) or ``None``.
+    """
+
+    controls: np.ndarray
+    cost: np.ndarray
+    J: np.ndarray
+    terminal: np.ndarray
+    E_e: np.ndarray
+    E_m: np.ndarray
+    feasible: np.ndarray
+    nominal: Observation
+    matrices: list[tuple[np.ndarray, np.ndarray] | None]
+    samples: list[Observation | None]
+    physics_steps: int
+    rollouts: int
+
+    def __len__(self) -> int:
+        return int(self.cost.shape[0])
+
+    def pick(self, k: int) -> Candidate:
+        return Candidate(
+            controls=self.controls[k], cost=float(self.cost[k]), J=float(self.J[k]),
+            terminal=float(self.terminal[k]), E_e=float(self.E_e[k]),
+            E_m=float(self.E_m[k]), feasible=bool(self.feasible[k]),
+            nominal=self.nominal[k], matrices=self.matrices[k], samples=self.samples[k])
+
+
+@dataclass(frozen=True, eq=False)
+class Candidate:
+    """One scored plan: controls (N, m) and the scalars the search compares."""
+
+    controls: np.ndarray
+    cost: float
+    J: float
+    terminal: float
+    E_e: float
+    E_m: float
+    feasible: bool
+    nominal: Observation
+    matrices: tuple[np.ndarray, np.ndarray] | None
+    samples: Observation | None
+
+
+class Search:
+    """The sampling loop shared by STO and RobustSTO: ranking, update rule and stopping.
+
+    ``acceptance="cost"`` ranks by the objective alone (the paper); ``"feasible_first"``
+    ranks feasible plans whose goal cost is within ``goal_margin · α`` first, then other
+    feasible plans, then the rest, each tier by the objective. ``optimizer="greedy"``
+    samples around the best plan and keeps a better sample (the paper);
+    ``"cem"`` samples around a mean that moves toward the ``elites`` best plans seen in the
+    iteration (the best plan so far among them), with the noise set to their spread
+    (never below ``noise_floor`` of the initial noise). The best plan found is returned.
+    """
+
+    def __init__(self, config: PlannerConfig, robust: bool, lower: np.ndarray,
+                 upper: np.ndarray, nu: np.ndarray, samples: int) -> None:
+        self.config = config
+        self.robust = robust
+        self.lower, self.upper = lower, upper
+        self.nu = nu
+        self.samples = samples
+
+    def key(self, c: Candidate) -> tuple[float, ...]:
+        if self.config.acceptance == "cost":
+            return (c.cost,)
+        tier = 2.0
+        if c.feasible:
+            tier = 0.0 if c.terminal <= self.config.goal_margin * self.config.alpha else 1.0
+        return (tier, c.cost)
+
+    def done(self, c: Candidate) -> bool:
+        cfg = self.config
+        if not c.feasible or c.terminal > cfg.goal_margin * cfg.alpha:
+            return False
+        return not self.robust or c.E_e <= cfg.threshold
+
+    def run(self, evaluate_batch: Callable[[np.ndarray], Evaluation], starts: np.ndarray,
+            rng: np.random.Generator, iterations: int, stage: str,
+            stats: list[IterationStats], progress: Progress | None) -> tuple[Candidate, list]:
+        """Evaluate ``starts`` (K, N, m), then search for ``iterations`` iterations.
+        Returns the best candidate and the list of every evaluation (for seeding)."""
+        cfg = self.config
+        t = time.perf_counter()
+        ev = evaluate_batch(starts)
+        evals = [ev]
+        order = self._order(ev)
+        best = ev.pick(order[0])
+        self._record(stats, 0, best, best.cost, True, t, ev, stage, progress)
+        mean = best.controls
+        sigma = np.broadcast_to(self.nu, mean.shape).astype(float)
+        floor = cfg.noise_floor * sigma
+        n_elite = max(1, min(cfg.elites, self.samples))
+        for it in range(1, iterations + 1):
+            if self.done(best):
+                break
+            t = time.perf_counter()
+            noise = rng.normal(0.0, 1.0, size=(self.samples, *mean.shape)) * sigma
+            centre = best.controls if cfg.optimizer == "greedy" else mean
+            samples = np.clip(centre[None] + noise, self.lower, self.upper)
+            ev = evaluate_batch(samples)
+            evals.append(ev)
+            order = self._order(ev)
+            cand = ev.pick(order[0])
+            accepted = self.key(cand) < self.key(best)
+            if accepted:
+                best = cand
+            if cfg.optimizer == "cem":
+                elite = ev.controls[order[:n_elite]]
+                if not accepted:  # the best plan so far stays among the elites
+                    elite = np.concatenate([elite[:-1], best.controls[None]]) \
+                        if n_elite > 1 else best.controls[None]
+                a = cfg.cem_smoothing
+                mean = (1 - a) * mean + a * elite.mean(axis=0)
+                spread = elite.std(axis=0) if len(elite) > 1 else sigma
+                sigma = np.maximum((1 - a) * sigma + a * spread, floor)
+            else:
+                sigma = np.maximum(sigma * cfg.noise_decay, floor)
+            self._record(stats, it, best, cand.cost, accepted, t, ev, stage, progress)
+        return best, evals
+
+    def _order(self, ev: Evaluation) -> list[int]:
+        keys = [self.key(ev.pick(k)) for k in range(len(ev))]
+        return sorted(range(len(ev)), key=lambda k: keys[k])
+
+    @staticmethod
+    def _record(stats: list[IterationStats], it: int, cur: Candidate, sample_cost: float,
+                accepted: bool, t0: float, ev: Evaluation, stage: str,
+                progress: Progress | None) -> None:
+        stats.append(IterationStats(it, float(cur.cost), float(sample_cost), accepted,
+                                    float(cur.J), float(cur.E_e), float(cur.E_m),
+                                    bool(cur.feasible), time.perf_counter() - t0,
+                                    int(ev.physics_steps), int(ev.rollouts), stage))
+        if progress:
+            progress(stats[-1])
+
+
 class Planner:
     """STO (``method="sto"``), RobustSTO (``"robust"``) or the CP variant (``"cp"``) on one
     backend. The backend's live world is not changed by planning."""
 
     def __init__(self, backend: PhysicsBackend, config: PlannerConfig | None = None,
                  method: Method = "robust") -> None:
-        if method not in METHODS:
-            raise PlanningError(f"unknown planner method {method!r}; valid: {', '.join(METHODS)}")
+        if method not in KINDS:
+            raise PlanningError(f"unknown planner method {method!r}; valid: {', '.join(KINDS)}")
         self.backend = backend
         self.scene = backend.scene
         self.config = config or PlannerConfig()
         self.method = method
+        self.kind = KINDS[method]
         self.combine = get_combination(self.config.combine)
         robot = self.scene.robot
         self.lower = np.array(robot.velocity_lower)
@@ -182,22 +371,25 @@ class Planner:
                                 f"{robot.n_joints} joints")
         self.nu = (np.array(std) if std is not None
                    else self.config.sampling_scale * np.maximum(self.upper, -self.lower))
+        model = robot_model(self.scene)
+        self.model = model
 
     # ----------------------------------------------------------------------------- setup
 
     def _worlds(self, rng: np.random.Generator) -> tuple[WorldParams, ...]:
         nominal = self.backend.params
-        if self.method == "robust":
+        if self.kind.randomised:
             return (nominal, *draw_world_params(self.scene, rng, self.config.n_w))
         return (nominal,)
 
+    def _nominal_layout(self, obs0: Observation, world: WorldParams) -> _Layout:
+        x0 = self.backend.states_from_observations([obs0], world)
+        return _Layout(x0, np.zeros(1, dtype=int), np.zeros(1, dtype=int),
+                       np.zeros((0, 0), dtype=int))
+
     def _initial_states(self, obs0: Observation, worlds: tuple[WorldParams, ...],
                         rng: np.random.Generator) -> _Layout:
-        """Initial states of every rollout a sample needs, and where each one sits."""
-        if self.method == "sto":
-            x0 = self.backend.states_from_observations([obs0], worlds[0])
-            return _Layout(x0, np.zeros(1, dtype=int), np.zeros(1, dtype=int),
-                           np.zeros((0, 0), dtype=int))
+        """Initial states of every rollout a robust sample needs, and where each one sits."""
         n_c = self.config.n_c
         perturbed = perturb(self.scene, obs0, rng, n_c)
         shared = self.config.world_nominal == "shared"
@@ -218,9 +410,10 @@ class Planner:
     # ---------------------------------------------------------------------------- scoring
 
     def _evaluate(self, samples: np.ndarray, layout: _Layout, worlds: tuple[WorldParams, ...],
-                  u_prev: np.ndarray, desired: DesiredState | None) -> dict[str, Any]:
+                  u_prev: np.ndarray, desired: DesiredState | None,
+                  robust: bool) -> Evaluation:
         """Roll out ``samples`` (S, N, m) with every rollout they need in one batch and
-        score every sample."""
+        score every sample (by ``J``, or by ``J_R`` when ``robust``)."""
         s_count, n, _ = samples.shape
         per = layout.per_sample
         states = np.tile(layout.states, (s_count, 1))
@@ -231,47 +424,46 @@ class Planner:
         obs = result.observations
         rows = np.arange(s_count) * per  # row 0 of each block: nominal model, observed state
         nominal = obs[rows]
+        cfg = self.config
         costs = evaluate(self.scene, nominal, result.static_contact[rows],
-                         result.blown_up[rows], samples, u_prev, self.config, desired)
-        ok = feasible(costs, samples, self.lower, self.upper, self.config)
-        out: dict[str, Any] = {"costs": costs, "feasible": ok, "nominal": nominal,
-                               "physics_steps": result.physics_steps, "rollouts": batch.size}
-        if self.method == "sto":
-            out.update(cost=costs.total, E_e=np.full(s_count, np.nan),
-                       E_m=np.full(s_count, np.nan), matrices=[None] * s_count,
-                       samples=[None] * s_count)
-            return out
+                         result.blown_up[rows], samples, u_prev, cfg, desired)
+        total = costs.total
+        if cfg.v_p > 0:
+            total = total + cfg.v_p * pregrasp_intrusion(self.scene, nominal[:, -1])
+        ok = feasible(costs, samples, self.lower, self.upper, cfg)
+        nan = np.full(s_count, np.nan)
+        if not robust:
+            return Evaluation(samples, total, costs.total, costs.terminal, nan, nan, ok,
+                              nominal, [None] * s_count, [None] * s_count,
+                              result.physics_steps, batch.size)
         blown = result.blown_up.reshape(s_count, per)
-        e_mats, m_mats, sample_obs = [], [], []
+        matrices: list[tuple[np.ndarray, np.ndarray] | None] = []
+        sample_obs: list[Observation | None] = []
         for s in range(s_count):
             sub = obs[rows[s]:rows[s] + per]
-            e, m = self._metrics(sub, layout)
-            e_mats.append(e)
-            m_mats.append(m)
+            matrices.append(self._metrics(sub, layout))
             sample_obs.append(sub[layout.sample_rows])  # (W, N_c, N+1)
-        e_e = np.array([m[0, n] for m in e_mats])
-        e_m = np.array([m[0, n] for m in m_mats])
+        e_e = np.array([m[0][0, n] for m in matrices if m is not None])
+        e_m = np.array([m[1][0, n] for m in matrices if m is not None])
         # A blown-up metric rollout makes the sample's robustness unknowable: infeasible.
         any_blown = blown.any(axis=1)
         e_e = np.where(any_blown, np.inf, e_e)
         e_m = np.where(any_blown, np.inf, e_m)
-        cost = robust_objective(costs.total, e_e, e_m, self.config)
-        out.update(cost=cost, E_e=e_e, E_m=e_m, matrices=list(zip(e_mats, m_mats, strict=True)),
-                   samples=sample_obs)
-        return out
+        cost = robust_objective(total, e_e, e_m, cfg)
+        return Evaluation(samples, cost, costs.total, costs.terminal, e_e, e_m, ok, nominal,
+                          matrices, sample_obs, result.physics_steps, batch.size)
 
     def _metrics(self, sub: Observation, layout: _Layout) -> tuple[np.ndarray, np.ndarray]:
         """``E^r_e`` and ``E^r_m`` matrices (N+1, N+1) of one sample's rollouts ``sub``
         (arrays (per_sample, N+1, ...)), per world, combined over worlds."""
         c = self.config
         movable = np.array(self.scene.movable_mask)
-        model = robot_model(self.scene)
         per_world_e, per_world_m = [], []
         for j in range(layout.sample_rows.shape[0]):
             part = sub[np.concatenate([[layout.nominal_rows[j]], layout.sample_rows[j]])]
             states, _ = metric_states(
                 part.positions, object_quats=part.quaternions,
-                joints=model.metric_entries(part) if c.metric_joints else None,
+                joints=self.model.metric_entries(part) if c.metric_joints else None,
                 movable_mask=movable, mode=c.metric_mode, active_threshold=c.active_threshold,
                 include_joints=c.metric_joints, orientation_scale=c.metric_orientation_scale)
             pair = [(states[0], states[1:])]
@@ -289,16 +481,18 @@ class Planner:
              progress: Progress | None = None) -> PlanResult:
         """Optimise controls from observation ``obs0``.
 
-        initial: (N, m) candidate (default: the robot model's
-        :meth:`~ocl.robots.RobotModel.initial_candidate`, for the planar gripper
-        :func:`straight_candidate`); horizon: N
+        initial: (N, m) candidate (a warm start; the robot model's
+        :meth:`~ocl.robots.RobotModel.initial_candidate` is used too — alone when not
+        given —, with its :func:`detour_candidates` when ``detours > 0``); horizon: N
         (default: the scene's, or the candidate's length); desired: a desired terminal
         state (default: the task's goal cost); rng: the planning call's random stream
-        (default: seeded by ``config.seed``); iterations: ``I_max`` override (MPC uses
-        fewer).
+        (default: seeded by ``config.seed``); iterations: the iteration count of the
+        method's search (MPC uses fewer; default ``sto_i_max`` for STO, ``i_max`` for
+        RobustSTO, whose STO stage then keeps ``sto_i_max``).
         """
         t_start = time.perf_counter()
-        rng = rng if rng is not None else np.random.default_rng(self.config.seed)
+        cfg = self.config
+        rng = rng if rng is not None else np.random.default_rng(cfg.seed)
         if initial is not None:
             initial = np.asarray(initial, dtype=float)
             if horizon is None:
@@ -307,77 +501,86 @@ class Planner:
             horizon = self.scene.task.horizon
         if horizon < 1:
             raise PlanningError(f"the planning horizon must be at least 1 step, got {horizon}")
-        if initial is None:
-            initial = robot_model(self.scene).initial_candidate(self.backend, obs0, horizon)
-        if initial.shape != (horizon, self.scene.robot.n_joints):
-            raise PlanningError(f"initial controls must have shape ({horizon}, "
-                                f"{self.scene.robot.n_joints}), got {initial.shape}")
-        i_max = self.config.i_max if iterations is None else iterations
-        u = np.clip(initial, self.lower, self.upper)
+        m = self.scene.robot.n_joints
+        if initial is not None and initial.shape != (horizon, m):
+            raise PlanningError(f"initial controls must have shape ({horizon}, {m}), "
+                                f"got {initial.shape}")
+        starts = self._starts(obs0, initial, horizon)
         u_prev = np.asarray(obs0.joint_velocities, dtype=float)
 
         worlds = self._worlds(rng)
-        layout = self._initial_states(obs0, worlds, rng)
         stats: list[IterationStats] = []
-        steps = 0
+        sto = Search(cfg, False, self.lower, self.upper, self.nu, cfg.sto_samples)
+        nominal_layout = self._nominal_layout(obs0, worlds[0])
 
-        t = time.perf_counter()
-        best = self._evaluate(u[None], layout, worlds, u_prev, desired)
-        steps += best["physics_steps"]
-        cur = _pick(best, 0)
-        stats.append(self._stats(0, cur, cur["cost"], True, t, best))
-        if progress:
-            progress(stats[-1])
-        for it in range(1, i_max + 1):
-            if self._done(cur):
-                break
-            t = time.perf_counter()
-            noise = rng.normal(0.0, 1.0, size=(self.config.s, *u.shape)) * self.nu
-            samples = np.clip(u[None] + noise, self.lower, self.upper)
-            ev = self._evaluate(samples, layout, worlds, u_prev, desired)
-            steps += ev["physics_steps"]
-            k = int(np.argmin(ev["cost"]))
-            cand = _pick(ev, k)
-            accepted = bool(cand["cost"] < cur["cost"])
-            if accepted:
-                u, cur = samples[k], cand
-            stats.append(self._stats(it, cur, cand["cost"], accepted, t, ev))
-            if progress:
-                progress(stats[-1])
+        def sto_batch(u: np.ndarray) -> Evaluation:
+            return self._evaluate(u, nominal_layout, worlds[:1], u_prev, desired, False)
 
-        mats = cur["matrices"]
+        if not self.kind.robust:
+            best, evals = sto.run(sto_batch, starts, rng,
+                                  cfg.sto_iterations if iterations is None else iterations,
+                                  "main", stats, progress)
+        else:
+            layout = self._initial_states(obs0, worlds, rng)
+            if cfg.sto_stage:
+                # Feasibility first, cheaply: STO on the nominal model, then its best
+                # distinct plans start the robust search.
+                _, evals = sto.run(sto_batch, starts, rng, cfg.sto_iterations, "sto", stats,
+                                   progress)
+                starts = self._seeds(sto, evals, cfg.s)
+            robust = Search(cfg, True, self.lower, self.upper,
+                            self.nu * cfg.robust_sampling_ratio, cfg.s)
+
+            def robust_batch(u: np.ndarray) -> Evaluation:
+                return self._evaluate(u, layout, worlds, u_prev, desired, True)
+
+            best, evals = robust.run(robust_batch, starts, rng,
+                                     cfg.i_max if iterations is None else iterations,
+                                     "main", stats, progress)
+
+        mats = best.matrices
         return PlanResult(
-            method=self.method, controls=u.copy(), nominal=cur["nominal"],
+            method=self.method, controls=best.controls.copy(), nominal=best.nominal,
             segment_metrics=None if mats is None else mats[0],
             segment_metrics_max=None if mats is None else mats[1],
-            E_e=float(cur["E_e"]), E_m=float(cur["E_m"]), J=float(cur["J"]),
-            J_R=float(cur["cost"]) if self.method != "sto" else float(cur["J"]),
-            terminal_cost=float(cur["L_N"]), feasible=bool(cur["feasible"]),
-            robust=self._robust(cur), iterations=tuple(stats),
-            planning_time=time.perf_counter() - t_start, physics_steps=steps,
-            worlds=worlds, samples=cur["samples"], config=self.config)
+            E_e=best.E_e, E_m=best.E_m, J=best.J,
+            J_R=best.cost if self.kind.robust else best.J,
+            terminal_cost=best.terminal, feasible=best.feasible,
+            robust=self.kind.robust and bool(best.E_e <= cfg.threshold),
+            iterations=tuple(stats), planning_time=time.perf_counter() - t_start,
+            physics_steps=sum(s.physics_steps for s in stats),
+            worlds=worlds, samples=best.samples, config=cfg)
 
-    def _robust(self, cur: dict[str, Any]) -> bool:
-        return self.method != "sto" and bool(cur["E_e"] <= self.config.threshold)
+    def _starts(self, obs0: Observation, initial: np.ndarray | None,
+                horizon: int) -> np.ndarray:
+        """The first batch: the warm start (if any), the robot model's candidate and its
+        detours. (K, N, m), clipped to the velocity bounds."""
+        cfg = self.config
+        default = None
+        if initial is None or cfg.detours > 0 or cfg.fresh_candidate:
+            default = np.clip(self.model.initial_candidate(self.backend, obs0, horizon),
+                              self.lower, self.upper)
+        first = np.clip(initial, self.lower, self.upper) if initial is not None else default
+        assert first is not None
+        rows = [first[None]]
+        if initial is not None and default is not None and cfg.fresh_candidate:
+            rows.append(default[None])
+        if default is not None and cfg.detours > 0:
+            rows.append(detour_candidates(default, self.lower, self.upper, cfg.detours,
+                                          cfg.detour_scale))
+        return np.concatenate(rows)
 
-    def _done(self, cur: dict[str, Any]) -> bool:
-        if not cur["feasible"]:
-            return False
-        return self.method == "sto" or self._robust(cur)
-
-    def _stats(self, it: int, cur: dict[str, Any], sample_cost: float, accepted: bool,
-               t0: float, ev: dict[str, Any]) -> IterationStats:
-        return IterationStats(it, float(cur["cost"]), float(sample_cost), accepted,
-                              float(cur["J"]), float(cur["E_e"]), float(cur["E_m"]),
-                              bool(cur["feasible"]), time.perf_counter() - t0,
-                              int(ev["physics_steps"]), int(ev["rollouts"]))
-
-
-def _pick(ev: dict[str, Any], k: int) -> dict[str, Any]:
-    """Sample ``k`` of an evaluation, as the scalars the loop keeps."""
-    costs: Costs = ev["costs"]
-    return {"cost": float(ev["cost"][k]), "J": float(costs.total[k]),
-            "L_N": float(costs.terminal[k]), "E_e": float(ev["E_e"][k]),
-            "E_m": float(ev["E_m"][k]), "feasible": bool(ev["feasible"][k]),
-            "nominal": ev["nominal"][k], "matrices": ev["matrices"][k],
-            "samples": ev["samples"][k]}
+    @staticmethod
+    def _seeds(search: Search, evals: list[Evaluation], count: int) -> np.ndarray:
+        """The ``count`` best distinct plans of a search, best first (K <= count, N, m)."""
+        pool = [(search.key(ev.pick(k)), i, k) for i, ev in enumerate(evals)
+                for k in range(len(ev))]
+        pool.sort(key=lambda p: (p[0], p[1], p[2]))
+        out: list[np.ndarray] = []
+        for _, i, k in pool:
+            u = evals[i].controls[k]
+            if not any(np.array_equal(u, v) for v in out):
+                out.append(u)
+            if len(out) == count:
+                break
+        return np.stack(out)

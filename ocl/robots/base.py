@@ -94,6 +94,12 @@ class RobotModel(ABC):
                             obs.gripper_point - self.palm_offset * obs.gripper_axis)
 
     @property
+    def pregrasp_half_width(self) -> float:
+        """m: half the width of the pre-grasp region between the fingers (the target's
+        place; see :func:`ocl.costs.pregrasp_intrusion`)."""
+        return 0.04
+
+    @property
     def palm_offset(self) -> float:
         """m from the palm point back to G along the forward axis."""
         return 0.0

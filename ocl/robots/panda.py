@@ -115,6 +115,10 @@ class PandaModel(RobotModel):
         return self.robot.finger_opening / 2
 
     @property
+    def pregrasp_half_width(self) -> float:
+        return self.robot.finger_opening / 2
+
+    @property
     def palm_offset(self) -> float:
         j = next(j for j in self.urdf.joints if j.child == GRIPPER_LINK)
         return float(np.linalg.norm(j.xyz))

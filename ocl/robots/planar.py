@@ -71,6 +71,10 @@ class PlanarGripperModel(RobotModel):
     def palm_offset(self) -> float:
         return gripper_point_offset(self.robot.gripper)
 
+    @property
+    def pregrasp_half_width(self) -> float:
+        return self.robot.gripper.opening / 2
+
     def initial_candidate(self, backend: PhysicsBackend, obs: Observation,
                           horizon: int) -> np.ndarray:
         return straight_candidate(self.scene, obs, horizon)

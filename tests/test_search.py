@@ -1,0 +1,126 @@
+"""The default search's parts: detours, ranking, the pre-grasp cost, the STO stage, presets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _scenes import reach_scene
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ocl.backend import Observation, create_backend
+from ocl.config import PRESETS, PlannerConfig, resolve_config
+from ocl.costs import pregrasp_intrusion
+from ocl.errors import ConfigError
+from ocl.planner import Candidate, Planner, Search, detour_candidates
+from ocl.robots import robot_model
+from ocl.scenesets import parse_scene_set
+
+QUICK = PlannerConfig(n_c=2, n_w=1, s=2, i_max=2, sto_s=4, sto_i_max=3, seed=3)
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(2, 9), m=st.integers(1, 4), levels=st.integers(1, 3),
+       scale=st.floats(0.05, 1.0), seed=st.integers(0, 2**16))
+def test_detours_swing_out_and_back_within_bounds(n, m, levels, scale, seed) -> None:
+    rng = np.random.default_rng(seed)
+    upper = rng.uniform(0.5, 2.0, m)
+    lower = -upper
+    initial = rng.uniform(-0.2, 0.2, (n, m)) * upper  # well inside the bounds
+    out = detour_candidates(initial, lower, upper, levels, scale)
+    assert out.shape == (2 * m * levels, n, m)
+    assert np.all(out >= lower - 1e-12) and np.all(out <= upper + 1e-12)
+    for d in out:
+        changed = np.flatnonzero(np.any(d != initial, axis=0))
+        assert len(changed) <= 1  # one joint swings at a time
+        if changed.size and np.all(np.abs(d) < upper):  # unclipped: ends where it would
+            assert np.isclose(d.sum(axis=0)[changed[0]], initial.sum(axis=0)[changed[0]])
+
+
+def _cand(cost: float, feasible: bool, terminal: float, e_e: float = 0.5) -> Candidate:
+    obs = None
+    return Candidate(np.zeros((1, 1)), cost, cost, terminal, e_e, e_e, feasible, obs, None, None)  # type: ignore[arg-type]
+
+
+def test_feasibility_first_ranking_and_the_paper_ranking() -> None:
+    lo, hi, nu = np.array([-1.0]), np.array([1.0]), np.array([0.1])
+    first = Search(PlannerConfig(goal_margin=0.5), False, lo, hi, nu, 4)
+    paper = Search(PlannerConfig.from_preset("paper"), False, lo, hi, nu, 4)
+    cheap_infeasible = _cand(5.0, False, 30.0)
+    feasible_edge = _cand(20.0, True, 9.0)   # feasible, goal cost beyond the margin
+    feasible_deep = _cand(25.0, True, 2.0)   # feasible, well inside the goal region
+    assert first.key(feasible_deep) < first.key(feasible_edge) < first.key(cheap_infeasible)
+    assert paper.key(cheap_infeasible) < paper.key(feasible_edge) < paper.key(feasible_deep)
+    # the goal margin decides when the search may stop; robustness too for RobustSTO
+    assert not first.done(feasible_edge) and first.done(feasible_deep)
+    assert paper.done(feasible_edge)
+    robust = Search(PlannerConfig(), True, lo, hi, nu, 4)
+    assert not robust.done(_cand(1.0, True, 1.0, e_e=3.0))
+    assert robust.done(_cand(1.0, True, 1.0, e_e=0.9))
+
+
+def _obs_with(scene, joints, positions) -> Observation:
+    with create_backend("mujoco", scene) as be:
+        obs = be.observe()
+    return obs.replace(joints=np.asarray(joints, float), positions=np.asarray(positions, float))
+
+
+def test_pregrasp_intrusion_sees_a_blocker_between_the_fingers() -> None:
+    scene = reach_scene()
+    model = robot_model(scene)
+    q = np.array([0.0, 0.0, 0.0])
+    frame = model.frame_from_joints(q)
+    inside = 0.5 * (frame.point + frame.palm)  # halfway from the palm point to G
+    with create_backend("mujoco", scene) as be:
+        obs = be.observe()
+    pos = np.array(obs.positions)
+    t, other = scene.target_index, 1 - scene.target_index
+    pos[other, :2] = inside[:2]
+    pos[t, :2] = [0.4, 0.2]
+    got = pregrasp_intrusion(scene, obs.replace(joints=q, positions=pos))
+    assert got == pytest.approx(1.0, abs=1e-9)
+    pos[other, :2] = inside[:2] + [0.0, 0.8 * model.pregrasp_half_width]  # off-centre
+    assert 0.0 < pregrasp_intrusion(scene, obs.replace(joints=q, positions=pos)) < 0.5
+    pos[other, :2] = [0.4, -0.2]  # far away
+    pos[t, :2] = inside[:2]       # the target itself belongs there: no cost
+    assert pregrasp_intrusion(scene, obs.replace(joints=q, positions=pos)) == 0.0
+
+
+@pytest.mark.parametrize("backend_name", ["mujoco", "pybullet"])
+def test_robust_plans_start_from_the_sto_stage_and_repeat(backend_name) -> None:
+    with create_backend(backend_name, reach_scene(), workers=2) as be:
+        be.settle()
+        obs = be.observe()
+        a = Planner(be, QUICK, "robust").plan(obs)
+        b = Planner(be, QUICK, "robust").plan(obs)
+        off = Planner(be, QUICK.replace(sto_stage=False), "robust").plan(obs)
+    stages = [s.stage for s in a.iterations]
+    assert stages[0] == "sto" and "main" in stages
+    assert stages == sorted(stages, key=lambda s: s != "sto")  # the STO stage comes first
+    # iteration 0 of STO holds the candidate, its fresh copy and 2 m detours
+    assert a.iterations[0].rollouts == 1 + 2 * 3 * QUICK.detours
+    assert all(s.stage == "main" for s in off.iterations)
+    np.testing.assert_array_equal(a.controls, b.controls)  # same seed, same plan
+    assert a.physics_steps == sum(s.physics_steps for s in a.iterations)
+
+
+def test_presets_in_every_config_source(tmp_path) -> None:
+    paper = PlannerConfig.from_preset("paper")
+    for k, v in PRESETS["paper"].items():
+        assert getattr(paper, k) == v
+    assert paper.sto_samples == paper.s and paper.sto_iterations == paper.i_max
+    f = tmp_path / "c.yaml"
+    f.write_text("preset: paper\ns: 8\n")
+    c = resolve_config({"i_max": 3}, f)
+    assert (c.preset, c.s, c.i_max, c.sto_stage, c.sto_samples) == ("paper", 8, 3, False, 8)
+    assert resolve_config({}, None, ["preset=default"]).sto_stage is True
+    with pytest.raises(ConfigError, match="preset: expected one of default, paper"):
+        resolve_config({}, None, ["preset=fast"])
+
+
+def test_scene_sets() -> None:
+    assert parse_scene_set("3").seeds == (0, 1, 2)
+    assert parse_scene_set("100:103").seeds == (100, 101, 102)
+    for bad, msg in (("0", "count >= 1"), ("5:5", "A < B"), ("/no/such/*.yaml", "no file")):
+        with pytest.raises(ConfigError, match=msg):
+            parse_scene_set(bad)

@@ -15,7 +15,8 @@ from ocl.execution.executor import run_episode
 from ocl.methods import METHODS
 from ocl.scene import from_dict, to_dict
 
-TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=2, mpc_iterations=2, cc_step_budget=1.4)
+TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=2, sto_s=2, sto_i_max=2, mpc_iterations=2,
+                     cc_step_budget=1.4)
 
 
 @pytest.mark.parametrize("direction", [("mujoco", "pybullet"), ("pybullet", "mujoco")])

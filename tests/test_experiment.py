@@ -22,7 +22,8 @@ from ocl.experiment.store import EpisodeOutcome, ResultStore
 from ocl.scene import from_dict, to_dict
 from ocl.scene.generate import generate_scene
 
-TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, mpc_iterations=1, cc_step_budget=1.2)
+TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, sto_s=2, sto_i_max=1, mpc_iterations=1,
+                     cc_step_budget=1.2)
 FAST = {"plan_backend": "mujoco", "exec_backend": "mujoco", "config": TINY}
 
 
@@ -128,8 +129,9 @@ from ocl.experiment.runner import run_experiment
 
 if __name__ == "__main__":
     run_experiment(sys.argv[1], scenes=3, plan_backend="mujoco", exec_backend="mujoco",
-                   workers=2, config=PlannerConfig(n_c=2, n_w=1, s=2, i_max=1,
-                                                   mpc_iterations=1, cc_step_budget=1.2))
+                   workers=2, config=PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, sto_s=2,
+                                                   sto_i_max=1, mpc_iterations=1,
+                                                   cc_step_budget=1.2))
 """
 
 

@@ -1,6 +1,7 @@
-"""Golden reports: a few JSON reports of ``ocl --json`` and ``ocl plan --json`` (wall times
-removed), recorded before the package was restructured, must come out byte for byte the
-same. ``python tools/golden.py check DIR`` runs the full set (every method in both
+"""Golden reports: a few JSON reports of ``ocl --json`` and ``ocl plan --json`` with the
+paper preset (wall times removed) must come out byte for byte the same. Their plans and
+executions were recorded before the package was restructured and before the default search
+existed (only the report's ``config`` has gained the new parameters since). ``python tools/golden.py check DIR`` runs the full set (every method in both
 directions, three plan methods over three seeds); this keeps three cheap ones."""
 
 from __future__ import annotations

@@ -412,7 +412,7 @@ def test_episode_on_an_imported_scene_runs_end_to_end(plan: str, tmp_path: Path,
     full = S.load("default")
     scene, _ = import_into(full, [MeshImport(d / "duck_vhacd.obj")], tmp_path / "duck.yaml",
                            target=True, cache=cache)
-    config = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, mpc_iterations=1)
+    config = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, sto_s=2, sto_i_max=1, mpc_iterations=1)
     report = Episode(scene, "ocl", plan_backend=plan, seed=0, config=config, workers=1).run()
     assert report.actions >= 1
     assert report.to_dict()["scene"] == scene.name

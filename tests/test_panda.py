@@ -235,7 +235,7 @@ def test_observation_carries_the_gripper_fields_through_its_operations() -> None
 
 # ------------------------------------------------------------------------------- episodes
 
-TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, mpc_iterations=1)
+TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, sto_s=2, sto_i_max=1, mpc_iterations=1)
 
 
 @pytest.mark.parametrize("direction", [("mujoco", "pybullet"), ("pybullet", "mujoco")])

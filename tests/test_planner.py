@@ -14,7 +14,9 @@ from ocl.planning.planner import Planner, straight_candidate
 BACKENDS = available_backends()
 
 
-SMALL = PlannerConfig(n_c=2, n_w=2, s=3, i_max=3, seed=11)
+# The paper's search (greedy on the objective, one candidate): the properties below are
+# Alg. 2's; the default search's parts are tested in test_search.py.
+SMALL = PlannerConfig.from_preset("paper", n_c=2, n_w=2, s=3, i_max=3, seed=11)
 
 
 class CountingBackend:

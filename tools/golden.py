@@ -16,6 +16,8 @@ import sys
 from pathlib import Path
 
 WALL = {"planning_time", "execution_time", "replanning_time", "wall_time"}
+PRESET = ["--set", "preset=paper"]
+"""Every golden run uses the paper's search, which the default search must not change."""
 
 EPISODES = [(m, p) for p in ("mujoco", "pybullet") for m in ("ol", "rol", "cp", "cc", "ocl")]
 PLANS = [(m, s) for m in ("ol", "rol", "cp") for s in (0, 1, 2)]
@@ -45,11 +47,12 @@ def runs(which: str) -> dict[str, list[str]]:
     if which in ("all", "episodes"):
         for method, plan in EPISODES:
             out[f"episode_{method}_{plan}.json"] = ["--json", "--method", method,
-                                                    "--plan-backend", plan, "--seed", "0"]
+                                                    "--plan-backend", plan, "--seed", "0",
+                                                    *PRESET]
     if which in ("all", "plans"):
         for method, seed in PLANS:
             out[f"plan_{method}_seed{seed}.json"] = ["plan", "--json", "--method", method,
-                                                     "--seed", str(seed)]
+                                                     "--seed", str(seed), *PRESET]
     return out
 
 
@@ -58,6 +61,9 @@ def main() -> int:
     ap.add_argument("action", choices=["record", "check"])
     ap.add_argument("dir")
     ap.add_argument("--which", choices=["all", "episodes", "plans"], default="all")
+    ap.add_argument("--ignore", action="append", default=[], metavar="KEY",
+                    help="top-level report key left out of the comparison (repeatable), e.g. "
+                         "config, whose fields grow with new parameters")
     args = ap.parse_args()
     folder = Path(args.dir)
     folder.mkdir(parents=True, exist_ok=True)
@@ -69,7 +75,12 @@ def main() -> int:
             path.write_text(text)
             print("recorded", path, flush=True)
         else:
-            same = path.read_text() == text
+            old = json.loads(path.read_text())
+            new = json.loads(text)
+            for key in args.ignore:
+                old.pop(key, None)
+                new.pop(key, None)
+            same = old == new
             bad += not same
             print("same" if same else "DIFFERS", path, flush=True)
     return 1 if bad else 0

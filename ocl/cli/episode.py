@@ -19,7 +19,7 @@ def _config(args: argparse.Namespace, scene: Scene) -> PlannerConfig:
     from ocl.config import resolve_config
 
     return resolve_config(scene.planner_overrides(), args.config, args.set,
-                          scene_source=str(scene.source), seed=args.seed)
+                          scene_source=str(scene.source), seed=args.seed, preset=args.preset)
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
@@ -73,6 +73,10 @@ def add_config_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", help="YAML/JSON file of planner parameters")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override one planner parameter (repeatable), e.g. --set n_c=8")
+    p.add_argument("--preset", choices=["default", "paper"],
+                   help="the base of every planner parameter: default (OCL's search) or "
+                        "paper (the paper's Table I greedy STO/RobustSTO); also 'preset:' in "
+                        "a config file or a scene's planner section")
 
 
 def _run_main_job(args: argparse.Namespace) -> int:

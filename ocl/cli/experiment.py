@@ -78,8 +78,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from ocl.experiment.report import make_report
     from ocl.experiment.runner import run_experiment
 
-    config = (resolve_config({}, args.config, args.set)
-              if args.config is not None or args.set else None)
+    config = (resolve_config({}, args.config, args.set, preset=args.preset)
+              if args.config is not None or args.set or args.preset else None)
     with ExperimentProgress(enabled=not args.no_progress) as bar:
         result = run_experiment(
             args.out, scenes=args.scenes, methods=_methods(args.methods), seeds=args.seeds,
@@ -165,8 +165,10 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     p = sub.add_parser("experiment", help="run methods x generated scenes x seeds into a "
                                           "kill-safe result store, then write the report")
     p.add_argument("--out", required=True, help="experiment folder (store, scenes, report)")
-    p.add_argument("--scenes", type=int, default=20,
-                   help="generated scenes, seeds 0..N-1 (default: 20)")
+    p.add_argument("--scenes", metavar="N|A:B|PATH",
+                   help="a count of generated scenes (seeds 0..N-1), a seed range A:B (seeds "
+                        "A..B-1), or scene files: one file, a folder or a glob pattern in "
+                        "quotes (default: 20; with --resume, the stored experiment's scenes)")
     p.add_argument("--methods", default=",".join(METHODS),
                    help=f"comma-separated methods (default: {','.join(METHODS)})")
     p.add_argument("--seeds", type=int, default=1, help="episode seeds per scene and method "
@@ -189,6 +191,9 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     p.add_argument("--objects", type=int, help="objects besides the target (default: the "
                                                "difficulty's)")
     p.add_argument("--config", help="YAML/JSON file of planner parameters for every episode")
+    p.add_argument("--preset", choices=["default", "paper"],
+                   help="planner preset of every episode: paper = the paper's Table I search "
+                        "(default: each scene's planner section over the defaults)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override one planner parameter (repeatable)")
     p.add_argument("--no-progress", action="store_true", help="no progress display")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -68,11 +69,49 @@ def describe_scene(scene: Scene) -> str:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
+    if args.what == "search":
+        return _cmd_bench_search(args)
     from ocl import bench
 
     backends = args.backend.split(",") if args.backend else None
     result = bench.run(args.what, scene=args.scene, repeats=args.repeats, backends=backends)
     print(json.dumps(result, indent=2) if args.json else bench.format_result(result))
+    return 0
+
+
+def _cmd_bench_search(args: argparse.Namespace) -> int:
+    from ocl.bench_search import DEFAULT_SCENES, format_search, run_search, search_figure
+    from ocl.errors import ConfigError
+
+    def floats(text: str) -> tuple[float, ...]:
+        try:
+            return tuple(float(x) for x in text.split(",") if x.strip())
+        except ValueError:
+            raise ConfigError(f"--budgets {text!r}: expected comma-separated numbers") from None
+
+    out = Path(args.out or "bench_search")
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a folder")
+
+    def tick(variant: str, method: str, budget: float, row: dict[str, Any]) -> None:
+        if not args.json:
+            print(f"  {variant:<24}{method:<8}x{budget:<4g} {row['scene']:<20} "
+                  f"{'feasible' if row['feasible'] else 'infeasible':<10} L_N "
+                  f"{row['goal_cost'] if row['goal_cost'] is not None else float('nan'):7.2f}"
+                  f"  {row['planning_time_s']:6.2f} s", file=sys.stderr, flush=True)
+
+    result = run_search(args.scenes or DEFAULT_SCENES,
+                        tuple(v.strip() for v in args.variants.split(",") if v.strip()),
+                        tuple(m.strip() for m in args.methods.split(",") if m.strip()),
+                        floats(args.budgets), args.backend or "mujoco", progress=tick)
+    out.mkdir(parents=True, exist_ok=True)
+    figure = search_figure(result, out / "search.png")
+    tmp = out / ".search.json.tmp"
+    tmp.write_text(json.dumps(result, indent=1) + "\n")
+    tmp.replace(out / "search.json")
+    print(json.dumps(result, indent=2) if args.json else format_search(result))
+    if not args.json:
+        print(f"wrote {out / 'search.json'}, {figure}")
     return 0
 
 
@@ -94,12 +133,27 @@ def add_commands(sub: Any) -> Any:
 
 def add_bench(sub: Any) -> None:
     p = sub.add_parser("bench", help="benchmarks (not tests): physics throughput, memory")
-    p.add_argument("what", choices=["backends", "planner"],
+    p.add_argument("what", choices=["backends", "planner", "search"],
                    help="backends: physics steps/s single-core vs batched; planner: RobustSTO "
                         "efficiency against the batched limit, ol/rol/cp planning times, "
-                        "N_c x N_w x workers scaling, peak memory")
-    p.add_argument("--backend", help="comma-separated backends (default: every registered)")
+                        "N_c x N_w x workers scaling, peak memory; search: first-plan "
+                        "feasibility and goal cost of optimiser variants against planning "
+                        "time (anytime curves, search.json and search.png in --out)")
+    p.add_argument("--backend", help="comma-separated backends (default: every registered; "
+                                     "search: mujoco)")
     p.add_argument("--scene", default="default", help="scene name or file")
     p.add_argument("--repeats", type=int, default=3, help="timing repeats (best is kept)")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--scenes", metavar="N|A:B|PATH",
+                   help="search: scene set (count, seed range A:B or scene files; default "
+                        "1000:1010, the scenes the defaults were chosen on)")
+    p.add_argument("--variants", default="paper,default",
+                   help="search: comma-separated optimiser variants (default: paper,default; "
+                        "see ocl.bench_search.VARIANTS for the one-change ablations)")
+    p.add_argument("--methods", default="sto,robust",
+                   help="search: planner methods (default: sto,robust)")
+    p.add_argument("--budgets", default="1",
+                   help="search: budget levels, factors on every iteration count (default: 1)")
+    p.add_argument("--out", help="search: folder for search.json and search.png "
+                                 "(default: bench_search)")
     p.set_defaults(handler=_cmd_bench)

@@ -246,20 +246,31 @@ def _check_count(name: str, v: Any) -> int:
     return v
 
 
-def _scenes(out_dir: Path, scenes: int | Sequence[Scene], difficulty: str,
+def _scenes(out_dir: Path, scenes: int | str | Sequence[Scene], difficulty: str,
             objects: int | None, resume: bool) -> list[Scene]:
-    """The experiment's scenes, written to ``out_dir/scenes``; re-used from there on resume."""
+    """The experiment's scenes, written to ``out_dir/scenes``; re-used from there on resume.
+
+    ``scenes``: a count (seeds ``0..N-1``), a scene-set string (:mod:`ocl.scene.sets`: a
+    count, a seed range ``A:B``, a file, folder or glob), or the scenes themselves."""
     from ocl.scene.generate import generate_scene, scene_name
+    from ocl.scene.sets import parse_scene_set
 
     folder = out_dir / "scenes"
     folder.mkdir(parents=True, exist_ok=True)
-    if not isinstance(scenes, int):
+    if isinstance(scenes, int):
+        seeds: tuple[int, ...] = tuple(range(_check_count("scenes", scenes)))
+    elif isinstance(scenes, str):
+        scene_set = parse_scene_set(scenes)
+        if not scene_set.generated:
+            scenes = scene_set.load()
+        seeds = scene_set.seeds
+    if not isinstance(scenes, int | str):
         out = list(scenes)
         for s in out:
             save(s, folder / f"{s.name}.yaml")
         return out
     out = []
-    for seed in range(_check_count("scenes", scenes)):
+    for seed in seeds:
         path = folder / f"{scene_name(seed, difficulty, objects)}.yaml"
         if resume and path.is_file():
             out.append(load(path))
@@ -267,6 +278,15 @@ def _scenes(out_dir: Path, scenes: int | Sequence[Scene], difficulty: str,
             out.append(generate_scene(seed, objects=objects, difficulty=difficulty))
             save(out[-1], path)
     return out
+
+
+def _stored_scenes(out_dir: Path, names: Sequence[str]) -> list[Scene]:
+    """The scenes a stored experiment ran on, from its ``scenes/`` folder."""
+    missing = [n for n in names if not (out_dir / "scenes" / f"{n}.yaml").is_file()]
+    if missing:
+        raise ConfigError(f"{out_dir}/scenes: the stored experiment's scene files are missing "
+                          f"({', '.join(missing[:3])}{', ...' if len(missing) > 3 else ''})")
+    return [load(out_dir / "scenes" / f"{n}.yaml") for n in names]
 
 
 def _lock(out_dir: Path) -> Any:
@@ -284,7 +304,7 @@ def _lock(out_dir: Path) -> Any:
     return handle
 
 
-def run_experiment(out_dir: str | Path, *, scenes: int | Sequence[Scene] = 20,
+def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] | None = None,
                    methods: Sequence[str] = METHODS, seeds: int = 1,
                    plan_backend: str = "mujoco", exec_backend: str | None = None,
                    executor: str = "local", workers: int | None = None, resume: bool = False,
@@ -294,7 +314,9 @@ def run_experiment(out_dir: str | Path, *, scenes: int | Sequence[Scene] = 20,
     """Run every (scene, method, seed) episode into ``out_dir/results.sqlite``.
 
     ``scenes``: a count of generated scenes (seeds ``0..scenes-1``, ``difficulty``,
-    ``objects``; see :mod:`ocl.scene.generate`) or the scenes themselves. ``seeds``: episode seeds
+    ``objects``; see :mod:`ocl.scene.generate`), a scene-set string (:mod:`ocl.scene.sets`:
+    ``"20"``, ``"100:150"``, a file, folder or glob of scene files) or the scenes themselves;
+    ``None``: 20, or, on resume, the stored experiment's scenes. ``seeds``: episode seeds
     ``0..seeds-1``. ``config``: the planner config of every episode (default: each scene's
     ``planner:`` section over the defaults). ``workers``: local processes (default 1), or
     the most Ray tasks in flight (default: as many as the cluster schedules). See
@@ -311,7 +333,7 @@ def run_experiment(out_dir: str | Path, *, scenes: int | Sequence[Scene] = 20,
     _check_count("seeds", seeds)
     if isinstance(scenes, int | bool):
         _check_count("scenes", scenes)
-    elif not scenes:
+    elif scenes is not None and not scenes:
         raise ConfigError("experiment: no scenes given")
     if executor not in ("local", "ray"):
         raise ConfigError(f"experiment: executor must be local or ray, got {executor!r}")
@@ -346,12 +368,26 @@ def run_experiment(out_dir: str | Path, *, scenes: int | Sequence[Scene] = 20,
                         f"{out_dir} was run with {k}={json.dumps(old.get(k))}, this run "
                         f"asks for {json.dumps(settings[k])}; resume with the same "
                         f"settings, or choose another --out")
-            scene_list = _scenes(out_dir, scenes, difficulty, objects, resume)
+            spec = (str(scenes) if isinstance(scenes, int | str) else
+                    None if scenes is None else "given")
+            if old.get("scene_set") is not None and spec is not None \
+                    and spec != old["scene_set"]:
+                raise ConfigError(f"{out_dir} was run with --scenes {old['scene_set']}, this "
+                                  f"run asks for --scenes {spec}; resume without --scenes to "
+                                  f"continue it, or choose another --out")
+            if scenes is None and old.get("scenes"):
+                scene_list = _stored_scenes(out_dir, old["scenes"])
+                spec = old.get("scene_set")
+            else:
+                scene_list = _scenes(out_dir, 20 if scenes is None else scenes, difficulty,
+                                     objects, resume)
+                spec = spec or "20"
             names = [s.name for s in scene_list]
             if len(set(names)) != len(names):
                 raise ConfigError(f"experiment: scene names must be distinct, got {names}")
             # What the folder holds over all its runs (a resume may add scenes or methods).
             store.set_meta({**settings, "created": old.get("created", time.time()),
+                            "scene_set": spec,
                             "methods": _union(old.get("methods", []), methods),
                             "scenes": _union(old.get("scenes", []), names),
                             "seeds": max(seeds, old.get("seeds", 0))})

@@ -155,6 +155,10 @@ def _run_main_job(args: argparse.Namespace) -> int:
     exec_backend = args.exec_backend or OTHER_ENGINE.get(args.plan_backend, args.plan_backend)
     backend_class(exec_backend)
     config = _config(args, scene)
+    if args.view:
+        from ocl.view.cli import require_viewer
+
+        require_viewer()
     out = Path(args.out) if args.out else None
     with EpisodeProgress(args.method, enabled=not args.json) as bar:
         episode = Episode(scene, args.method, plan_backend=args.plan_backend,
@@ -172,6 +176,10 @@ def _run_main_job(args: argparse.Namespace) -> int:
         print(f"  wrote       {out / 'report.json'}, {out / 'episode.png'}")
     if args.video and not args.json:
         print(f"  video       {args.video}")
+    if args.view:
+        from ocl.view.cli import view_episode
+
+        return view_episode(scene, report, json_output=args.json)
     return 0
 
 
@@ -200,6 +208,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--json", action="store_true", help="print the episode report as JSON")
     parser.add_argument("--video", metavar="PATH.gif",
                         help="record the execution world as an animated GIF (25 fps)")
+    parser.add_argument("--view", action="store_true",
+                        help="after the episode, serve its interactive 3-D view (as `ocl "
+                             "view`, on 127.0.0.1:8080) until Ctrl-C; needs ocl[view]")
     _add_config_options(parser)
     parser.set_defaults(handler=_run_main_job)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -242,6 +253,9 @@ def build_parser() -> argparse.ArgumentParser:
     from ocl.cli_scene_import import add_commands as add_scene_import_commands
 
     add_scene_import_commands(scene)
+    from ocl.view.cli import add_commands as add_view_commands
+
+    add_view_commands(sub)
     return parser
 
 

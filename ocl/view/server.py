@@ -55,6 +55,7 @@ def add_to_scene(server: Any, view: View3D, *, label: bool = False) -> dict[str,
     which keep no GUI)."""
     scene = server.scene
     scene.set_up_direction("+z")
+    scene.configure_default_lights(True, cast_shadow=True)  # recorded in exports too
     f, e = view.focus, view.extent
     cam = server.initial_camera
     cam.look_at = tuple(f)
@@ -106,8 +107,8 @@ def make_server(host: str, port: int) -> Any:
 
     with contextlib.redirect_stdout(io.StringIO()):  # its banner, printed even if not verbose
         server = viser.ViserServer(host=host, port=port, verbose=False)
-    server.gui.configure_theme(show_share_button=False, control_width="large",
-                            control_layout="fixed")
+    server.gui.configure_theme(show_share_button=False, control_width="large")
+    server.gui.main_panel.dock_right()  # beside the canvas, not over the shelf
     return server
 
 

@@ -13,7 +13,7 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 
-from ocl.cli import episode, experiment, info, scene_import
+from ocl.cli import episode, experiment, info, scene_import, view
 from ocl.errors import OCLError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -39,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_bench(sub)
     experiment.add_commands(sub, scene)
     scene_import.add_commands(scene)
+    view.add_commands(sub)
     return parser
 
 

@@ -36,7 +36,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "paper+feasible_first": {"preset": "paper", "acceptance": "feasible_first"},
     "paper+goal_margin": {"preset": "paper", "acceptance": "feasible_first",
                           "goal_margin": 0.5},
-    "paper+detours": {"preset": "paper", "detours": 1, "fresh_candidate": True},
+    "paper+detours": {"preset": "paper", "detours": 1},
     "paper+v_p": {"preset": "paper", "v_p": 20.0},
     "paper+sto_stage": {"preset": "paper", "sto_stage": True},
     # The default without one of its changes.

@@ -1,9 +1,11 @@
-"""Planner and executor parameters: one frozen value with the paper's Table I as defaults.
+"""Planner and executor parameters: one frozen value, its defaults, and the ``paper`` preset.
 
+The defaults keep Table I's metric, graph and cost parameters and add OCL's search
+(``docs/design.md``, "Search"); ``preset: paper`` restores the paper's Table I search exactly.
 Every parameter can be set, in increasing priority, in the scene file's ``planner:``
 section, in a config file (YAML/JSON mapping), and on the command line
-(``--set name=value``). Invalid names or values raise :class:`~ocl.errors.ConfigError`
-naming the parameter, where it came from and what is valid.
+(``--set name=value``; ``--preset`` names the base). Invalid names or values raise
+:class:`~ocl.errors.ConfigError` naming the parameter, where it came from and what is valid.
 
 Units (docs/design.md): the goal cost is ``||r_GO||²`` in **cm²** plus ``w_φ φ²`` with φ in
 **degrees**, so Table I's ``alpha = 10`` means "within about 3 cm and 15°" and
@@ -40,7 +42,24 @@ class PlannerConfig:
     (``active``/``all`` objects),
     ``active_threshold`` (m), ``metric_joints``, ``metric_orientation_scale`` (m per rad).
     Planning: ``alpha``, ``beta`` (feasibility: ``L_N <= alpha`` and ``J < beta``), ``s`` =
-    S samples per iteration, ``i_max`` = I_max iterations, ``sampling_scale`` sets the
+    S samples per RobustSTO iteration, ``i_max`` = its I_max (5; Table I: 10), ``sto_s`` and
+    ``sto_i_max`` the same for every STO search (OL's and CC's plans, RobustSTO's STO
+    stage; null: ``s`` and ``i_max``, as in the paper), ``sto_stage`` (RobustSTO first runs
+    STO; its ``s`` best distinct plans start the robust search), ``acceptance``
+    (``feasible_first``: feasible plans within ``goal_margin · alpha`` rank first, then
+    other feasible plans, then the rest, each by the objective; ``cost``: the objective
+    alone, the paper), ``goal_margin`` (a search stops only once its plan is feasible with
+    ``L_N <= goal_margin · alpha``), ``optimizer`` (``greedy``: sample around the best plan,
+    keep a better sample, the paper's; ``cem``: move a sampling mean toward the ``elites``
+    best with smoothing ``cem_smoothing`` and adapt the noise to their spread, never below
+    ``noise_floor`` of ν), ``noise_decay`` (greedy: ν shrinks by this factor per iteration),
+    ``detours`` and ``detour_scale`` (the first batch adds, per joint and sign, ``detours``
+    swings out and back of up to ``detour_scale`` × the velocity bound),
+    ``robust_sampling_ratio``
+    (RobustSTO's ν as a share of STO's), ``v_p`` (weight of non-target objects inside the
+    gripper's pre-grasp region at the end, added to the objective the search ranks by; ``J``
+    and feasibility stay the paper's), ``preset`` (the base the other values override:
+    ``default`` or ``paper``; :data:`PRESETS`). ``sampling_scale`` sets the
     sampling standard deviation ν of every joint to this fraction of its velocity bound
     (``sampling_std``, if given, sets ν per joint instead), weights ``v_e, v_m, v_j`` of
     ``J_R`` and ``v_a, v_c, v_d, v_y, w_phi, v_f`` of ``J``.
@@ -84,7 +103,6 @@ class PlannerConfig:
     noise_decay: float = 1.0
     detours: int = 1
     detour_scale: float = 0.5
-    fresh_candidate: bool = True
     robust_sampling_ratio: float = 0.5
     v_p: float = 20.0
     sampling_std: tuple[float, ...] | None = None
@@ -159,7 +177,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     # feasible (and robust) plan, no STO stage before RobustSTO.
     "paper": {"s": 4, "i_max": 10, "sto_s": None, "sto_i_max": None, "sto_stage": False,
               "acceptance": "cost", "goal_margin": 1.0, "optimizer": "greedy", "elites": 1,
-              "noise_decay": 1.0, "detours": 0, "fresh_candidate": False,
+              "noise_decay": 1.0, "detours": 0,
               "robust_sampling_ratio": 1.0, "v_p": 0.0},
 }
 """Named bases for a config: ``default`` (the dataclass defaults) and ``paper``."""
@@ -175,7 +193,7 @@ _OPTIONAL_COUNTS = {"sto_s": 1, "sto_i_max": 0}  # None: the same as s / i_max
 _CHOICES = {"metric_mode": ("active", "all"), "world_nominal": ("per_world", "shared"),
             "acceptance": ("cost", "feasible_first"), "optimizer": ("greedy", "cem"),
             "preset": ("default", "paper")}
-_BOOLS = {"metric_joints", "ocl_recovery", "sto_stage", "fresh_candidate"}
+_BOOLS = {"metric_joints", "ocl_recovery", "sto_stage"}
 _FIELDS = {f.name: f for f in dataclasses.fields(PlannerConfig)}
 
 

@@ -97,7 +97,7 @@ def test_robust_plans_start_from_the_sto_stage_and_repeat(backend_name) -> None:
     stages = [s.stage for s in a.iterations]
     assert stages[0] == "sto" and "main" in stages
     assert stages == sorted(stages, key=lambda s: s != "sto")  # the STO stage comes first
-    # iteration 0 of STO holds the candidate, its fresh copy and 2 m detours
+    # iteration 0 of STO holds the candidate and its 2 m detours
     assert a.iterations[0].rollouts == 1 + 2 * 3 * QUICK.detours
     assert all(s.stage == "main" for s in off.iterations)
     np.testing.assert_array_equal(a.controls, b.controls)  # same seed, same plan

@@ -14,10 +14,10 @@ The paper's algorithm (``preset: paper``) runs one of them from the robot's stra
 candidate, greedily: ``S`` Gaussian samples around the current plan, the cheapest replaces it
 if it lowers the cost, stop at the first feasible (and robust) plan or after ``I_max``
 iterations. The default preset adds, each a config parameter (see ``docs/design.md``,
-"Search"): several initial candidates (detours), feasibility-first ranking with a goal
-margin, an elite (CEM) update with adapted noise, a penalty on non-target objects in the
-gripper's pre-grasp region, and, for RobustSTO, a cheap STO stage whose best plans seed the
-robust stage.
+"Search"): detour candidates in the first batch, feasibility-first ranking with a goal
+margin, a penalty on non-target objects in the gripper's pre-grasp region, a larger STO
+budget and, for RobustSTO, a cheap STO stage whose best plans seed the robust stage. An
+elite (CEM) update is available as ``optimizer: cem``.
 """
 
 from __future__ import annotations
@@ -493,9 +493,9 @@ class Planner:
              progress: Progress | None = None) -> PlanResult:
         """Optimise controls from observation ``obs0``.
 
-        initial: (N, m) candidate (a warm start; the robot model's
-        :meth:`~ocl.robots.base.RobotModel.initial_candidate` is used too — alone when not
-        given —, with its :func:`detour_candidates` when ``detours > 0``); horizon: N
+        initial: (N, m) candidate, a warm start (default: the robot model's
+        :meth:`~ocl.robots.base.RobotModel.initial_candidate`); the first batch adds its
+        :func:`detour_candidates` when ``detours > 0``; horizon: N
         (default: the scene's, or the candidate's length); desired: a desired terminal
         state (default: the task's goal cost); rng: the planning call's random stream
         (default: seeded by ``config.seed``); iterations: the iteration count of the
@@ -565,22 +565,20 @@ class Planner:
 
     def _starts(self, obs0: Observation, initial: np.ndarray | None,
                 horizon: int) -> np.ndarray:
-        """The first batch: the warm start (if any), the robot model's candidate and its
-        detours. (K, N, m), clipped to the velocity bounds."""
+        """The first batch: the warm start (else the robot model's candidate) and its
+        detours. (K, N, m), clipped to the velocity bounds.
+
+        A warm start is not joined by the model's fresh candidate: in receding-horizon MPC
+        that candidate always arrives at the horizon's end, so, being the gentlest, it would
+        win every re-plan and the gripper would close only a fifth of the gap per step."""
         cfg = self.config
-        default = None
-        if initial is None or cfg.detours > 0 or cfg.fresh_candidate:
-            default = np.clip(self.model.initial_candidate(self.backend, obs0, horizon),
-                              self.lower, self.upper)
-        first = np.clip(initial, self.lower, self.upper) if initial is not None else default
-        assert first is not None
-        rows = [first[None]]
-        if initial is not None and default is not None and cfg.fresh_candidate:
-            rows.append(default[None])
-        if default is not None and cfg.detours > 0:
-            rows.append(detour_candidates(default, self.lower, self.upper, cfg.detours,
-                                          cfg.detour_scale))
-        return np.concatenate(rows)
+        if initial is None:
+            initial = self.model.initial_candidate(self.backend, obs0, horizon)
+        first = np.clip(initial, self.lower, self.upper)
+        if cfg.detours == 0:
+            return first[None]
+        return np.concatenate([first[None], detour_candidates(
+            first, self.lower, self.upper, cfg.detours, cfg.detour_scale)])
 
     @staticmethod
     def _seeds(search: Search, evals: list[Evaluation], count: int) -> np.ndarray:

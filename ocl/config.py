@@ -190,6 +190,14 @@ _NONNEG = {"v_e", "v_m", "v_j", "v_a", "v_c", "v_d", "v_y", "w_phi", "v_f",
 _COUNTS = {"n_c": 1, "n_w": 0, "s": 1, "i_max": 0, "mpc_iterations": 1, "seed": 0,
            "elites": 1, "detours": 0}
 _OPTIONAL_COUNTS = {"sto_s": 1, "sto_i_max": 0}  # None: the same as s / i_max
+# Largest values (counts, and numbers that multiply the work of a plan); the total work of
+# a command is estimated and refused up front when far too large (ocl.execution.budget).
+_MAXIMA = {"n_c": 256, "n_w": 64, "s": 4096, "i_max": 10_000, "mpc_iterations": 10_000,
+           "elites": 4096, "detours": 64, "sto_s": 4096, "sto_i_max": 10_000,
+           "seed": 2**63 - 1, "cc_step_budget": 100.0, "c_ro": 1e12, "c_nr": 1e12,
+           "threshold": 1e6, "alpha": 1e12, "beta": 1e12, "sampling_scale": 10.0,
+           "active_threshold": 10.0, "detour_scale": 10.0, "robust_sampling_ratio": 1.0,
+           "obs_position_noise": 0.1, "obs_yaw_noise": math.pi}
 _CHOICES = {"metric_mode": ("active", "all"), "world_nominal": ("per_world", "shared"),
             "acceptance": ("cost", "feasible_first"), "optimizer": ("greedy", "cem"),
             "preset": ("default", "paper")}
@@ -202,23 +210,27 @@ def _check_value(name: str, v: Any, source: str) -> None:
         return ConfigError(f"{source}: planner parameter {name}: expected {expected}, "
                            f"got {v!r}")
 
+    top = _MAXIMA.get(name)
     if name in _COUNTS:
-        if isinstance(v, bool) or not isinstance(v, int) or v < _COUNTS[name]:
-            raise bad(f"an integer >= {_COUNTS[name]}")
+        if isinstance(v, bool) or not isinstance(v, int) or v < _COUNTS[name] \
+                or (top is not None and v > top):
+            raise bad(f"an integer in [{_COUNTS[name]}, {top}]")
     elif name in _OPTIONAL_COUNTS:
         if v is not None and (isinstance(v, bool) or not isinstance(v, int)
-                              or v < _OPTIONAL_COUNTS[name]):
-            raise bad(f"an integer >= {_OPTIONAL_COUNTS[name]} or null")
+                              or not _OPTIONAL_COUNTS[name] <= v <= _MAXIMA[name]):
+            raise bad(f"an integer in [{_OPTIONAL_COUNTS[name]}, {_MAXIMA[name]}] or null")
     elif name in _FRACTIONS:
         if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v <= 1:
             raise bad("a number in (0, 1]")
     elif name in _POSITIVE or name in _NONNEG:
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not -math.inf < v < math.inf:
             raise bad("a finite number")
         if name in _POSITIVE and v <= 0:
-            raise bad("a positive number")
+            raise bad("a positive number" if top is None else f"a number in (0, {top:g}]")
         if v < 0:
-            raise bad("a non-negative number")
+            raise bad("a non-negative number" if top is None else f"a number in [0, {top:g}]")
+        if top is not None and v > top:
+            raise bad(f"a number in {'(0' if name in _POSITIVE else '[0'}, {top:g}]")
     elif name in _CHOICES:
         if v not in _CHOICES[name]:
             raise bad(f"one of {', '.join(_CHOICES[name])}")
@@ -226,12 +238,14 @@ def _check_value(name: str, v: Any, source: str) -> None:
         if not isinstance(v, bool):
             raise bad("true or false")
     elif name == "metric_orientation_scale":
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float) or v <= 0):
-            raise bad("a positive number or null")
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)
+                              or not 0 < v < math.inf):
+            raise bad("a positive finite number or null")
     elif name == "sampling_std":
         if v is not None and (not isinstance(v, tuple) or not v or any(
-                isinstance(x, bool) or not isinstance(x, int | float) or not x > 0 for x in v)):
-            raise bad("a list of positive numbers, one per joint, or null")
+                isinstance(x, bool) or not isinstance(x, int | float) or not 0 < x < math.inf
+                for x in v)):
+            raise bad("a list of positive finite numbers, one per joint, or null")
     elif name == "combine" and not isinstance(v, str):
         raise bad("'worst', 'mean' or 'cvar:A'")
 
@@ -251,7 +265,7 @@ def _parse(key: str, raw: Any, source: str) -> Any:
     if key == "sampling_std" and isinstance(raw, list):
         raw = tuple(raw)
     if key in _POSITIVE | _NONNEG | _FRACTIONS and isinstance(raw, int) \
-            and not isinstance(raw, bool):
+            and not isinstance(raw, bool) and abs(raw) < 2**1023:
         raw = float(raw)
     _check_value(key, raw, source)
     return raw

@@ -111,4 +111,4 @@ def test_main_job_bad_scenes(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     zero = tmp_path / "zero.yaml"
     zero.write_text(overlapping.read_text().replace("horizon: 5", "horizon: 0"))
     assert main(["--scene", str(zero)]) == 2
-    assert "task.horizon: expected an integer >= 1, got 0" in capsys.readouterr().err
+    assert "task.horizon: expected an integer in [1, 1000], got 0" in capsys.readouterr().err

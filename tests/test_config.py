@@ -29,11 +29,11 @@ def test_layers_in_priority_order(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("items", "message"), [
-    (["n_c=0"], "n_c: expected an integer >= 1, got 0"),
-    (["threshold=-1"], "threshold: expected a positive number"),
+    (["n_c=0"], "n_c: expected an integer in [1, 256], got 0"),
+    (["threshold=-1"], "threshold: expected a number in (0, 1e+06]"),
     (["combine=median"], "median"),
     (["metric_mode=some"], "metric_mode: expected one of active, all"),
-    (["sampling_std=[0.1, -1]"], "sampling_std: expected a list of positive numbers"),
+    (["sampling_std=[0.1, -1]"], "sampling_std: expected a list of positive finite numbers"),
     (["n_cc=3"], "unknown planner parameter 'n_cc' (did you mean n_c"),
     (["n_c"], "expected NAME=VALUE"),
     (["c_ro=2000"], "c_ro must be smaller than c_nr"),
@@ -65,4 +65,4 @@ def test_parse_assignments() -> None:
 def test_cli_reports_bad_config_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plan", "--set", "i_max=-2"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "i_max: expected an integer >= 0" in err
+    assert err.count("\n") == 1 and "i_max: expected an integer in [0, 10000]" in err

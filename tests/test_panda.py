@@ -75,7 +75,8 @@ def test_the_panda_limits_are_the_urdfs() -> None:
 
 @pytest.mark.parametrize("change, message", [
     ({"initial": [0, 0, 0, 0.5, 0, 0, 0]}, "panda_joint4 within its limits"),
-    ({"velocity_bounds": {"lower": [-3] * 7, "upper": [3] * 7}}, "URDF's velocity limit"),
+    ({"velocity_bounds": {"lower": [-3] * 7, "upper": [3] * 7}},
+     "velocity limit of joint panda_joint1"),
     ({"gripper": {"opening": 0.1}}, "not a field of robot type 'panda'"),
     ({"finger_opening": 0.1}, "a gap of at most 0.08"),
     ({"base": [0, 0, 0]}, "a list of 4 numbers"),

@@ -69,7 +69,8 @@ def _mutate(fn) -> dict:
 
 
 BAD = [
-    (lambda d: d["objects"][1].update(mass=-1), "objects[1].mass: expected a positive number"),
+    (lambda d: d["objects"][1].update(mass=-1),
+     "objects[1].mass: expected a number in [0.001, 100] kg"),
     (lambda d: d["objects"][2].update(shape="sphere"), "objects[2].shape: expected one of"),
     (lambda d: d["objects"][0].pop("pose"), "objects[0].pose: missing required field"),
     (lambda d: d["objects"][0].update(colour=[1, 0, 0, 1]), "objects[0].colour: unknown field"),
@@ -77,9 +78,9 @@ BAD = [
     (lambda d: d["uncertainty"].update(mass=[0.8, 0.5]), "uncertainty.mass: expected bounds"),
     (
         lambda d: d["uncertainty"].update(friction=[-0.1, 0.4]),
-        "uncertainty.friction: expected a positive lower bound",
+        "uncertainty.friction[0]: expected a number in [0.001, 5]",
     ),
-    (lambda d: d["task"].update(horizon=0), "task.horizon: expected an integer >= 1"),
+    (lambda d: d["task"].update(horizon=0), "task.horizon: expected an integer in [1, 1000]"),
     (lambda d: d["task"].update(dt=0.2013), "task.dt: expected a whole multiple"),
     (
         lambda d: d["objects"][1].update(half_extents=[0.1, "a", 0.1]),

@@ -38,6 +38,7 @@ import numpy as np
 from ocl.robots import ik
 from ocl.robots.base import GripperFrame, RobotModel, RobotType
 from ocl.robots.urdf import Urdf, load_urdf, mesh_vertices, pybullet_data_path, rpy_matrix
+from ocl.scene import bounds
 from ocl.scene.model import Box, Pose2D, Scene, SceneObject
 from ocl.scene.parse import Field, number, vector
 
@@ -228,7 +229,10 @@ class PandaParams:
 
 def _parse_params(d: dict[str, Any], f: Field) -> PandaParams:
     default = PandaParams()
-    base = vector(d["base"], f / "base", 4) if "base" in d else default.base
+    base = default.base
+    if "base" in d:
+        base = vector(d["base"], f / "base", 4, within=bounds.POSITION, unit="m")
+        number(base[3], f / "base" / 3, within=bounds.ANGLE, unit="rad")
     opening = default.finger_opening
     if "finger_opening" in d:
         opening = number(d["finger_opening"], f / "finger_opening", positive=True)

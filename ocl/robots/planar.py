@@ -17,8 +17,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ocl.robots.base import GripperFrame, RobotModel, RobotType
+from ocl.scene import bounds
 from ocl.scene.model import Box, Pose2D, Scene, SceneObject
-from ocl.scene.parse import Field, nonneg, parse_flat, positive, vector
+from ocl.scene.parse import Field, parse_flat, ranged, vector
 
 if TYPE_CHECKING:
     from ocl.backend import Observation, PhysicsBackend
@@ -212,10 +213,14 @@ class PlanarGripperModel(RobotModel):
 
 
 def _parse_params(d: dict[str, Any], f: Field) -> PlanarParams:
+    size = ranged(bounds.GRIPPER_SIZE, "m")
+    offset = ranged(bounds.GRIPPER_OFFSET, "m")
     gripper = parse_flat(GripperGeometry, d.get("gripper"), f / "gripper", {
-        "palm_half_extents": lambda v, f: vector(v, f, 3, positive=True),
-        "finger_length": positive, "finger_half_thickness": positive, "opening": positive,
-        "mass": positive, "grasp_depth": nonneg, "clearance": nonneg,
+        "palm_half_extents": lambda v, f: vector(v, f, 3, within=bounds.GRIPPER_SIZE,
+                                                 unit="m"),
+        "finger_length": size, "finger_half_thickness": ranged(bounds.FINGER_THICKNESS, "m"),
+        "opening": size, "mass": ranged(bounds.MASS, "kg"), "grasp_depth": offset,
+        "clearance": offset,
     })
     return PlanarParams(gripper)
 
@@ -229,5 +234,6 @@ ROBOT_TYPE = RobotType(
     name="planar_gripper", joint_names=("slide_x", "slide_y", "yaw"),
     initial=(-0.12, 0.0, 0.0), velocity_lower=(-0.5, -0.5, -math.pi),
     velocity_upper=(0.5, 0.5, math.pi), fields=("gripper",),
+    velocity_limit=bounds.PLANAR_VELOCITY_LIMIT,
     fields_hint="the planar gripper has 'gripper'", parse_params=_parse_params,
     dump_params=_dump_params, model=PlanarGripperModel)

@@ -12,6 +12,7 @@ import yaml
 
 from ocl.errors import OCLError, SceneError
 from ocl.robots import robot_type
+from ocl.scene.bounds import FILE_BYTES
 from ocl.scene.model import Box, Cylinder, Scene, Shape
 from ocl.scene.parse import from_dict
 
@@ -42,18 +43,32 @@ def resolve(name_or_path: str | Path) -> Path:
 def read_data_file(path: Path, what: str, error: type[OCLError] = SceneError) -> Any:
     """Parse a YAML (or, for ``.json``, JSON) file; unreadable or malformed files raise
     ``error`` naming the file, the line and column where known, and what is wrong."""
+    kind = "JSON" if path.suffix == ".json" else "YAML"
     try:
-        text = path.read_text()
+        with path.open("rb") as fh:
+            raw = fh.read(FILE_BYTES + 1)
     except OSError as e:
-        raise error(f"{path}: cannot read {what} ({e.strerror})") from None
+        raise error(f"{path}: cannot read {what} ({e.strerror or e})") from None
+    if len(raw) > FILE_BYTES:
+        raise error(f"{path}: {what} larger than {FILE_BYTES // 2**20} MiB; not read")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise error(f"{path}: {what} is not UTF-8 text (byte {e.start}: "
+                    f"{raw[e.start:e.start + 1]!r})") from None
     try:
         return json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
     except (yaml.YAMLError, json.JSONDecodeError) as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        msg = getattr(e, "problem", None) or str(e).splitlines()[0]
-        kind = "JSON" if path.suffix == ".json" else "YAML"
+        msg = getattr(e, "problem", None) or (str(e).splitlines() or [type(e).__name__])[0]
         raise error(f"{path}: malformed {kind}{where}: {msg}") from None
+    except RecursionError:
+        raise error(f"{path}: malformed {kind}: nested too deeply to read") from None
+    except (ValueError, TypeError, OverflowError, MemoryError) as e:
+        # e.g. an integer of more digits than Python converts, a timestamp out of range
+        msg = (str(e).splitlines() or [type(e).__name__])[0][:120]
+        raise error(f"{path}: malformed {kind}: {msg}") from None
 
 
 def load(name_or_path: str | Path) -> Scene:

@@ -16,6 +16,8 @@ from typing import Any
 
 from ocl.errors import SceneError
 from ocl.robots import ROBOT_TYPES, robot_type, robot_types
+from ocl.scene import bounds
+from ocl.scene.bounds import Range
 from ocl.scene.footprint import footprints_overlap
 from ocl.scene.model import (
     Box,
@@ -71,26 +73,44 @@ def mapping(v: Any, f: Field, keys: Sequence[str], required: Sequence[str] = ())
     return dict(v)
 
 
-def number(v: Any, f: Field, *, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+def number(v: Any, f: Field, *, positive: bool = False, nonneg: bool = False,
+           within: Range | None = None, unit: str = "") -> float:
+    """A finite number; ``within``: the closed range it must lie in (:mod:`ocl.scene.bounds`),
+    named with its ``unit`` in the error."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
         raise f.fail("a finite number", v)
-    if positive and v <= 0:
+    try:
+        x = float(v)
+    except OverflowError:  # an integer beyond any float
+        x = math.inf
+    if not math.isfinite(x):
+        raise f.fail("a finite number", v)
+    if positive and x <= 0:
         raise f.fail("a positive number", v)
-    if nonneg and v < 0:
+    if nonneg and x < 0:
         raise f.fail("a non-negative number", v)
-    return float(v)
+    if within is not None and not within[0] <= x <= within[1]:
+        raise f.fail(f"a number in {bounds.show(within, unit)}", v)
+    return x
 
 
-def integer(v: Any, f: Field, *, minimum: int = 0) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-        raise f.fail(f"an integer >= {minimum}", v)
+def integer(v: Any, f: Field, *, minimum: int = 0, maximum: int | None = None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < minimum \
+            or (maximum is not None and v > maximum):
+        raise f.fail(f"an integer >= {minimum}" if maximum is None else
+                     f"an integer in [{minimum}, {maximum}]", v)
     return int(v)
 
 
-def vector(v: Any, f: Field, n: int | None = None, **kw: bool) -> tuple[float, ...]:
+def vector(v: Any, f: Field, n: int | None = None, **kw: Any) -> tuple[float, ...]:
     if not isinstance(v, list | tuple) or (n is not None and len(v) != n):
         raise f.fail(f"a list of {n} numbers" if n else "a list of numbers", v)
     return tuple(number(x, f / i, **kw) for i, x in enumerate(v))
+
+
+def ranged(within: Range, unit: str = "") -> Any:
+    """A field parser for :func:`parse_flat`: a number in ``within``."""
+    return lambda v, f: number(v, f, within=within, unit=unit)
 
 
 def positive(v: Any, f: Field) -> float:
@@ -101,18 +121,19 @@ def nonneg(v: Any, f: Field) -> float:
     return number(v, f, nonneg=True)
 
 
-def vector3(v: Any, f: Field, **kw: bool) -> tuple[float, float, float]:
+def vector3(v: Any, f: Field, **kw: Any) -> tuple[float, float, float]:
     x, y, z = vector(v, f, 3, **kw)
     return (x, y, z)
 
 
-def vector4(v: Any, f: Field, **kw: bool) -> tuple[float, float, float, float]:
+def vector4(v: Any, f: Field, **kw: Any) -> tuple[float, float, float, float]:
     a, b, c, d = vector(v, f, 4, **kw)
     return (a, b, c, d)
 
 
-def interval(v: Any, f: Field, *, positive: bool = True) -> tuple[float, float]:
-    lo, hi = vector(v, f, 2)
+def interval(v: Any, f: Field, *, positive: bool = True, within: Range | None = None,
+             unit: str = "") -> tuple[float, float]:
+    lo, hi = vector(v, f, 2, within=within, unit=unit)
     if positive and lo <= 0:
         raise f.fail("a positive lower bound [l, u]", list(v))
     if lo > hi:
@@ -132,16 +153,17 @@ def boolean(v: Any, f: Field) -> bool:
     return v
 
 
-def _parse_shape(d: dict, f: Field, base: Path | None) -> Shape:
+def _parse_shape(d: dict, f: Field, base: Path | None, size: Range) -> Shape:
+    """``size``: the range of every half-size (m), set by the shelf."""
     kind = d.get("shape")
     if kind == "box":
-        return Box(vector3(d.get("half_extents"), f / "half_extents", positive=True))
+        return Box(vector3(d.get("half_extents"), f / "half_extents", within=size, unit="m"))
     if kind == "cylinder":
         if "radius" not in d or "half_height" not in d:
             missing = "radius" if "radius" not in d else "half_height"
             raise (f / missing).fail("missing required field for a cylinder")
-        return Cylinder(number(d["radius"], f / "radius", positive=True),
-                        number(d["half_height"], f / "half_height", positive=True))
+        return Cylinder(number(d["radius"], f / "radius", within=size, unit="m"),
+                        number(d["half_height"], f / "half_height", within=size, unit="m"))
     if kind == "mesh":
         file = string(d.get("file"), f / "file")
         path = Path(file)
@@ -157,11 +179,13 @@ def _parse_shape(d: dict, f: Field, base: Path | None) -> Shape:
         mass_properties = (_parse_mass_properties(mp, f / "mass_properties")
                            if mp is not None else None)
         simulable = bool(parts) and mass_properties is not None
-        height = number(d.get("half_height", 0.0), f / "half_height",
-                         nonneg=not simulable, positive=simulable)
+        # A mesh that is only drawn may leave its sizes at 0; one that is simulated may not.
+        sizes = size if simulable else (0.0, size[1])
+        height = number(d.get("half_height", 0.0), f / "half_height", within=sizes, unit="m")
         radius = number(d.get("footprint_radius", 0.0), f / "footprint_radius",
-                         nonneg=not simulable, positive=simulable)
-        return Mesh(str(path), number(d.get("scale", 1.0), f / "scale", positive=True),
+                        within=sizes, unit="m")
+        return Mesh(str(path), number(d.get("scale", 1.0), f / "scale",
+                                      within=bounds.MESH_SCALE),
                     height, radius, parts=parts, mass_properties=mass_properties)
     raise (f / "shape").fail("one of 'box', 'cylinder', 'mesh'", kind)
 
@@ -183,16 +207,18 @@ INERTIA_SLACK = 1e-6
 
 def _parse_mass_properties(v: Any, f: Field) -> MassProperties:
     d = mapping(v, f, ("inertia", "com", "frame", "volume"), required=("inertia",))
-    i1, i2, i3 = vector(d["inertia"], f / "inertia", 3, positive=True)
+    i1, i2, i3 = vector(d["inertia"], f / "inertia", 3, within=bounds.INERTIA_PER_KG,
+                        unit="m² (per kg)")
     if max(i1, i2, i3) > (i1 + i2 + i3 - max(i1, i2, i3)) * (1 + INERTIA_SLACK):
         raise (f / "inertia").fail("principal moments of a rigid body (each at most the sum "
                                    "of the other two)", [i1, i2, i3])
-    com = vector3(d.get("com", [0.0, 0.0, 0.0]), f / "com")
-    frame = vector4(d.get("frame", [1.0, 0.0, 0.0, 0.0]), f / "frame")
+    com = vector3(d.get("com", [0.0, 0.0, 0.0]), f / "com", within=bounds.POSITION, unit="m")
+    frame = vector4(d.get("frame", [1.0, 0.0, 0.0, 0.0]), f / "frame", within=(-1.0, 1.0))
     if abs(math.sqrt(sum(q * q for q in frame)) - 1.0) > 1e-6:
         raise (f / "frame").fail("a unit quaternion [w, x, y, z]", list(frame))
     return MassProperties((i1, i2, i3), com, frame,
-                          number(d.get("volume", 0.0), f / "volume", nonneg=True))
+                          number(d.get("volume", 0.0), f / "volume", within=bounds.VOLUME,
+                                 unit="m³"))
 
 
 _OBJECT_KEYS = ("name", "shape", "half_extents", "radius", "half_height", "file", "scale",
@@ -200,18 +226,19 @@ _OBJECT_KEYS = ("name", "shape", "half_extents", "radius", "half_height", "file"
                 "color", "movable")
 
 
-def _parse_object(v: Any, f: Field, base: Path | None) -> SceneObject:
+def _parse_object(v: Any, f: Field, base: Path | None, size: Range) -> SceneObject:
     d = mapping(v, f, _OBJECT_KEYS, required=("name", "shape", "pose"))
     x, y, yaw = vector(d["pose"], f / "pose", 3)
+    number(yaw, f / "pose" / 2, within=bounds.ANGLE, unit="rad")  # x, y: on the shelf
     color = vector4(d.get("color", [0.6, 0.6, 0.65, 1.0]), f / "color")
     if any(not 0 <= c <= 1 for c in color):
         raise (f / "color").fail("RGBA values in [0, 1]", list(color))
     return SceneObject(
         name=string(d["name"], f / "name"),
-        shape=_parse_shape(d, f, base),
+        shape=_parse_shape(d, f, base, size),
         pose=Pose2D(x, y, yaw),
-        mass=number(d.get("mass", 0.6), f / "mass", positive=True),
-        friction=number(d.get("friction", 0.3), f / "friction", positive=True),
+        mass=number(d.get("mass", 0.6), f / "mass", within=bounds.MASS, unit="kg"),
+        friction=number(d.get("friction", 0.3), f / "friction", within=bounds.FRICTION),
         color=color,
         movable=boolean(d.get("movable", True), f / "movable"),
     )
@@ -242,7 +269,8 @@ def _parse_robot(v: Any, f: Field) -> Robot:
                                  f"({'; '.join(t.fields_hint for t in types)})")
     names = kind.joint_names
     n = len(names)
-    initial = vector(d["initial"], f / "initial", n) if "initial" in d else kind.initial
+    initial = (vector(d["initial"], f / "initial", n, within=bounds.POSITION,
+                      unit="m or rad") if "initial" in d else kind.initial)
     if kind.position_lower is not None and kind.position_upper is not None:
         for i, (q, lo, hi) in enumerate(zip(initial, kind.position_lower,
                                             kind.position_upper, strict=True)):
@@ -262,8 +290,8 @@ def _parse_robot(v: Any, f: Field) -> Robot:
                     f"got lower={lo}, upper={hi}")
             if kind.velocity_limit is not None and max(-lo, hi) > kind.velocity_limit[i]:
                 raise (fb / "upper").fail(
-                    f"bounds within the URDF's velocity limit of joint {names[i]} "
-                    f"(+-{kind.velocity_limit[i]} rad/s), got lower={lo}, upper={hi}")
+                    f"bounds within the velocity limit of joint {names[i]} of a "
+                    f"{rtype} (+-{kind.velocity_limit[i]:.4g}), got lower={lo}, upper={hi}")
     return Robot(rtype, initial, lower, upper, kind.parse_params(d, f))
 
 
@@ -275,10 +303,12 @@ def _parse_walls(v: Any, f: Field) -> tuple[str, ...]:
 
 def _parse_static(v: Any, f: Field) -> tuple[Shelf, tuple[StaticBox, ...]]:
     d = mapping(v if v is not None else {}, f, ("shelf", "obstacles"))
+    pos, size, slab = (ranged(bounds.POSITION, "m"), ranged(bounds.SHELF_SIZE, "m"),
+                       ranged(bounds.SLAB, "m"))
     shelf = parse_flat(Shelf, d.get("shelf"), f / "shelf", {
-        "x_min": number, "depth": positive, "y_center": number, "width": positive,
-        "surface_z": number, "thickness": positive, "wall_height": positive,
-        "wall_thickness": positive, "walls": _parse_walls,
+        "x_min": pos, "depth": size, "y_center": pos, "width": size, "surface_z": pos,
+        "thickness": slab, "wall_height": ranged(bounds.WALL_HEIGHT, "m"),
+        "wall_thickness": slab, "walls": _parse_walls,
     })
     obstacles = []
     raw = d.get("obstacles", [])
@@ -289,18 +319,22 @@ def _parse_static(v: Any, f: Field) -> tuple[Shelf, tuple[StaticBox, ...]]:
         od = mapping(o, fo, ("name", "pos", "half_extents", "yaw"),
                       ("name", "pos", "half_extents"))
         obstacles.append(StaticBox(string(od["name"], fo / "name"),
-                                   vector3(od["pos"], fo / "pos"),
+                                   vector3(od["pos"], fo / "pos", within=bounds.POSITION,
+                                           unit="m"),
                                    vector3(od["half_extents"], fo / "half_extents",
-                                           positive=True),
-                                   number(od.get("yaw", 0.0), fo / "yaw")))
+                                           within=bounds.OBSTACLE_SIZE, unit="m"),
+                                   number(od.get("yaw", 0.0), fo / "yaw",
+                                          within=bounds.ANGLE, unit="rad")))
     return shelf, tuple(obstacles)
 
 
 def _parse_noise(v: Any, f: Field) -> PoseNoise:
     d = mapping(v, f, ("position", "yaw"))
     base = PoseNoise()
-    return PoseNoise(number(d.get("position", base.position), f / "position", nonneg=True),
-                     number(d.get("yaw", base.yaw), f / "yaw", nonneg=True))
+    return PoseNoise(number(d.get("position", base.position), f / "position",
+                            within=bounds.NOISE_POSITION, unit="m"),
+                     number(d.get("yaw", base.yaw), f / "yaw", within=bounds.NOISE_YAW,
+                            unit="rad"))
 
 
 def _parse_uncertainty(v: Any, f: Field) -> Uncertainty:
@@ -314,24 +348,34 @@ def _parse_uncertainty(v: Any, f: Field) -> Uncertainty:
         pose=_parse_noise(d["pose"], f / "pose") if "pose" in d else base.pose,
         per_object=tuple((str(k), _parse_noise(n, f / "per_object" / str(k)))
                          for k, n in per.items()),
-        mass=interval(d["mass"], f / "mass") if "mass" in d else base.mass,
-        friction=interval(d["friction"], f / "friction") if "friction" in d
-        else base.friction,
-        size_scale=interval(d["size_scale"], f / "size_scale") if "size_scale" in d
-        else base.size_scale,
+        mass=interval(d["mass"], f / "mass", within=bounds.MASS, unit="kg")
+        if "mass" in d else base.mass,
+        friction=interval(d["friction"], f / "friction", within=bounds.FRICTION)
+        if "friction" in d else base.friction,
+        size_scale=interval(d["size_scale"], f / "size_scale", within=bounds.SIZE_SCALE)
+        if "size_scale" in d else base.size_scale,
     )
 
 
 def _parse_task(v: Any, f: Field) -> Task:
+    lo, hi = bounds.HORIZON
     task = parse_flat(Task, v, f, {
-        "timestep": positive, "dt": positive, "horizon": lambda v, f: integer(v, f, minimum=1),
-        "goal_alpha": positive, "topple_angle": positive, "drop_margin": positive,
+        "timestep": ranged(bounds.TIMESTEP, "s"), "dt": ranged(bounds.DT, "s"),
+        "horizon": lambda v, f: integer(v, f, minimum=int(lo), maximum=int(hi)),
+        "goal_alpha": ranged(bounds.GOAL_ALPHA), "topple_angle": ranged(bounds.TOPPLE_ANGLE,
+                                                                          "rad"),
+        "drop_margin": ranged(bounds.DROP_MARGIN, "m"),
     })
     ratio = task.dt / task.timestep
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise (f / "dt").fail(
             f"expected a whole multiple of timestep={task.timestep}, got dt={task.dt} "
             f"(ratio {ratio:.4g})")
+    steps = task.horizon * task.substeps
+    if steps > bounds.MAX_PLAN_STEPS:
+        raise (f / "horizon").fail(
+            f"expected horizon x dt / timestep of at most {bounds.MAX_PLAN_STEPS} physics "
+            f"steps per plan, got {task.horizon} x {task.substeps} = {steps}")
     return task
 
 
@@ -346,7 +390,8 @@ def from_dict(data: Any, source: str = "<scene>", base_dir: Path | None = None) 
     raw_objects = d["objects"]
     if not isinstance(raw_objects, list) or not raw_objects:
         raise (f / "objects").fail("a non-empty list of objects", raw_objects)
-    objects = tuple(_parse_object(o, f / "objects" / i, base_dir)
+    size = (bounds.OBJECT_SIZE_MIN, bounds.object_size_max(shelf.depth, shelf.width))
+    objects = tuple(_parse_object(o, f / "objects" / i, base_dir, size)
                     for i, o in enumerate(raw_objects))
     names = [o.name for o in objects]
     for i, n in enumerate(names):
@@ -363,6 +408,9 @@ def from_dict(data: Any, source: str = "<scene>", base_dir: Path | None = None) 
     planner = d.get("planner", {}) or {}
     if not isinstance(planner, Mapping):
         raise (f / "planner").fail("a mapping of planner parameters", planner)
+    for k in planner:
+        if not isinstance(k, str):
+            raise (f / "planner").fail("parameter names as strings", k)
     scene = Scene(
         name=string(d.get("name", Path(source).stem), f / "name"),
         robot=_parse_robot(d.get("robot"), f / "robot"),

@@ -72,15 +72,23 @@ def test_existing_results_are_never_overwritten(tmp_path) -> None:
     with pytest.raises(ConfigError, match="already holds an experiment .1 episodes stored.; "
                                           "pass --resume"):
         run_experiment(tmp_path, scenes=1, methods=("ol",), **FAST)
-    again = run_experiment(tmp_path, scenes=1, methods=("ol", "cp"), resume=True, **FAST)
-    assert (again.ran, again.skipped) == (1, 1)
-    assert rows(tmp_path)[1:] == before  # ("cp" sorts first) the ol row is untouched
-    with pytest.raises(ConfigError, match="was run with plan_backend=\"mujoco\""):
+    # A resume continues exactly the stored experiment: a contradicting setting is refused.
+    with pytest.raises(ConfigError, match="was run with --methods ol, this run asks for ol,cp"):
+        run_experiment(tmp_path, scenes=1, methods=("ol", "cp"), resume=True, **FAST)
+    again = run_experiment(tmp_path, resume=True)  # every setting from the store
+    assert (again.total, again.ran, again.skipped) == (1, 0, 1)
+    assert rows(tmp_path) == before  # the ol row is untouched
+    with pytest.raises(ConfigError, match="was run with --plan-backend mujoco, this run asks "
+                                          "for pybullet"):
         run_experiment(tmp_path, scenes=1, methods=("ol",), resume=True, plan_backend="pybullet",
                        exec_backend="mujoco", config=TINY)
-    with pytest.raises(ConfigError, match="was run with config="):
+    with pytest.raises(ConfigError, match="was run with another planner config"):
         run_experiment(tmp_path, scenes=1, methods=("ol",), resume=True, plan_backend="mujoco",
                        exec_backend="mujoco", config=TINY.replace(n_c=3))
+    with pytest.raises(ConfigError, match="was run with --seeds 1, this run asks for 2"):
+        run_experiment(tmp_path, resume=True, seeds=2)
+    with pytest.raises(ConfigError, match="was run with --difficulty medium"):
+        run_experiment(tmp_path, resume=True, difficulty="hard")
 
 
 def test_a_crashing_episode_is_recorded_and_the_others_finish(tmp_path) -> None:

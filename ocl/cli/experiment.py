@@ -82,11 +82,13 @@ def cmd_experiment(args: argparse.Namespace) -> int:
               if args.config is not None or args.set or args.preset else None)
     with ExperimentProgress(enabled=not args.no_progress) as bar:
         result = run_experiment(
-            args.out, scenes=args.scenes, methods=_methods(args.methods), seeds=args.seeds,
+            args.out, scenes=args.scenes,
+            methods=_methods(args.methods) if args.methods is not None else None,
+            seeds=args.seeds,
             plan_backend=args.plan_backend, exec_backend=args.exec_backend,
             executor=args.executor, workers=args.workers, resume=args.resume,
             retry_errors=args.retry_errors, difficulty=args.difficulty,
-            objects=args.objects, config=config, progress=bar)
+            objects=args.objects, config=config, progress=bar, yes=args.yes)
     report = make_report(result.out_dir)
     print(f"experiment: {result.total} episodes ({result.ran} run now, {result.skipped} "
           f"already stored, {result.errors} errors now) in {result.store}")
@@ -169,12 +171,15 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
                    help="a count of generated scenes (seeds 0..N-1), a seed range A:B (seeds "
                         "A..B-1), or scene files: one file, a folder or a glob pattern in "
                         "quotes (default: 20; with --resume, the stored experiment's scenes)")
-    p.add_argument("--methods", default=",".join(METHODS),
-                   help=f"comma-separated methods (default: {','.join(METHODS)})")
-    p.add_argument("--seeds", type=int, default=1, help="episode seeds per scene and method "
-                                                        "(default: 1)")
+    p.add_argument("--methods",
+                   help=f"comma-separated methods (default: {','.join(METHODS)}; with "
+                        f"--resume, the stored experiment's)")
+    p.add_argument("--seeds", type=int, help="episode seeds per scene and method (default: "
+                                             "1; with --resume, the stored experiment's)")
     p.add_argument("--resume", action="store_true",
-                   help="continue the experiment in --out: run only the missing episodes")
+                   help="continue the experiment in --out: run only the missing episodes, "
+                        "with every setting it was started with (a flag that contradicts "
+                        "one is an error)")
     p.add_argument("--retry-errors", action="store_true",
                    help="with --resume, also re-run episodes stored as errors")
     p.add_argument("--executor", choices=["local", "ray"], default="local",
@@ -183,10 +188,10 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     p.add_argument("--workers", type=int,
                    help="local: parallel episode processes (default 1); ray: most tasks in "
                         "flight (default: the cluster decides)")
-    p.add_argument("--plan-backend", default="mujoco", help="planning engine (default mujoco)")
+    p.add_argument("--plan-backend", help="planning engine (default mujoco)")
     p.add_argument("--exec-backend", default=None,
                    help="execution engine (default: the other engine)")
-    p.add_argument("--difficulty", choices=list(LEVELS), default="medium",
+    p.add_argument("--difficulty", choices=list(LEVELS),
                    help=f"generated scenes ({LEVELS_HELP}; default: medium)")
     p.add_argument("--objects", type=int, help="objects besides the target (default: the "
                                                "difficulty's)")
@@ -197,6 +202,9 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override one planner parameter (repeatable)")
     p.add_argument("--no-progress", action="store_true", help="no progress display")
+    p.add_argument("--yes", action="store_true",
+                   help="start even when the estimated physics work is far too large (over "
+                        "24 h at the reference rate; without it such a run is refused)")
     p.set_defaults(handler=cmd_experiment)
 
     p = sub.add_parser("report", help="summary table and figures of an experiment folder")

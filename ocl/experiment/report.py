@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ocl.errors import ConfigError
 from ocl.experiment.store import STORE, ResultStore, StoredEpisode
 
 Z95 = 1.959963984540054
@@ -419,8 +420,15 @@ def make_report(out_dir: str | Path) -> Report:
     out_dir = Path(out_dir)
     with ResultStore(out_dir / STORE, create=False) as store:
         rows, meta = store.rows(), store.meta()
-    stats = summarize(rows)
+    try:
+        stats = summarize(rows)
+        summary_markdown(rows, meta, ())
+        csv_text = summary_csv(rows)
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as e:
+        # a row written by something else than OCL's runner (or damaged on disk)
+        raise ConfigError(f"{out_dir / STORE}: a stored episode report is malformed "
+                          f"({type(e).__name__}: {e})") from None
     figures = write_figures(stats, out_dir)
     md = _write(out_dir / "summary.md", summary_markdown(rows, meta, figures))
-    sv = _write(out_dir / "summary.csv", summary_csv(rows))
+    sv = _write(out_dir / "summary.csv", csv_text)
     return Report(md, sv, tuple(out_dir / f for f in figures), tuple(stats))

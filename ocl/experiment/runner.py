@@ -22,8 +22,10 @@ local instance; the cluster's nodes need OCL installed), collected with ``ray.wa
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import signal
 import socket
 import threading
 import time
@@ -43,8 +45,9 @@ from ocl.experiment.store import STORE, EpisodeOutcome, Key, ResultStore
 from ocl.methods import METHODS
 from ocl.scene import Scene, load, save
 
-RESUME_KEYS = ("plan_backend", "exec_backend", "difficulty", "objects", "config")
-"""Settings a resume must share with the run it continues."""
+RESUME_KEYS = ("plan_backend", "exec_backend", "difficulty", "objects", "config", "methods",
+               "seeds", "scene_set", "scenes")
+"""Settings stored with an experiment: a resume continues them, and refuses others."""
 
 LONGEST_FIRST = ("ocl", "rol", "cc", "cp", "ol")
 """Methods by typical episode length, longest first: within each scene the runner starts
@@ -111,7 +114,10 @@ TaskFn = Callable[[EpisodeTask], EpisodeOutcome]
 
 
 def _watch_parent(parent: int) -> None:
-    """Worker initializer: exit when the runner dies (a kill -9 leaves no orphans)."""
+    """Worker initializer: exit when the runner dies (a kill -9 leaves no orphans), and
+    leave Ctrl-C, which reaches the whole process group, to the runner: it stops the
+    workers itself."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def watch() -> None:
         while os.getppid() == parent:
@@ -142,6 +148,7 @@ def run_local(tasks: Iterable[EpisodeTask], workers: int, sink: Sink,
             return False
         return not inflight if pending[0].key in suspects else len(inflight) < workers
 
+    clean = False
     try:
         while pending or inflight:
             if pool is None:
@@ -176,9 +183,27 @@ def run_local(tasks: Iterable[EpisodeTask], workers: int, sink: Sink,
                     else:
                         suspects.add(t.key)
                         pending.appendleft(t)
+        clean = True
     finally:
         if pool is not None:
+            if not clean:  # interrupted: the episodes in flight are abandoned, not awaited
+                _stop_workers(pool)
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate a pool's worker processes (SIGTERM, then SIGKILL after a grace period)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for p in procs:
+        with contextlib.suppress(OSError, ValueError):
+            p.terminate()
+    deadline = time.monotonic() + 5.0
+    for p in procs:
+        with contextlib.suppress(OSError, ValueError, AssertionError):
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
 
 
 def run_ray(tasks: Iterable[EpisodeTask], workers: int | None, sink: Sink,
@@ -232,10 +257,6 @@ class ExperimentResult:
     errors: int
 
 
-def _union(old: Sequence[str], new: Sequence[str]) -> list[str]:
-    return list(old) + [x for x in new if x not in old]
-
-
 def _length_rank(method: str) -> int:
     return LONGEST_FIRST.index(method) if method in LONGEST_FIRST else len(LONGEST_FIRST)
 
@@ -246,29 +267,14 @@ def _check_count(name: str, v: Any) -> int:
     return v
 
 
-def _scenes(out_dir: Path, scenes: int | str | Sequence[Scene], difficulty: str,
-            objects: int | None, resume: bool) -> list[Scene]:
-    """The experiment's scenes, written to ``out_dir/scenes``; re-used from there on resume.
-
-    ``scenes``: a count (seeds ``0..N-1``), a scene-set string (:mod:`ocl.scene.sets`: a
-    count, a seed range ``A:B``, a file, folder or glob), or the scenes themselves."""
+def _generated(out_dir: Path, seeds: Sequence[int], difficulty: str, objects: int | None,
+               resume: bool) -> list[Scene]:
+    """Generated scenes of ``seeds``, written to ``out_dir/scenes``; re-used from there on
+    resume."""
     from ocl.scene.generate import generate_scene, scene_name
-    from ocl.scene.sets import parse_scene_set
 
     folder = out_dir / "scenes"
     folder.mkdir(parents=True, exist_ok=True)
-    if isinstance(scenes, int):
-        seeds: tuple[int, ...] = tuple(range(_check_count("scenes", scenes)))
-    elif isinstance(scenes, str):
-        scene_set = parse_scene_set(scenes)
-        if not scene_set.generated:
-            scenes = scene_set.load()
-        seeds = scene_set.seeds
-    if not isinstance(scenes, int | str):
-        out = list(scenes)
-        for s in out:
-            save(s, folder / f"{s.name}.yaml")
-        return out
     out = []
     for seed in seeds:
         path = folder / f"{scene_name(seed, difficulty, objects)}.yaml"
@@ -278,6 +284,13 @@ def _scenes(out_dir: Path, scenes: int | str | Sequence[Scene], difficulty: str,
             out.append(generate_scene(seed, objects=objects, difficulty=difficulty))
             save(out[-1], path)
     return out
+
+
+def _write_scenes(out_dir: Path, scenes: Sequence[Scene]) -> None:
+    folder = out_dir / "scenes"
+    folder.mkdir(parents=True, exist_ok=True)
+    for sc in scenes:
+        save(sc, folder / f"{sc.name}.yaml")
 
 
 def _stored_scenes(out_dir: Path, names: Sequence[str]) -> list[Scene]:
@@ -304,97 +317,186 @@ def _lock(out_dir: Path) -> Any:
     return handle
 
 
+def _stored_meta(out_dir: Path) -> tuple[dict[str, Any], int]:
+    """The settings and episode count of the experiment stored in ``out_dir`` (none: {}, 0)."""
+    if not (out_dir / STORE).is_file():
+        return {}, 0
+    with ResultStore(out_dir / STORE) as store:
+        return store.meta(), store.count()
+
+
+def _resolve(old: dict[str, Any], given: dict[str, Any], defaults: dict[str, Any],
+             out_dir: Path) -> dict[str, Any]:
+    """Each setting: as given, else as stored, else its default; a given setting that
+    contradicts the stored one is refused."""
+    out = {}
+    for key, value in given.items():
+        if value is not None and key in old and _same(key, old[key], value) is False:
+            if key == "config":
+                raise ConfigError(
+                    f"{out_dir} was run with another planner config than this run asks for "
+                    f"(--config, --set, --preset); resume without them to continue it, or "
+                    f"choose another --out")
+            flag = "--" + key.replace("_", "-")
+            raise ConfigError(
+                f"{out_dir} was run with {flag} {_shown(key, old[key])}, this run asks for "
+                f"{_shown(key, value)}; resume without {flag} to continue it, or choose "
+                f"another --out")
+        out[key] = value if value is not None else old.get(key, defaults.get(key))
+    return out
+
+
+def _same(key: str, a: Any, b: Any) -> bool:
+    if key == "methods":
+        return sorted(a) == sorted(b)
+    return bool(json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True))
+
+
+def _shown(key: str, v: Any) -> str:
+    if key == "methods":
+        return ",".join(v)
+    return "(none)" if v is None else str(v)
+
+
 def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] | None = None,
-                   methods: Sequence[str] = METHODS, seeds: int = 1,
-                   plan_backend: str = "mujoco", exec_backend: str | None = None,
+                   methods: Sequence[str] | None = None, seeds: int | None = None,
+                   plan_backend: str | None = None, exec_backend: str | None = None,
                    executor: str = "local", workers: int | None = None, resume: bool = False,
-                   retry_errors: bool = False, difficulty: str = "medium",
+                   retry_errors: bool = False, difficulty: str | None = None,
                    objects: int | None = None, config: PlannerConfig | None = None,
-                   progress: Callable[[Tick], None] | None = None) -> ExperimentResult:
+                   progress: Callable[[Tick], None] | None = None,
+                   yes: bool = False) -> ExperimentResult:
     """Run every (scene, method, seed) episode into ``out_dir/results.sqlite``.
 
     ``scenes``: a count of generated scenes (seeds ``0..scenes-1``, ``difficulty``,
     ``objects``; see :mod:`ocl.scene.generate`), a scene-set string (:mod:`ocl.scene.sets`:
-    ``"20"``, ``"100:150"``, a file, folder or glob of scene files) or the scenes themselves;
-    ``None``: 20, or, on resume, the stored experiment's scenes. ``seeds``: episode seeds
-    ``0..seeds-1``. ``config``: the planner config of every episode (default: each scene's
-    ``planner:`` section over the defaults). ``workers``: local processes (default 1), or
-    the most Ray tasks in flight (default: as many as the cluster schedules). See
-    :mod:`ocl.experiment.store` for the store's guarantees.
+    ``"20"``, ``"100:150"``, a file, folder or glob of scene files) or the scenes themselves.
+    ``seeds``: episode seeds ``0..seeds-1``. ``config``: the planner config of every episode
+    (``None``: each scene's ``planner:`` section over the defaults). ``workers``: local
+    processes (default 1), or the most Ray tasks in flight (default: as many as the cluster
+    schedules). See :mod:`ocl.experiment.store` for the store's guarantees.
+
+    Every setting that defines the experiment (scenes, methods, seeds, engines, difficulty,
+    objects, config) is stored. With ``resume``, a setting left ``None`` is the stored one
+    (defaults: 20 scenes, every method, 1 seed, ``mujoco``, the other engine, ``medium``),
+    and one that contradicts the stored one raises :class:`ConfigError`. The physics work
+    is estimated first and refused when far too large, unless ``yes``
+    (:mod:`ocl.execution.budget`).
     """
     from ocl.backend import backend_class, default_exec_backend
+    from ocl.execution.budget import check_budget, episode_steps
     from ocl.scene.generate import DIFFICULTIES
+    from ocl.scene.sets import parse_scene_set
 
-    methods = tuple(methods)
-    bad = [m for m in methods if m not in METHODS]
-    if not methods or bad or len(set(methods)) != len(methods):
-        raise ConfigError(f"experiment: methods must be distinct names from "
-                          f"{', '.join(METHODS)}, got {', '.join(methods) or 'none'}")
-    _check_count("seeds", seeds)
+    if methods is not None:
+        methods = tuple(methods)
+        bad = [m for m in methods if m not in METHODS]
+        if not methods or bad or len(set(methods)) != len(methods):
+            raise ConfigError(f"experiment: methods must be distinct names from "
+                              f"{', '.join(METHODS)}, got {', '.join(methods) or 'none'}")
+    if seeds is not None:
+        _check_count("seeds", seeds)
     if isinstance(scenes, int | bool):
         _check_count("scenes", scenes)
-    elif scenes is not None and not scenes:
+    elif scenes is not None and not isinstance(scenes, str) and not scenes:
         raise ConfigError("experiment: no scenes given")
     if executor not in ("local", "ray"):
         raise ConfigError(f"experiment: executor must be local or ray, got {executor!r}")
     if workers is not None:
         _check_count("workers", workers)
-    if difficulty not in DIFFICULTIES:
+    if difficulty is not None and difficulty not in DIFFICULTIES:
         raise ConfigError(f"experiment: difficulty must be one of {', '.join(DIFFICULTIES)}, "
                           f"got {difficulty!r}")
-    exec_backend = exec_backend or default_exec_backend(plan_backend)
-    backend_class(plan_backend)
-    backend_class(exec_backend)
+    for b in (plan_backend, exec_backend):
+        if b is not None:
+            backend_class(b)
+    scene_set = parse_scene_set(scenes) if isinstance(scenes, int | str) else None
 
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise ConfigError(f"{out_dir}: exists and is not a folder")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    lock = _lock(out_dir)
+    lock = _lock(out_dir) if out_dir.is_dir() else None
     try:
-        existed = (out_dir / STORE).is_file()
-        with ResultStore(out_dir / STORE) as store:
-            settings = {"plan_backend": plan_backend, "exec_backend": exec_backend,
-                        "difficulty": difficulty, "objects": objects,
-                        "config": config.to_dict() if config is not None else None}
-            old = store.meta()
-            if existed and (old or store.count()) and not resume:
-                raise ConfigError(f"{out_dir} already holds an experiment ({store.count()} "
-                                  f"episodes stored); pass --resume to continue it, or "
-                                  f"choose another --out")
-            for k in RESUME_KEYS if old else ():
-                if old.get(k) != settings[k]:
-                    raise ConfigError(
-                        f"{out_dir} was run with {k}={json.dumps(old.get(k))}, this run "
-                        f"asks for {json.dumps(settings[k])}; resume with the same "
-                        f"settings, or choose another --out")
-            spec = (str(scenes) if isinstance(scenes, int | str) else
-                    None if scenes is None else "given")
-            if old.get("scene_set") is not None and spec is not None \
-                    and spec != old["scene_set"]:
-                raise ConfigError(f"{out_dir} was run with --scenes {old['scene_set']}, this "
-                                  f"run asks for --scenes {spec}; resume without --scenes to "
-                                  f"continue it, or choose another --out")
-            if scenes is None and old.get("scenes"):
-                scene_list = _stored_scenes(out_dir, old["scenes"])
-                spec = old.get("scene_set")
-            else:
-                scene_list = _scenes(out_dir, 20 if scenes is None else scenes, difficulty,
-                                     objects, resume)
-                spec = spec or "20"
-            names = [s.name for s in scene_list]
+        old, count = _stored_meta(out_dir)
+        if (old or count) and not resume:
+            raise ConfigError(f"{out_dir} already holds an experiment ({count} episodes "
+                              f"stored); pass --resume to continue it, or choose another "
+                              f"--out")
+        spec = (scene_set.spec if scene_set is not None else
+                None if scenes is None else "given")
+        if old.get("scene_set") is not None and spec is not None \
+                and spec != old["scene_set"]:
+            raise ConfigError(f"{out_dir} was run with --scenes {old['scene_set']}, this "
+                              f"run asks for --scenes {spec}; resume without --scenes to "
+                              f"continue it, or choose another --out")
+        s = _resolve(old, {"plan_backend": plan_backend, "exec_backend": exec_backend,
+                           "difficulty": difficulty, "objects": objects,
+                           "config": config.to_dict() if config is not None else None,
+                           "methods": list(methods) if methods is not None else None,
+                           "seeds": seeds},
+                     {"plan_backend": "mujoco", "difficulty": "medium",
+                      "methods": list(METHODS), "seeds": 1}, out_dir)
+        s["exec_backend"] = s["exec_backend"] or default_exec_backend(s["plan_backend"])
+        backend_class(s["plan_backend"])
+        backend_class(s["exec_backend"])
+        methods, seeds = tuple(s["methods"]), int(s["seeds"])
+        if config is None and s["config"] is not None:
+            config = _config_from_dict(s["config"], out_dir)
+        difficulty = str(s["difficulty"])
+        objects = s["objects"]
+
+        # The scenes: the stored ones, given ones, or a set (files, or generator seeds).
+        if scenes is None and old.get("scenes"):
+            scene_list: list[Scene] | None = _stored_scenes(out_dir, old["scenes"])
+            spec = old.get("scene_set")
+            if spec is None:
+                spec = "given"
+        elif scene_set is not None and scene_set.generated:
+            scene_list = None  # generated below, once the work is known to be sane
+        elif scene_set is not None:
+            scene_list = scene_set.load()
+        elif scenes is None:
+            scene_set, spec, scene_list = parse_scene_set(20), "20", None
+        else:
+            scene_list = list(scenes)  # type: ignore[arg-type]
+        if scene_list is not None:
+            names = [x.name for x in scene_list]
             if len(set(names)) != len(names):
                 raise ConfigError(f"experiment: scene names must be distinct, got {names}")
-            # What the folder holds over all its runs (a resume may add scenes or methods).
-            store.set_meta({**settings, "created": old.get("created", time.time()),
-                            "scene_set": spec,
-                            "methods": _union(old.get("methods", []), methods),
-                            "scenes": _union(old.get("scenes", []), names),
-                            "seeds": max(seeds, old.get("seeds", 0))})
-            tasks = [EpisodeTask(s, m, seed, plan_backend, exec_backend,
+            if old.get("scenes") and sorted(old["scenes"]) != sorted(names):
+                raise ConfigError(f"{out_dir} was run on scenes {', '.join(old['scenes'][:3])}"
+                                  f"{', ...' if len(old['scenes']) > 3 else ''}; these are "
+                                  f"{', '.join(names[:3])}{', ...' if len(names) > 3 else ''}"
+                                  f"; resume with the same scenes, or choose another --out")
+
+        # Runaway work is refused before anything is generated or written.
+        cores = workers or (1 if executor == "local" else (os.cpu_count() or 1))
+        proxy = scene_list or [load("default")]
+        n_scenes = len(scene_list) if scene_list is not None else len(scene_set or ())
+        per_scene = sum(episode_steps(sc, config if config is not None else resolve_config(
+            sc.planner_overrides(), scene_source=sc.name), m) for sc in proxy for m in methods)
+        steps = per_scene * seeds * n_scenes / len(proxy)
+        check_budget(steps, workers=cores, yes=yes,
+                     what=f"this experiment ({n_scenes} scenes x {len(methods)} methods x "
+                          f"{seeds} seeds)")
+
+        out_dir.mkdir(parents=True, exist_ok=True)
+        if lock is None:
+            lock = _lock(out_dir)
+        if scene_list is None:
+            assert scene_set is not None
+            scene_list = _generated(out_dir, scene_set.seeds, difficulty, objects, resume)
+        else:
+            _write_scenes(out_dir, scene_list)
+        names = [x.name for x in scene_list]
+        with ResultStore(out_dir / STORE) as store:
+            store.set_meta({**s, "created": old.get("created", time.time()),
+                            "scene_set": spec or "given", "methods": list(methods),
+                            "scenes": names, "seeds": seeds})
+            tasks = [EpisodeTask(sc, m, seed, s["plan_backend"], s["exec_backend"],
                                  config if config is not None else resolve_config(
-                                     s.planner_overrides(), scene_source=s.name))
-                     for seed in range(seeds) for s in scene_list
+                                     sc.planner_overrides(), scene_source=sc.name))
+                     for seed in range(seeds) for sc in scene_list
                      for m in sorted(methods, key=_length_rank)]
             finished = store.keys("ok") if retry_errors else store.keys()
             todo = [t for t in tasks if t.key not in finished]
@@ -417,4 +519,12 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
             return ExperimentResult(out_dir, out_dir / STORE, len(tasks), counts["done"],
                                     len(tasks) - len(todo), counts["errors"])
     finally:
-        lock.close()
+        if lock is not None:
+            lock.close()
+
+
+def _config_from_dict(d: Any, out_dir: Path) -> PlannerConfig:
+    """The stored planner config of an experiment."""
+    if not isinstance(d, dict):
+        raise ConfigError(f"{out_dir}/{STORE}: the stored config is not a mapping")
+    return PlannerConfig.from_sources((f"{out_dir}/{STORE}: config", d))

@@ -7,9 +7,11 @@ Only the runner's parent process writes; workers return an :class:`EpisodeOutcom
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sqlite3
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -82,7 +84,18 @@ class ResultStore:
             self._db.execute("PRAGMA synchronous=FULL")
             self._db.executescript(SCHEMA)
         except sqlite3.DatabaseError as e:
+            with contextlib.suppress(Exception):
+                self._db.close()
             raise ConfigError(f"{self.path}: not a readable result store ({e})") from None
+
+    @contextlib.contextmanager
+    def _reading(self) -> Iterator[None]:
+        """A damaged store (truncated, overwritten, not a database) is one user error."""
+        try:
+            yield
+        except (sqlite3.DatabaseError, ValueError, TypeError) as e:
+            raise ConfigError(f"{self.path}: not a readable result store ({e}); move it "
+                              f"aside and re-run, or restore it from a copy") from None
 
     def close(self) -> None:
         self._db.close()
@@ -94,13 +107,17 @@ class ResultStore:
         self.close()
 
     def count(self) -> int:
-        return int(self._db.execute("SELECT COUNT(*) FROM episodes").fetchone()[0])
+        with self._reading():
+            return int(self._db.execute("SELECT COUNT(*) FROM episodes").fetchone()[0])
 
     def meta(self) -> dict[str, Any]:
-        return {k: json.loads(v) for k, v in self._db.execute("SELECT key, value FROM meta")}
+        with self._reading():
+            meta = {k: json.loads(v)
+                    for k, v in self._db.execute("SELECT key, value FROM meta")}
+        return meta
 
     def set_meta(self, values: dict[str, Any]) -> None:
-        with self._db:
+        with self._reading(), self._db:
             self._db.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)",
                                  [(k, json.dumps(v, sort_keys=True)) for k, v in values.items()])
 
@@ -109,11 +126,12 @@ class ResultStore:
         args: tuple[str, ...] = ()
         if status is not None:
             sql, args = sql + " WHERE status = ?", (status,)
-        return {(s, m, int(n)) for s, m, n in self._db.execute(sql, args)}
+        with self._reading():
+            return {(s, m, int(n)) for s, m, n in self._db.execute(sql, args)}
 
     def record(self, o: EpisodeOutcome) -> bool:
         """Commit one outcome durably; an ``ok`` row is never replaced. True if written."""
-        with self._db:
+        with self._reading(), self._db:
             cur = self._db.execute(
                 "INSERT INTO episodes VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
                 "ON CONFLICT (scene, method, seed) DO UPDATE SET status = excluded.status, "
@@ -127,8 +145,9 @@ class ResultStore:
 
     def rows(self) -> list[StoredEpisode]:
         """Every stored episode, ordered by scene, method, seed."""
-        cur = self._db.execute("SELECT scene, method, seed, status, report, error, "
-                               "started_at, finished_at FROM episodes "
-                               "ORDER BY scene, method, seed")
-        return [StoredEpisode(s, m, int(n), st, json.loads(r) if r else None, e, a, b)
-                for s, m, n, st, r, e, a, b in cur]
+        with self._reading():
+            cur = self._db.execute("SELECT scene, method, seed, status, report, error, "
+                                   "started_at, finished_at FROM episodes "
+                                   "ORDER BY scene, method, seed")
+            return [StoredEpisode(s, m, int(n), st, json.loads(r) if r else None, e, a, b)
+                    for s, m, n, st, r, e, a, b in cur]

@@ -1,5 +1,8 @@
 """The ``ocl`` command line. Every :class:`~ocl.errors.OCLError` becomes one line on stderr
-and exit status 2; a traceback means a bug in OCL.
+and exit status 2; a traceback means a bug in OCL. Ctrl-C (SIGINT) and SIGTERM stop a
+command with one line and exit status 130 or 143, after the cleanup every command does on
+its way out (worker processes stopped, output files only ever replaced whole); a second
+signal during that cleanup is ignored. docs/design.md, "Bad input and interrupts".
 
 The commands live in one module per group (:mod:`~ocl.cli.episode`, :mod:`~ocl.cli.info`,
 :mod:`~ocl.cli.experiment`, :mod:`~ocl.cli.scene_import`); each imports what its handler
@@ -9,7 +12,9 @@ needs only when it runs, so that ``ocl --help`` stays fast.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import signal
 import sys
 from collections.abc import Callable, Sequence
 
@@ -43,6 +48,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(BaseException):
+    """Raised in the main thread by SIGTERM, so that a terminated command cleans up as an
+    interrupted one does (a BaseException, like KeyboardInterrupt: no handler swallows it)."""
+
+
+def _install_signal_handlers() -> dict[int, object]:
+    """SIGINT raises KeyboardInterrupt and SIGTERM :class:`Terminated`, once; later signals
+    are ignored so that the cleanup they started runs to its end. Returns the old handlers."""
+    fired: list[int] = []
+
+    def handler(signum: int, frame: object) -> None:
+        if fired:
+            return
+        fired.append(signum)
+        raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
+
+    old: dict[int, object] = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        # (not in the main thread, where ocl.cli.main may be called from, signals stay as
+        # they are)
+        with contextlib.suppress(ValueError):
+            old[sig] = signal.signal(sig, handler)
+    return old
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     # MuJoCo picks its OpenGL backend when first imported; EGL renders without a display.
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -52,6 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if handler is None:
         parser.print_help()
         return 0
+    old = _install_signal_handlers()
     try:
         return handler(args)
     except OCLError as e:
@@ -60,11 +91,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("ocl: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("ocl: terminated", file=sys.stderr)
+        return 143
     except BrokenPipeError:
         # The reader went away (``ocl ... | head``): not an error of ours; keep Python from
         # complaining again when it flushes stdout at exit.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)  # type: ignore[arg-type]
 
 
 

@@ -25,11 +25,15 @@ def _config(args: argparse.Namespace, scene: Scene) -> PlannerConfig:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from ocl import scene as scenes
     from ocl.backend import create_backend
+    from ocl.execution.budget import check_budget, plan_rollouts
     from ocl.planning.planner import Planner
     from ocl.progress import PlanProgress
 
     scene = scenes.load(args.scene)
     config = _config(args, scene)
+    steps = plan_rollouts(config, args.method)
+    check_budget(steps * scene.task.horizon * scene.task.substeps, yes=args.yes,
+                 what=f"this plan ({args.method})")
     with create_backend(args.backend, scene) as backend:
         backend.settle()
         planner = Planner(backend, config, PLANNER_METHOD[args.method])
@@ -77,11 +81,15 @@ def add_config_options(p: argparse.ArgumentParser) -> None:
                    help="the base of every planner parameter: default (OCL's search) or "
                         "paper (the paper's Table I greedy STO/RobustSTO); also 'preset:' in "
                         "a config file or a scene's planner section")
+    p.add_argument("--yes", action="store_true",
+                   help="start even when the estimated physics work is far too large (over "
+                        "24 h at the reference rate; without it such a run is refused)")
 
 
 def _run_main_job(args: argparse.Namespace) -> int:
     from ocl import scene as scenes
     from ocl.backend import backend_class, default_exec_backend
+    from ocl.execution.budget import check_budget, episode_steps
     from ocl.execution.executor import Episode
     from ocl.progress import EpisodeProgress
 
@@ -90,6 +98,8 @@ def _run_main_job(args: argparse.Namespace) -> int:
     exec_backend = args.exec_backend or default_exec_backend(args.plan_backend)
     backend_class(exec_backend)
     config = _config(args, scene)
+    check_budget(episode_steps(scene, config, args.method), yes=args.yes,
+                 what=f"this episode ({args.method})")
     if args.view:
         from ocl.cli.view import require_viewer
 

@@ -68,11 +68,20 @@ def describe_scene(scene: Scene) -> str:
     return "\n".join(lines)
 
 
+MAX_REPEATS = 100
+"""The most timing repeats of ``ocl bench``."""
+MAX_BUDGET = 100.0
+"""The largest budget factor of ``ocl bench search``."""
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     if args.what == "search":
         return _cmd_bench_search(args)
     from ocl import bench
+    from ocl.errors import ConfigError
 
+    if not 1 <= args.repeats <= MAX_REPEATS:
+        raise ConfigError(f"--repeats {args.repeats}: expected an integer in [1, {MAX_REPEATS}]")
     backends = args.backend.split(",") if args.backend else None
     result = bench.run(args.what, scene=args.scene, repeats=args.repeats, backends=backends)
     print(json.dumps(result, indent=2) if args.json else bench.format_result(result))
@@ -85,9 +94,13 @@ def _cmd_bench_search(args: argparse.Namespace) -> int:
 
     def floats(text: str) -> tuple[float, ...]:
         try:
-            return tuple(float(x) for x in text.split(",") if x.strip())
+            values = tuple(float(x) for x in text.split(",") if x.strip())
         except ValueError:
-            raise ConfigError(f"--budgets {text!r}: expected comma-separated numbers") from None
+            values = ()
+        if not values or not all(0 < v <= MAX_BUDGET for v in values):
+            raise ConfigError(f"--budgets {text!r}: expected comma-separated numbers in "
+                              f"(0, {MAX_BUDGET:g}]")
+        return values
 
     out = Path(args.out or "bench_search")
     if out.exists() and not out.is_dir():

@@ -32,10 +32,16 @@ def require_viewer() -> None:
         raise ConfigError(INSTALL_HINT) from None
 
 
+FILE_BYTES = 16 * 1024 * 1024
+"""The largest report file read (as :data:`ocl.scene.bounds.FILE_BYTES`)."""
+
+
 def _is_report(path: Path) -> bool:
     try:
+        if path.stat().st_size > FILE_BYTES:
+            return False
         data = json.loads(path.read_text())
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return False
     return isinstance(data, dict) and "executed_joints" in data
 
@@ -80,7 +86,11 @@ def load_source(source: str, *, episode: str | None = None,
         if row.status != "ok" or row.report is None:
             raise ConfigError(f"{path}: episode {episode} failed and has no report: "
                               f"{row.error}")
-        report = EpisodeReport.from_dict(row.report)
+        try:
+            report = EpisodeReport.from_dict(row.report)
+        except (ValueError, KeyError, TypeError, AttributeError) as e:
+            raise ConfigError(f"{path}/{STORE}: episode {episode}: not a readable episode "
+                              f"report ({type(e).__name__}: {e})") from None
         scene = scenes.load(scene_file or path / "scenes" / f"{name}.yaml")
         return scene, report
     if episode is not None:
@@ -97,8 +107,9 @@ def load_source(source: str, *, episode: str | None = None,
         return scenes.load(scene_file or source), None
     try:
         report = EpisodeReport.from_json(report_file.read_text())
-    except (OSError, ValueError, KeyError, TypeError) as e:
-        raise ConfigError(f"{report_file}: not a readable episode report ({e})") from None
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError) as e:
+        raise ConfigError(f"{report_file}: not a readable episode report "
+                          f"({type(e).__name__}: {e})") from None
     if scene_file is not None:
         return scenes.load(scene_file), report
     try:

@@ -17,6 +17,10 @@ from ocl.scene.io import load
 from ocl.scene.model import Scene
 
 SCENE_SUFFIXES = (".yaml", ".yml", ".json")
+MAX_SCENES = 100_000
+"""The most scenes of one set (a count or a seed range)."""
+MAX_SEED = 2**31 - 1
+"""The largest generator seed."""
 
 
 @dataclass(frozen=True)
@@ -54,14 +58,17 @@ def parse_scene_set(spec: str | int, what: str = "--scenes") -> SceneSet:
     text = str(spec).strip()
     if re.fullmatch(r"\d+", text):
         n = int(text)
-        if n < 1:
-            raise ConfigError(f"{what} {text}: expected a count >= 1")
+        if not 1 <= n <= MAX_SCENES:
+            raise ConfigError(f"{what} {text}: expected a count >= 1 and at most {MAX_SCENES}")
         return SceneSet(text, seeds=tuple(range(n)))
     m = re.fullmatch(r"(\d+):(\d+)", text)
     if m:
         lo, hi = int(m[1]), int(m[2])
         if hi <= lo:
             raise ConfigError(f"{what} {text}: a seed range A:B needs A < B (seeds A..B-1)")
+        if hi - lo > MAX_SCENES or hi - 1 > MAX_SEED:
+            raise ConfigError(f"{what} {text}: expected at most {MAX_SCENES} seeds, each at "
+                              f"most {MAX_SEED}")
         return SceneSet(text, seeds=tuple(range(lo, hi)))
     if not text:
         raise ConfigError(f"{what}: expected a count, a seed range A:B, or scene files")

@@ -59,8 +59,9 @@ def test_mean_interval() -> None:
 
 
 def _report(success: bool, plan: float, execute: float, open_loop: float, e_e: float | None):
+    # a successful episode's first plan was feasible here; a failed one's was not
     return json.dumps({"success": success, "planning_time": plan, "execution_time": execute,
-                       "open_loop_fraction": open_loop, "E_e": e_e})
+                       "open_loop_fraction": open_loop, "E_e": e_e, "plan_feasible": success})
 
 
 def fill(store: ResultStore) -> None:
@@ -91,6 +92,9 @@ def test_summary_from_a_store(tmp_path) -> None:
     assert (ocl.episodes, ocl.errors, ocl.successes) == (3, 1, 2)
     assert ocl.success_rate.value == pytest.approx(2 / 3)
     assert (ocl.success_rate.low, ocl.success_rate.high) == pytest.approx(
+        wilson_interval(2, 3))
+    assert ocl.plan_feasible.value == pytest.approx(2 / 3)
+    assert (ocl.plan_feasible.low, ocl.plan_feasible.high) == pytest.approx(
         wilson_interval(2, 3))
     assert ocl.planning_time.value == pytest.approx(5.0)
     assert ocl.planning_time.high - 5.0 == pytest.approx(4.302653 * 1.0 / math.sqrt(3), 1e-6)

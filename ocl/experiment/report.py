@@ -152,6 +152,8 @@ class MethodSummary:
     errors: int
     successes: int
     success_rate: Interval
+    plan_feasible: Interval
+    """Share of episodes whose first plan was feasible in the planning model (Wilson)."""
     planning_time: Interval
     execution_time: Interval
     open_loop_fraction: Interval
@@ -173,11 +175,14 @@ def summarize(rows: Sequence[StoredEpisode]) -> list[MethodSummary]:
         ok = [r.report for r in rows if r.method == m and r.status == "ok" and r.report]
         wins = sum(bool(r["success"]) for r in ok)
         lo, hi = wilson_interval(wins, len(ok))
+        feasible = sum(bool(r.get("plan_feasible")) for r in ok)
+        f_lo, f_hi = wilson_interval(feasible, len(ok))
         e_e = [float(r["E_e"]) for r in ok if r.get("E_e") is not None
                and math.isfinite(float(r["E_e"]))]
         out.append(MethodSummary(
             m, len(ok), sum(r.method == m and r.status != "ok" for r in rows), wins,
             Interval(wins / len(ok) if ok else math.nan, lo, hi, len(ok)),
+            Interval(feasible / len(ok) if ok else math.nan, f_lo, f_hi, len(ok)),
             mean_interval([float(r["planning_time"]) for r in ok], bounds=(0, math.inf)),
             mean_interval([float(r["execution_time"]) for r in ok], bounds=(0, math.inf)),
             mean_interval([float(r["open_loop_fraction"]) for r in ok], bounds=(0, 1)),
@@ -233,16 +238,19 @@ def summary_markdown(rows: Sequence[StoredEpisode], meta: dict[str, Any],
            f"{len(rows)} episodes stored ({len(rows) - len(errors)} ok, {len(errors)} errors) "
            f"over {len(scenes)} scenes × {len(stats)} methods × {len(seeds)} seed(s); planned "
            f"in {meta.get('plan_backend', '?')}, executed in {meta.get('exec_backend', '?')}; "
-           f"scene difficulty {meta.get('difficulty') or 'given scenes'}.", "",
-           "Success rate with its Wilson 95% interval; times and shares as means with their "
+           f"scene difficulty {meta.get('difficulty') or 'given scenes'}"
+           + (f", scene set {meta['scene_set']}" if meta.get("scene_set") else "") + ".", "",
+           "Success rate and first-plan feasibility (in the planning model) with their Wilson "
+           "95% intervals; times and shares as means with their "
            "95% Student-t intervals, over the episodes that ran (errors excluded). E_e: "
            "CP's normal metric (nominal model only), ROL's and OCL's real-world E^r_e.", "",
-           "| method | episodes | errors | successes | success rate (%) | planning time (s) "
-           "| execution time (s) | open-loop actions (%) | E_e |",
-           "|---|---:|---:|---:|---|---|---|---|---|"]
+           "| method | episodes | errors | successes | success rate (%) | first plan feasible "
+           "(%) | planning time (s) | execution time (s) | open-loop actions (%) | E_e |",
+           "|---|---:|---:|---:|---|---|---|---|---|---|"]
     for s in stats:
         out.append(f"| {s.label} | {s.episodes} | {s.errors} | {s.successes} | "
-                   f"{_fmt(s.success_rate, 100)} | {_fmt(s.planning_time)} | "
+                   f"{_fmt(s.success_rate, 100)} | {_fmt(s.plan_feasible, 100)} | "
+                   f"{_fmt(s.planning_time)} | "
                    f"{_fmt(s.execution_time)} | {_fmt(s.open_loop_fraction, 100)} | "
                    f"{_fmt(s.E_e)} |")
     paper = _paper_lines({s.method: s for s in stats})
@@ -270,8 +278,8 @@ def summary_csv(rows: Sequence[StoredEpisode]) -> str:
 
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    stats_cols = ("success_rate", "planning_time", "execution_time", "open_loop_fraction",
-                  "E_e")
+    stats_cols = ("success_rate", "plan_feasible", "planning_time", "execution_time",
+                  "open_loop_fraction", "E_e")
     w.writerow(["method", "episodes", "errors", "successes",
                 *(f"{c}{x}" for c in stats_cols for x in ("", "_ci_low", "_ci_high"))])
     for s in summarize(rows):

@@ -189,8 +189,9 @@ def search_figure(result: dict[str, Any], path: str | Path) -> Path:
         ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"first-plan feasibility in the planning model, {len(result['scene_names'])} "
-                 f"scenes ({result['scenes']}); dot: mean planning time", fontsize=10)
+    fig.suptitle(f"first-plan feasibility in the planning model\n"
+                 f"{len(result['scene_names'])} scenes ({result['scenes']}), "
+                 f"{result['backend']}; dot: mean planning time", fontsize=10)
     fig.tight_layout()
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from _scenes import reach_scene
@@ -124,3 +126,40 @@ def test_scene_sets() -> None:
     for bad, msg in (("0", "count >= 1"), ("5:5", "A < B"), ("/no/such/*.yaml", "no file")):
         with pytest.raises(ConfigError, match=msg):
             parse_scene_set(bad)
+
+
+def test_bench_search_writes_its_json_and_anytime_figure(tmp_path, capsys) -> None:
+    from _cli import run_cli
+
+    out = tmp_path / "bench"
+    argv = ["bench", "search", "--scenes", "1000:1001", "--variants", "paper,default",
+            "--methods", "sto", "--budgets", "0.2", "--out", str(out)]
+    assert run_cli(argv) == 0
+    result = json.loads((out / "search.json").read_text())
+    assert [(r["variant"], r["method"], r["budget"]) for r in result["runs"]] == [
+        ("paper", "sto", 0.2), ("default", "sto", 0.2)]
+    assert all(r["scenes"] == 1 and 0 <= r["feasible_rate"] <= 1 for r in result["runs"])
+    assert (out / "search.png").stat().st_size > 10_000
+    capsys.readouterr()
+    assert run_cli(["bench", "search", "--variants", "fastest", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown search variant 'fastest'" in err[0]
+
+
+def test_an_experiment_on_a_folder_of_scene_files_resumes_on_them(tmp_path) -> None:
+    from ocl.experiment.runner import run_experiment
+    from ocl.scene import save
+
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    save(reach_scene(), folder / "reach.yaml")
+    out = tmp_path / "exp"
+    tiny = QUICK.replace(sto_i_max=1, i_max=1, mpc_iterations=1)
+    first = run_experiment(out, scenes=str(folder), methods=("ol",), plan_backend="mujoco",
+                           exec_backend="mujoco", config=tiny)
+    assert (first.total, first.ran) == (1, 1)
+    again = run_experiment(out, resume=True)  # the stored scene set, not 20 generated scenes
+    assert (again.total, again.ran, again.skipped) == (1, 0, 1)
+    with pytest.raises(ConfigError, match="--scenes"):
+        run_experiment(out, scenes="3", methods=("ol",), plan_backend="mujoco",
+                       exec_backend="mujoco", config=tiny, resume=True)

@@ -494,8 +494,8 @@ class Planner:
         """Optimise controls from observation ``obs0``.
 
         initial: (N, m) candidate, a warm start (default: the robot model's
-        :meth:`~ocl.robots.base.RobotModel.initial_candidate`); the first batch adds its
-        :func:`detour_candidates` when ``detours > 0``; horizon: N
+        :meth:`~ocl.robots.base.RobotModel.initial_candidate`, joined in the first batch by
+        its :func:`detour_candidates` when ``detours > 0``); horizon: N
         (default: the scene's, or the candidate's length); desired: a desired terminal
         state (default: the task's goal cost); rng: the planning call's random stream
         (default: seeded by ``config.seed``); iterations: the iteration count of the
@@ -565,17 +565,19 @@ class Planner:
 
     def _starts(self, obs0: Observation, initial: np.ndarray | None,
                 horizon: int) -> np.ndarray:
-        """The first batch: the warm start (else the robot model's candidate) and its
+        """The first batch: a warm start alone, or the robot model's candidate and its
         detours. (K, N, m), clipped to the velocity bounds.
 
-        A warm start is not joined by the model's fresh candidate: in receding-horizon MPC
-        that candidate always arrives at the horizon's end, so, being the gentlest, it would
-        win every re-plan and the gripper would close only a fifth of the gap per step."""
+        Detours explore first plans only. A warm-started re-plan (MPC) that held them would
+        execute a detour's swing-out and re-plan before its way back, step after step; and a
+        fresh straight candidate beside the warm start would win every re-plan (it arrives at
+        the horizon's end, the gentlest plan) and close only a fifth of the gap per step."""
         cfg = self.config
+        warm = initial is not None
         if initial is None:
             initial = self.model.initial_candidate(self.backend, obs0, horizon)
         first = np.clip(initial, self.lower, self.upper)
-        if cfg.detours == 0:
+        if cfg.detours == 0 or warm:
             return first[None]
         return np.concatenate([first[None], detour_candidates(
             first, self.lower, self.upper, cfg.detours, cfg.detour_scale)])

@@ -41,7 +41,7 @@ class PlanProgress(_Display):
         self._task = self._progress.add_task(title, total=total, info="")
 
     def update(self, stats: Any) -> None:
-        """Called with each :class:`ocl.planning.planner.IterationStats`."""
+        """Called with each :class:`ocl.planning.search.IterationStats`."""
         metrics = "" if stats.E_e != stats.E_e else f" E^r_e {stats.E_e:.3f}"
         info = f"cost {stats.cost:.3g}{metrics}{' feasible' if stats.feasible else ''}"
         self._progress.update(self._task, completed=stats.iteration, info=info)

@@ -14,7 +14,8 @@ from ocl.backend import Observation, create_backend
 from ocl.config import PRESETS, PlannerConfig, resolve_config
 from ocl.errors import ConfigError
 from ocl.planning.costs import pregrasp_intrusion
-from ocl.planning.planner import Candidate, Planner, Search, detour_candidates
+from ocl.planning.planner import Planner
+from ocl.planning.search import Candidate, Search, detour_candidates
 from ocl.robots import robot_model
 from ocl.scene.sets import parse_scene_set
 
@@ -40,8 +41,9 @@ def test_detours_swing_out_and_back_within_bounds(n, m, levels, scale, seed) -> 
 
 
 def _cand(cost: float, feasible: bool, terminal: float, e_e: float = 0.5) -> Candidate:
-    obs = None
-    return Candidate(np.zeros((1, 1)), cost, cost, terminal, e_e, e_e, feasible, obs, None, None)  # type: ignore[arg-type]
+    nominal: Observation = None  # type: ignore[assignment]  # ranking never looks at it
+    return Candidate(np.zeros((1, 1)), cost, cost, terminal, e_e, e_e, feasible, nominal, None,
+                     None)
 
 
 def test_feasibility_first_ranking_and_the_paper_ranking() -> None:

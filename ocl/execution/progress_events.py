@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING, Literal
 
 if TYPE_CHECKING:
     from ocl.planning.graph import Segment
-    from ocl.planning.planner import IterationStats, PlanResult
+    from ocl.planning.planner import PlanResult
+    from ocl.planning.search import IterationStats
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -43,9 +42,21 @@ from ocl.planning.costs import (
 from ocl.planning.graph import Segment, get_segments
 from ocl.planning.metrics import metric_states, segment_metrics
 from ocl.planning.risk import get_combination
+from ocl.planning.search import (
+    Candidate,
+    Evaluation,
+    IterationStats,
+    Progress,
+    Search,
+    detour_candidates,
+)
 from ocl.planning.uncertainty import perturb, rest_in_world
 from ocl.robots import robot_model
 from ocl.robots.planar import straight_candidate as _planar_straight_candidate
+
+__all__ = ["KINDS", "METHODS", "Candidate", "Evaluation", "IterationStats", "Method",
+           "PlanResult", "Planner", "PlannerKind", "Progress", "Search", "detour_candidates",
+           "straight_candidate"]
 
 Method = Literal["sto", "robust", "cp"]
 
@@ -67,26 +78,6 @@ KINDS: dict[str, PlannerKind] = {
     "cp": PlannerKind("cp", robust=True, randomised=False),
 }
 METHODS: tuple[str, ...] = tuple(KINDS)
-
-
-@dataclass(frozen=True)
-class IterationStats:
-    """One iteration of the optimiser. Iteration 0 evaluates the initial candidates."""
-
-    iteration: int
-    cost: float
-    """The accepted cost after this iteration (J_R for RobustSTO/CP, J for STO)."""
-    best_sample_cost: float
-    accepted: bool
-    J: float
-    E_e: float
-    E_m: float
-    feasible: bool
-    wall_time: float
-    physics_steps: int
-    rollouts: int
-    stage: str = "main"
-    """``sto`` for the STO stage of a RobustSTO plan, else ``main``."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,32 +161,6 @@ def straight_candidate(scene: Any, obs: Observation, horizon: int) -> np.ndarray
     return _planar_straight_candidate(scene, obs, horizon)
 
 
-def detour_candidates(initial: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                      levels: int, scale: float) -> np.ndarray:
-    """Variants of ``initial`` (N, m) that swing out and back along each joint: for every
-    joint ``j``, sign ``±`` and level ``l = 1..levels``, add ``± l/levels · scale · b_j``
-    times a one-period sine over the horizon (out in the first half, back in the second, so
-    the joint ends where the initial candidate ends, up to clipping). For the planar
-    gripper the y joint gives left and right detours around a blocker, the yaw joint
-    swinging approaches. ``(2 m levels, N, m)``, clipped to ``[lower, upper]``."""
-    n, m = initial.shape
-    if levels <= 0 or n < 2:
-        return np.zeros((0, n, m))
-    bound = np.maximum(upper, -lower)
-    wave = np.sin(2 * np.pi * (np.arange(n) + 0.5) / n)  # sums to zero over the horizon
-    out = []
-    for j in range(m):
-        for level in range(1, levels + 1):
-            for sign in (1.0, -1.0):
-                u = initial.copy()
-                u[:, j] += sign * level / levels * scale * bound[j] * wave
-                out.append(u)
-    return np.clip(np.stack(out), lower, upper)
-
-
-Progress = Callable[[IterationStats], None]
-
-
 @dataclass(frozen=True, eq=False)
 class _Layout:
     """The rollouts one sample needs: their initial states (per_sample, n_state), the world
@@ -210,150 +175,6 @@ class _Layout:
     @property
     def per_sample(self) -> int:
         return int(self.states.shape[0])
-
-
-@dataclass(frozen=True, eq=False)
-class Evaluation:
-    """A scored batch of ``S`` control samples (S, N, m).
-
-    cost: (S,) the objective (``J`` for STO, ``J_R`` for RobustSTO/CP); J, terminal (``L_N``),
-    E_e, E_m (NaN for STO), feasible: (S,); nominal: Observation (S, N+1, ...);
-    matrices: per sample ``(E^r_e, E^r_m)`` (N+1, N+1) or ``None``; samples: per sample the
-    perturbed rollouts (W, N_c, N+1, ...) or ``None``.
-    """
-
-    controls: np.ndarray
-    cost: np.ndarray
-    J: np.ndarray
-    terminal: np.ndarray
-    E_e: np.ndarray
-    E_m: np.ndarray
-    feasible: np.ndarray
-    nominal: Observation
-    matrices: list[tuple[np.ndarray, np.ndarray] | None]
-    samples: list[Observation | None]
-    physics_steps: int
-    rollouts: int
-
-    def __len__(self) -> int:
-        return int(self.cost.shape[0])
-
-    def pick(self, k: int) -> Candidate:
-        return Candidate(
-            controls=self.controls[k], cost=float(self.cost[k]), J=float(self.J[k]),
-            terminal=float(self.terminal[k]), E_e=float(self.E_e[k]),
-            E_m=float(self.E_m[k]), feasible=bool(self.feasible[k]),
-            nominal=self.nominal[k], matrices=self.matrices[k], samples=self.samples[k])
-
-
-@dataclass(frozen=True, eq=False)
-class Candidate:
-    """One scored plan: controls (N, m) and the scalars the search compares."""
-
-    controls: np.ndarray
-    cost: float
-    J: float
-    terminal: float
-    E_e: float
-    E_m: float
-    feasible: bool
-    nominal: Observation
-    matrices: tuple[np.ndarray, np.ndarray] | None
-    samples: Observation | None
-
-
-class Search:
-    """The sampling loop shared by STO and RobustSTO: ranking, update rule and stopping.
-
-    ``acceptance="cost"`` ranks by the objective alone (the paper); ``"feasible_first"``
-    ranks feasible plans whose goal cost is within ``goal_margin · α`` first, then other
-    feasible plans, then the rest, each tier by the objective. ``optimizer="greedy"``
-    samples around the best plan and keeps a better sample (the paper);
-    ``"cem"`` samples around a mean that moves toward the ``elites`` best plans seen in the
-    iteration (the best plan so far among them), with the noise set to their spread
-    (never below ``noise_floor`` of the initial noise). The best plan found is returned.
-    """
-
-    def __init__(self, config: PlannerConfig, robust: bool, lower: np.ndarray,
-                 upper: np.ndarray, nu: np.ndarray, samples: int) -> None:
-        self.config = config
-        self.robust = robust
-        self.lower, self.upper = lower, upper
-        self.nu = nu
-        self.samples = samples
-
-    def key(self, c: Candidate) -> tuple[float, ...]:
-        if self.config.acceptance == "cost":
-            return (c.cost,)
-        tier = 2.0
-        if c.feasible:
-            tier = 0.0 if c.terminal <= self.config.goal_margin * self.config.alpha else 1.0
-        return (tier, c.cost)
-
-    def done(self, c: Candidate) -> bool:
-        cfg = self.config
-        if not c.feasible or c.terminal > cfg.goal_margin * cfg.alpha:
-            return False
-        return not self.robust or c.E_e <= cfg.threshold
-
-    def run(self, evaluate_batch: Callable[[np.ndarray], Evaluation], starts: np.ndarray,
-            rng: np.random.Generator, iterations: int, stage: str,
-            stats: list[IterationStats], progress: Progress | None) -> tuple[Candidate, list]:
-        """Evaluate ``starts`` (K, N, m), then search for ``iterations`` iterations.
-        Returns the best candidate and the list of every evaluation (for seeding)."""
-        cfg = self.config
-        t = time.perf_counter()
-        ev = evaluate_batch(starts)
-        evals = [ev]
-        order = self._order(ev)
-        best = ev.pick(order[0])
-        self._record(stats, 0, best, best.cost, True, t, ev, stage, progress)
-        mean = best.controls
-        sigma = np.broadcast_to(self.nu, mean.shape).astype(float)
-        floor = cfg.noise_floor * sigma
-        n_elite = max(1, min(cfg.elites, self.samples))
-        for it in range(1, iterations + 1):
-            if self.done(best):
-                break
-            t = time.perf_counter()
-            noise = rng.normal(0.0, 1.0, size=(self.samples, *mean.shape)) * sigma
-            centre = best.controls if cfg.optimizer == "greedy" else mean
-            samples = np.clip(centre[None] + noise, self.lower, self.upper)
-            ev = evaluate_batch(samples)
-            evals.append(ev)
-            order = self._order(ev)
-            cand = ev.pick(order[0])
-            accepted = self.key(cand) < self.key(best)
-            if accepted:
-                best = cand
-            if cfg.optimizer == "cem":
-                elite = ev.controls[order[:n_elite]]
-                if not accepted:  # the best plan so far stays among the elites
-                    elite = np.concatenate([elite[:-1], best.controls[None]]) \
-                        if n_elite > 1 else best.controls[None]
-                a = cfg.cem_smoothing
-                mean = (1 - a) * mean + a * elite.mean(axis=0)
-                spread = elite.std(axis=0) if len(elite) > 1 else sigma
-                sigma = np.maximum((1 - a) * sigma + a * spread, floor)
-            else:
-                sigma = np.maximum(sigma * cfg.noise_decay, floor)
-            self._record(stats, it, best, cand.cost, accepted, t, ev, stage, progress)
-        return best, evals
-
-    def _order(self, ev: Evaluation) -> list[int]:
-        keys = [self.key(ev.pick(k)) for k in range(len(ev))]
-        return sorted(range(len(ev)), key=lambda k: keys[k])
-
-    @staticmethod
-    def _record(stats: list[IterationStats], it: int, cur: Candidate, sample_cost: float,
-                accepted: bool, t0: float, ev: Evaluation, stage: str,
-                progress: Progress | None) -> None:
-        stats.append(IterationStats(it, float(cur.cost), float(sample_cost), accepted,
-                                    float(cur.J), float(cur.E_e), float(cur.E_m),
-                                    bool(cur.feasible), time.perf_counter() - t0,
-                                    int(ev.physics_steps), int(ev.rollouts), stage))
-        if progress:
-            progress(stats[-1])
 
 
 class Planner:

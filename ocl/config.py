@@ -260,8 +260,9 @@ def _parse(key: str, raw: Any, source: str) -> Any:
     if isinstance(raw, str) and key != "combine" and key not in _CHOICES:
         try:
             raw = yaml.safe_load(raw)
-        except yaml.YAMLError:
-            raise ConfigError(f"{source}: planner parameter {key}: cannot parse {raw!r}") from None
+        except (yaml.YAMLError, RecursionError, ValueError):
+            raise ConfigError(f"{source}: planner parameter {key}: cannot parse "
+                              f"{raw[:60]!r}") from None
     if key == "sampling_std" and isinstance(raw, list):
         raw = tuple(raw)
     if key in _POSITIVE | _NONNEG | _FRACTIONS and isinstance(raw, int) \

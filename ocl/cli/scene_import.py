@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -81,8 +82,13 @@ def cmd_scene_import(args: argparse.Namespace) -> int:
                 for m, n, p in zip(meshes, names, poses, strict=True)]
     cache = DecompositionCache(args.cache) if args.cache else DecompositionCache()
     decomposition = Decomposition(max_parts=args.max_parts)
-    scene, imported = import_into(base, requests, args.out, target=args.target,
-                                  seed=args.seed, decomposition=decomposition, cache=cache)
+    with warnings.catch_warnings():
+        # trimesh's numeric warnings on degenerate input would be stray stderr lines: the
+        # importer says what it repaired, or fails with one error
+        warnings.simplefilter("ignore", RuntimeWarning)
+        scene, imported = import_into(base, requests, args.out, target=args.target,
+                                      seed=args.seed, decomposition=decomposition,
+                                      cache=cache)
     if args.json:
         print(json.dumps({"scene": str(args.out), "objects": [
             {"name": i.object.name, "pose": [i.object.pose.x, i.object.pose.y,

@@ -145,9 +145,53 @@ def view_episode(scene: Any, report: Any, *, json_output: bool = False) -> int:
                  out=sys.stderr if json_output else sys.stdout)
 
 
+def check_report(report: Any, scene: Any, where: str) -> None:
+    """A report read from a file must fit its scene: trajectories of the scene's joints and
+    objects, of one length, finite; segments within the plan. One error otherwise."""
+    import numpy as np
+
+    n, k = scene.robot.n_joints, len(scene.objects)
+
+    def array(name: str, tail: tuple[int, ...] | None, value: Any = None) -> Any:
+        value = getattr(report, name) if value is None else value
+        try:
+            a = np.asarray(value, dtype=float)
+        except (ValueError, TypeError, OverflowError):
+            a = None
+        if a is None or a.ndim < 2 or len(a) == 0 or not np.isfinite(a).all() or (
+                tail is not None and a.shape[1:] != tail) or (tail is None and a.shape[-1] != 3):
+            shape = f"(T, {', '.join(map(str, tail))})" if tail else "(..., 3)"
+            raise ConfigError(f"{where}: {name}: expected finite numbers of shape {shape} "
+                              f"for scene {scene.name!r}")
+        return a
+
+    lengths = {len(array(f, t)) for f, t in (("executed_joints", (n,)),
+                                             ("executed_positions", (k, 3)),
+                                             ("executed_quaternions", (k, 4)))}
+    if len(lengths) != 1:
+        raise ConfigError(f"{where}: executed_joints, _positions and _quaternions differ in "
+                          f"length")
+    steps = len(array("plan_joints", (n,)))
+    if report.metric_samples is not None:
+        array("metric_samples", None)
+    if any(not 0 <= a <= b < steps for a, b, _ in report.segments):
+        raise ConfigError(f"{where}: segments: expected steps within the plan's {steps}")
+    scales = (report.true_params or {}).get("size_scale") if isinstance(
+        report.true_params, dict) else None
+    if scales is not None:
+        sizes = np.asarray(scales, dtype=object)
+        if sizes.shape != (k,) or not all(isinstance(x, int | float) and 0 < x < 10
+                                          for x in sizes):
+            raise ConfigError(f"{where}: true_params.size_scale: expected {k} scale factors")
+    if not isinstance(report.method, str) or not isinstance(report.scene, str):
+        raise ConfigError(f"{where}: method and scene: expected names")
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     require_viewer()
     scene, report = load_source(args.source, episode=args.episode, scene_file=args.scene)
+    if report is not None:
+        check_report(report, scene, args.source)
     if args.export:
         from ocl.view.export import export_html
         from ocl.view.scene3d import build_view

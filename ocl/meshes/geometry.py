@@ -74,6 +74,8 @@ SUPPORTED_FORMATS: dict[str, str] = {
     ".obj": "OBJ", ".stl": "STL", ".ply": "PLY", ".glb": "GLB", ".gltf": "glTF",
     ".dae": "DAE (COLLADA)", ".off": "OFF",
 }
+MAX_FACES = 50_000
+"""The most triangles of a mesh file to import (repair and V-HACD grow with it)."""
 AUTO_SIZE = 0.08
 """m: largest extent of an object scaled with ``scale="auto"`` (hand-sized; the gripper
 opens 10 cm and the default scene's objects are 6-13 cm)."""
@@ -325,6 +327,11 @@ def process_mesh(path: str | Path, *, scale: Scale = "auto", rest: Rest = "auto"
     notes: list[str] = []
     pieces = []
     raw = _load_pieces(path)
+    faces = sum(len(p.faces) for p in raw)
+    if faces > MAX_FACES:
+        raise SceneError(f"{path}: {faces} triangles, more than the {MAX_FACES} an object may "
+                         f"have (decomposing it would take very long): simplify the mesh "
+                         f"first")
     for i, piece in enumerate(raw):
         repaired = _repair(piece, notes, f"body {i}" if len(raw) > 1 else "mesh")
         if repaired is not None:

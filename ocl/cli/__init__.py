@@ -76,14 +76,14 @@ def _install_signal_handlers() -> dict[int, object]:
 def main(argv: Sequence[str] | None = None) -> int:
     # MuJoCo picks its OpenGL backend when first imported; EGL renders without a display.
     os.environ.setdefault("MUJOCO_GL", "egl")
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    handler: Handler | None = getattr(args, "handler", None)
-    if handler is None:
-        parser.print_help()
-        return 0
     old = _install_signal_handlers()
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        handler: Handler | None = getattr(args, "handler", None)
+        if handler is None:
+            parser.print_help()
+            return 0
         return handler(args)
     except OCLError as e:
         print(f"ocl: error: {e}", file=sys.stderr)

@@ -252,8 +252,8 @@ def _check_value(name: str, v: Any, source: str) -> None:
 
 def _parse(key: str, raw: Any, source: str) -> Any:
     """Turn a raw value (from YAML or a ``name=value`` string) into the field's type."""
-    if key not in _FIELDS:
-        close = [k for k in _FIELDS if k.startswith(key[:2])]
+    if not isinstance(key, str) or key not in _FIELDS:
+        close = [k for k in _FIELDS if k.startswith(str(key)[:2])]
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         raise ConfigError(f"{source}: unknown planner parameter {key!r}{hint}; valid: "
                           f"{', '.join(_FIELDS)}")

@@ -86,7 +86,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         return handler(args)
     except OCLError as e:
-        print(f"ocl: error: {e}", file=sys.stderr)
+        # one line, whatever a message quotes (a file's text, a database's error)
+        text = " ".join(str(e).splitlines())
+        print(f"ocl: error: {text}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("ocl: interrupted", file=sys.stderr)

@@ -83,7 +83,7 @@ class ResultStore:
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=FULL")
             self._db.executescript(SCHEMA)
-        except sqlite3.DatabaseError as e:
+        except (sqlite3.DatabaseError, UnicodeDecodeError) as e:
             with contextlib.suppress(Exception):
                 self._db.close()
             raise ConfigError(f"{self.path}: not a readable result store ({e})") from None

@@ -260,7 +260,7 @@ def _parse_robot(v: Any, f: Field) -> Robot:
     own = tuple(k for t in types for k in t.fields)
     d = mapping(v if v is not None else {}, f, _ROBOT_KEYS + own)
     rtype = d.get("type", "planar_gripper")
-    if rtype not in ROBOT_TYPES:
+    if not isinstance(rtype, str) or rtype not in ROBOT_TYPES:
         raise (f / "type").fail(f"one of {', '.join(map(repr, ROBOT_TYPES))}", rtype)
     kind = robot_type(rtype)
     for key in own:

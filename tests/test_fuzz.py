@@ -107,3 +107,11 @@ def test_the_issue_cases_are_one_line(tmp_path, text, message) -> None:
     path.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00binary")
     code, lines, _, defect = fuzz.run_cli(["scene", "show", str(path)])
     assert defect is None and code == 2, lines
+
+
+def test_the_bounds_table_in_the_design_notes_is_the_code() -> None:
+    from ocl.scene.bounds import table
+
+    doc = (ROOT / "docs" / "design.md").read_text()
+    for field, rng in table():
+        assert f"| {field} | {rng} |" in doc, field

@@ -229,7 +229,7 @@ class PandaParams:
 
 def _parse_params(d: dict[str, Any], f: Field) -> PandaParams:
     default = PandaParams()
-    base = default.base
+    base: tuple[float, ...] = default.base
     if "base" in d:
         base = vector(d["base"], f / "base", 4, within=bounds.POSITION, unit="m")
         number(base[3], f / "base" / 3, within=bounds.ANGLE, unit="rad")

@@ -83,7 +83,8 @@ def show(r: Range, unit: str = "") -> str:
 
 
 def table() -> list[tuple[str, str]]:
-    """(fields, range) rows of the bounds, for the docs."""
+    """(fields, range) rows of the bounds: the table in docs/design.md (a test keeps the
+    two equal)."""
     return [
         ("shelf x_min, y_center, surface_z; obstacle pos; Panda base x, y, z; mesh com",
          show(POSITION, "m")),
@@ -106,9 +107,10 @@ def table() -> list[tuple[str, str]]:
         ("task horizon", f"integer in {show(HORIZON)}"),
         ("horizon × dt / timestep", f"at most {MAX_PLAN_STEPS} physics steps"),
         ("task goal_alpha / topple_angle / drop_margin",
-         f"{show(GOAL_ALPHA)} / (0, π] rad / {show(DROP_MARGIN, 'm')}"),
-        ("planar velocity bounds", "0 < |bound| <= 5 m/s (x, y), 4π rad/s (yaw)"),
-        ("Panda velocity bounds", "0 < |bound| <= the URDF's limit of the joint"),
+         f"{show(GOAL_ALPHA)} / {show(TOPPLE_ANGLE, 'rad')} / {show(DROP_MARGIN, 'm')}"),
+        ("planar velocity bounds", "lower < 0 < upper, each within 5 m/s (x, y), 4π rad/s "
+                                   "(yaw)"),
+        ("Panda velocity bounds", "lower < 0 < upper, each within the URDF's joint limit"),
         ("non-arm initial joints", show(POSITION, "m or rad")),
         ("gripper palm half extents, finger length, opening", show(GRIPPER_SIZE, "m")),
         ("gripper finger_half_thickness", show(FINGER_THICKNESS, "m")),

@@ -8,7 +8,6 @@ waits are generous upper limits only.
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import sqlite3
@@ -53,7 +52,8 @@ def descendants(pid: int) -> list[int]:
     return out
 
 
-def interrupt(argv: list[str], sig: int, ready, tmp: Path, min_children: int = 0):
+def interrupt(argv: list[str], sig: int, ready, tmp: Path, min_children: int = 0,
+              settle: float = 3.0):
     """Start ``ocl argv``, wait until ``ready()`` (and ``min_children`` processes below it),
     send ``sig``; return (exit status, stderr lines, processes of its session left)."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
@@ -66,7 +66,7 @@ def interrupt(argv: list[str], sig: int, ready, tmp: Path, min_children: int = 0
             break
         time.sleep(0.2)
     assert proc.poll() is None, proc.stderr.read().decode()
-    time.sleep(3.0)  # well inside the work
+    time.sleep(settle)  # well inside the work
     if sig == signal.SIGINT:
         os.killpg(proc.pid, sig)
     else:
@@ -138,10 +138,12 @@ def test_experiment(tmp_path, sig, executor) -> None:
     if executor == "ray":
         pytest.importorskip("ray")
     out = tmp_path / "exp"
-    argv = ["experiment", "--scenes", "2", "--methods", "ol,cc", "--out", str(out),
+    argv = ["experiment", "--scenes", "2", "--methods", "ol,cc", "--seeds", "10",
+            "--out", str(out),
             "--plan-backend", "mujoco", "--exec-backend", "mujoco", "--no-progress",
             "--executor", executor, "--workers", "2", *TINY]
-    code, lines, left = interrupt(argv, sig, lambda: _stored(out) >= 1, tmp_path)
+    code, lines, left = interrupt(argv, sig, lambda: _stored(out) >= 1, tmp_path,
+                                  settle=0.3)
     _check(code, lines, left, sig)
     assert not list(out.glob("*.tmp"))
     db = sqlite3.connect(out / "results.sqlite")
@@ -152,9 +154,7 @@ def test_experiment(tmp_path, sig, executor) -> None:
                            "--resume", "--no-progress"], capture_output=True, text=True,
                           timeout=600)
     assert done.returncode == 0, done.stderr
-    assert "experiment: 4 episodes" in done.stdout
+    assert "experiment: 40 episodes" in done.stdout
     with sqlite3.connect(out / "results.sqlite") as db2:
         keys = db2.execute("SELECT scene, method, seed FROM episodes").fetchall()
-    assert len(keys) == len(set(keys)) == 4
-    report = json.loads(json.dumps(keys))
-    assert report
+    assert len(keys) == len(set(keys)) == 40

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import os
 import signal
 import socket
@@ -217,8 +218,14 @@ def run_ray(tasks: Iterable[EpisodeTask], workers: int | None, sink: Sink,
                           "pip install 'ocl[cluster]'") from None
     started_here = not ray.is_initialized()
     if started_here:
+        # Ray installs its own SIGINT/SIGTERM handlers in the driver; the CLI's (one line,
+        # exit 130/143, cleanup in the finally below) stay in charge.
+        handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
         ray.init(address=os.environ.get("RAY_ADDRESS"), include_dashboard=False,
-                 log_to_driver=False)
+                 log_to_driver=False, logging_level=logging.WARNING)
+        if threading.current_thread() is threading.main_thread():
+            for sig, h in handlers.items():
+                signal.signal(sig, h)
     # A system failure (a node lost) is retried once; an episode's own crash is an outcome.
     remote = ray.remote(num_cpus=1, max_retries=1)(fn)
     pending = deque(tasks)

@@ -56,10 +56,10 @@ def test_all_non_robust_plan_makes_ocl_behave_like_mpc() -> None:
 
 
 def _straight(scene, method="ol", **kw):
-    """Execute the straight candidate unoptimised (I_max = 0)."""
+    """Execute the straight candidate unoptimised (no iterations, no detours beside it)."""
     return run_episode(scene, method, plan_backend="mujoco", exec_backend="mujoco", seed=0,
-                       config=TINY.replace(i_max=0, obs_position_noise=0.0,
-                                           obs_yaw_noise=0.0), **kw)
+                       config=TINY.replace(i_max=0, sto_i_max=0, detours=0,
+                                           obs_position_noise=0.0, obs_yaw_noise=0.0), **kw)
 
 
 def test_driving_into_a_static_obstacle_is_a_collision() -> None:

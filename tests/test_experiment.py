@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 from _cli import run_cli
+from _procs import descendants
 
 from ocl.config import PlannerConfig
 from ocl.errors import BackendError, ConfigError
@@ -143,20 +144,6 @@ if __name__ == "__main__":
 """
 
 
-def _descendants(pid: int) -> list[int]:
-    out, todo = [], [pid]
-    while todo:
-        p = todo.pop()
-        for task in Path(f"/proc/{p}/task").glob("*"):
-            try:
-                kids = [int(k) for k in (task / "children").read_text().split()]
-            except OSError:
-                kids = []
-            out += kids
-            todo += kids
-    return out
-
-
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
 def test_sigkill_mid_run_then_resume_stores_every_episode_exactly_once(tmp_path) -> None:
     script = tmp_path / "runner.py"
@@ -175,7 +162,7 @@ def test_sigkill_mid_run_then_resume_stores_every_episode_exactly_once(tmp_path)
                 break
         time.sleep(0.02)
     assert proc.poll() is None, proc.stderr.read().decode()
-    workers = _descendants(proc.pid)
+    workers = descendants(proc.pid)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     proc.stderr.close()

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from _procs import descendants
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").is_file(),
                                 reason="needs Linux /proc")
@@ -35,20 +36,6 @@ def session_processes(sid: int) -> list[int]:
             continue
         if int(fields[3]) == sid and fields[0] != "Z":
             out.append(int(stat.parent.name))
-    return out
-
-
-def descendants(pid: int) -> list[int]:
-    out, todo = [], [pid]
-    while todo:
-        p = todo.pop()
-        for task in Path(f"/proc/{p}/task").glob("*"):
-            try:
-                kids = [int(k) for k in (task / "children").read_text().split()]
-            except OSError:
-                kids = []
-            out += kids
-            todo += kids
     return out
 
 

@@ -188,8 +188,10 @@ def bench_planner(name: str, scene_name: str = "default", repeats: int = 1,
     scene = load(scene_name)
     base = PlannerConfig(seed=0)
     # (b) a full RobustSTO call; the stop rule is off (threshold 0) so that it runs all
-    # I_max iterations and measures a steady state.
-    full = base.replace(threshold=1e-9)
+    # I_max iterations and measures a steady state. The STO stage is off here and in the
+    # scaling table: they measure RobustSTO's own batches ((N_w + 1)(1 + N_c) rollouts per
+    # sample); the default planning times below include the stage.
+    full = base.replace(threshold=1e-9, sto_stage=False)
     plan, wall, memory, engine = _robust_plan(name, scene, full, None, replay=True)
     effective = plan.physics_steps / wall
     limit = plan.physics_steps / engine
@@ -212,7 +214,7 @@ def bench_planner(name: str, scene_name: str = "default", repeats: int = 1,
     if scaling:
         # (e) seconds per RobustSTO iteration over N_c, N_w and 1 vs all workers.
         table: list[dict[str, Any]] = []
-        short = base.replace(threshold=1e-9, alpha=1e-9, i_max=2)
+        short = base.replace(threshold=1e-9, alpha=1e-9, i_max=2, sto_stage=False)
         for workers in (1, None):
             for n_c in (2, 4, 8):
                 for n_w in (2, 4, 8):

@@ -18,6 +18,9 @@ Episodes run scene by scene, and within a scene the longest methods first
 (:data:`LONGEST_FIRST`), so that the workers finish together.
 Ray executor: the same episodes as Ray tasks (``ray.init(address=$RAY_ADDRESS)``, else a
 local instance; the cluster's nodes need OCL installed), collected with ``ray.wait``.
+
+(Over 500 lines: the two executors share the task, resume and interrupt logic kept here,
+next to the settings check that a resume must pass.)
 """
 
 from __future__ import annotations

@@ -42,7 +42,7 @@ class PlannerConfig:
     (``active``/``all`` objects),
     ``active_threshold`` (m), ``metric_joints``, ``metric_orientation_scale`` (m per rad).
     Planning: ``alpha``, ``beta`` (feasibility: ``L_N <= alpha`` and ``J < beta``), ``s`` =
-    S samples per RobustSTO iteration, ``i_max`` = its I_max (5; Table I: 10), ``sto_s`` and
+    S samples per RobustSTO iteration, ``i_max`` = its I_max (10, as Table I), ``sto_s`` and
     ``sto_i_max`` the same for every STO search (OL's and CC's plans, RobustSTO's STO
     stage; null: ``s`` and ``i_max``, as in the paper), ``sto_stage`` (RobustSTO first runs
     STO; its ``s`` best distinct plans start the robust search), ``acceptance``

@@ -200,8 +200,7 @@ class Planner:
                                 f"{robot.n_joints} joints")
         self.nu = (np.array(std) if std is not None
                    else self.config.sampling_scale * np.maximum(self.upper, -self.lower))
-        model = robot_model(self.scene)
-        self.model = model
+        self.model = robot_model(self.scene)
 
     # ----------------------------------------------------------------------------- setup
 
@@ -269,14 +268,12 @@ class Planner:
                               nominal, [None] * s_count, [None] * s_count,
                               result.physics_steps, batch.size)
         blown = result.blown_up.reshape(s_count, per)
-        matrices: list[tuple[np.ndarray, np.ndarray] | None] = []
-        sample_obs: list[Observation | None] = []
-        for s in range(s_count):
-            sub = obs[rows[s]:rows[s] + per]
-            matrices.append(self._metrics(sub, layout))
-            sample_obs.append(sub[layout.sample_rows])  # (W, N_c, N+1)
-        e_e = np.array([m[0][0, n] for m in matrices if m is not None])
-        e_m = np.array([m[1][0, n] for m in matrices if m is not None])
+        pairs = [self._metrics(obs[r:r + per], layout) for r in rows]
+        sample_obs: list[Observation | None] = [obs[r:r + per][layout.sample_rows]
+                                                for r in rows]  # each (W, N_c, N+1)
+        e_e = np.array([e[0, n] for e, _ in pairs])
+        e_m = np.array([m[0, n] for _, m in pairs])
+        matrices: list[tuple[np.ndarray, np.ndarray] | None] = list(pairs)
         # A blown-up metric rollout makes the sample's robustness unknowable: infeasible.
         any_blown = blown.any(axis=1)
         e_e = np.where(any_blown, np.inf, e_e)

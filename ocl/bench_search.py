@@ -39,6 +39,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "paper+detours": {"preset": "paper", "detours": 1},
     "paper+v_p": {"preset": "paper", "v_p": 20.0},
     "paper+sto_stage": {"preset": "paper", "sto_stage": True},
+    "paper+topple": {"preset": "paper", "topple_margin": 0.5, "v_r": 50.0},
     # The default without one of its changes.
     "default-budget": {"sto_s": None, "sto_i_max": None},
     "default-feasible_first": {"acceptance": "cost", "goal_margin": 1.0},
@@ -46,6 +47,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "default-detours": {"detours": 0},
     "default-v_p": {"v_p": 0.0},
     "default-sto_stage": {"sto_stage": False},
+    "default-topple": {"topple_margin": 1.0, "v_r": 0.0},
     "default+cem": {"optimizer": "cem"},
 }
 METHODS = ("sto", "robust")

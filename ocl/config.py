@@ -58,7 +58,11 @@ class PlannerConfig:
     ``robust_sampling_ratio``
     (RobustSTO's ν as a share of STO's), ``v_p`` (weight of non-target objects inside the
     gripper's pre-grasp region at the end, added to the objective the search ranks by; ``J``
-    and feasibility stay the paper's), ``preset`` (the base the other values override:
+    and feasibility stay the paper's), ``topple_margin`` (the planner counts an object as
+    toppled once it tilts past this share of the task's ``topple_angle``: a safety margin
+    for the execution world, 1 in the paper), ``v_r`` (RobustSTO and CP: weight of the
+    topple risk, the share of a sample's metric rollouts in which an object topples or
+    drops, added to ``J_R``; 0 in the paper), ``preset`` (the base the other values override:
     ``default`` or ``paper``; :data:`PRESETS`). ``sampling_scale`` sets the
     sampling standard deviation ν of every joint to this fraction of its velocity bound
     (``sampling_std``, if given, sets ν per joint instead), weights ``v_e, v_m, v_j`` of
@@ -105,6 +109,8 @@ class PlannerConfig:
     detour_scale: float = 0.5
     robust_sampling_ratio: float = 0.5
     v_p: float = 20.0
+    topple_margin: float = 0.5
+    v_r: float = 50.0
     sampling_std: tuple[float, ...] | None = None
     v_e: float = 2.0
     v_m: float = 0.5
@@ -159,6 +165,13 @@ class PlannerConfig:
         return cls(**{**PRESETS[name], "preset": name, **changes})
 
     @classmethod
+    def for_scene(cls, scene: Any) -> PlannerConfig:
+        """The defaults with the scene's own ``planner:`` section on top (what the CLI and
+        the experiment runner use when nothing else is given)."""
+        return resolve_config(scene.planner_overrides(),
+                              scene_source=str(getattr(scene, "source", None) or "scene"))
+
+    @classmethod
     def from_sources(cls, *layers: tuple[str, Mapping[str, Any]]) -> PlannerConfig:
         """Defaults, overridden by each ``(source name, mapping)`` layer in turn. A
         ``preset`` named by any layer (the last one wins) replaces the defaults underneath
@@ -178,15 +191,15 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"s": 4, "i_max": 10, "sto_s": None, "sto_i_max": None, "sto_stage": False,
               "acceptance": "cost", "goal_margin": 1.0, "optimizer": "greedy", "elites": 1,
               "noise_decay": 1.0, "detours": 0,
-              "robust_sampling_ratio": 1.0, "v_p": 0.0},
+              "robust_sampling_ratio": 1.0, "v_p": 0.0, "topple_margin": 1.0, "v_r": 0.0},
 }
 """Named bases for a config: ``default`` (the dataclass defaults) and ``paper``."""
 
 _POSITIVE = {"c_ro", "c_nr", "threshold", "alpha", "beta", "sampling_scale", "cc_step_budget",
              "active_threshold", "detour_scale", "robust_sampling_ratio"}
-_FRACTIONS = {"goal_margin", "cem_smoothing", "noise_decay"}  # in (0, 1]
+_FRACTIONS = {"goal_margin", "cem_smoothing", "noise_decay", "topple_margin"}  # in (0, 1]
 _NONNEG = {"v_e", "v_m", "v_j", "v_a", "v_c", "v_d", "v_y", "w_phi", "v_f",
-           "obs_position_noise", "obs_yaw_noise", "v_p", "noise_floor"}
+           "obs_position_noise", "obs_yaw_noise", "v_p", "v_r", "noise_floor"}
 _COUNTS = {"n_c": 1, "n_w": 0, "s": 1, "i_max": 0, "mpc_iterations": 1, "seed": 0,
            "elites": 1, "detours": 0}
 _OPTIONAL_COUNTS = {"sto_s": 1, "sto_i_max": 0}  # None: the same as s / i_max

@@ -66,3 +66,21 @@ def test_cli_reports_bad_config_in_one_line(capsys: pytest.CaptureFixture[str]) 
     assert main(["plan", "--set", "i_max=-2"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "i_max: expected an integer in [0, 10000]" in err
+
+
+def test_planner_and_episode_default_to_the_scene_section() -> None:
+    # The Python API, like the CLI, puts a scene's own planner section over the defaults.
+    from ocl.execution.executor import Episode
+    from ocl.planning.planner import Planner
+    from ocl.scene import load
+
+    class _Backend:  # the planner only reads the scene from its backend when configuring
+        def __init__(self, scene):
+            self.scene = scene
+
+    scene = load("panda_shelf")
+    assert scene.planner_overrides()["sampling_scale"] == 0.2
+    assert PlannerConfig.for_scene(scene).sampling_scale == 0.2
+    assert Planner(_Backend(scene), None, "sto").config.sampling_scale == 0.2  # type: ignore[arg-type]
+    assert Episode(scene, "ol", seed=3).config.replace(seed=0) == PlannerConfig.for_scene(scene)
+    assert Planner(_Backend(load("default")), None, "sto").config == PlannerConfig()  # type: ignore[arg-type]

@@ -9,7 +9,14 @@ import pytest
 
 from ocl.backend import Observation
 from ocl.config import PlannerConfig
-from ocl.planning.costs import DesiredState, evaluate, feasible, goal_cost, robust_objective
+from ocl.planning.costs import (
+    DesiredState,
+    evaluate,
+    feasible,
+    goal_cost,
+    robust_objective,
+    upset,
+)
 from ocl.robots.planar import gripper_point_offset
 from ocl.scene import load
 
@@ -80,6 +87,35 @@ def test_toppled_object_costs_v_y_per_step() -> None:
     toppled = costs_of(obs.replace(quaternions=quat))
     assert toppled.total[0] - base == pytest.approx(CFG.v_y)
     assert toppled.terms["c_y"].tolist() == [[0, 0, 1]]
+
+
+def tilted(obs: Observation, degrees: float, step: int = 3, k: int = 2) -> Observation:
+    quat = obs.quaternions.copy()
+    half = math.radians(degrees) / 2
+    quat[..., step:, k, :] = [math.cos(half), math.sin(half), 0, 0]
+    return obs.replace(quaternions=quat)
+
+
+@pytest.mark.parametrize("margin, counted", [(1.0, False), (0.5, True)])
+def test_topple_margin_counts_a_tilt_below_the_task_angle(margin: float, counted: bool) -> None:
+    # 30 degrees: not toppled for the task (45), toppled for a planner with margin 0.5 (22.5).
+    obs = tilted(at_pregrasp(rest_obs()), 30.0)
+    cfg = CFG.replace(topple_margin=margin)
+    b = obs.joints.shape[0]
+    c = evaluate(SCENE, obs, np.zeros((b, 3), bool), np.zeros(b, bool), np.zeros((b, 3, 3)),
+                 np.zeros(3), cfg)
+    assert c.terms["c_y"][0].tolist() == ([0, 0, 1] if counted else [0, 0, 0])
+    assert bool(upset(SCENE, obs[0], cfg)) is counted
+
+
+def test_upset_is_per_rollout() -> None:
+    obs = at_pregrasp(rest_obs(batch=3))
+    quat = obs.quaternions.copy()
+    quat[1, 2:, 4, :] = [math.cos(0.5), math.sin(0.5), 0, 0]  # rollout 1: 57 degrees
+    pos = obs.positions.copy()
+    pos[2, 3, 1, 2] = -0.5  # rollout 2: dropped at the end
+    got = upset(SCENE, obs.replace(quaternions=quat, positions=pos), CFG)
+    assert got.tolist() == [False, True, True]
 
 
 def test_dropped_object_counts_as_toppling() -> None:

@@ -136,7 +136,8 @@ class ExecutionWorld:
 
 
 class Episode:
-    """One episode: plan in ``plan_backend``, execute in ``exec_backend`` with ``method``."""
+    """One episode: plan in ``plan_backend``, execute in ``exec_backend`` with ``method``.
+    Without a ``config``, the defaults with the scene's ``planner:`` section on top."""
 
     def __init__(self, scene: Scene, method: str = "ocl", *, plan_backend: str = "mujoco",
                  exec_backend: str | None = None, seed: int = 0,
@@ -149,7 +150,7 @@ class Episode:
         self.plan_backend_name = plan_backend
         self.exec_backend_name = exec_backend or default_exec_backend(plan_backend)
         self.seed = seed
-        self.config = (config or PlannerConfig()).replace(seed=seed)
+        self.config = (config or PlannerConfig.for_scene(scene)).replace(seed=seed)
         self.progress = progress or (lambda e: None)
         self.workers = workers
         self.video = video

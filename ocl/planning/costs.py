@@ -31,7 +31,7 @@ import numpy as np
 
 from ocl.backend import Observation
 from ocl.config import PlannerConfig
-from ocl.planning.events import dropped, toppled
+from ocl.planning.events import dropped, tilt
 from ocl.robots import robot_model
 from ocl.scene import Scene
 
@@ -117,7 +117,8 @@ def evaluate(scene: Scene, obs: Observation, static_contact: np.ndarray,
     movable = np.array(scene.movable_mask)
     step = np.diff(obs.positions[:, :, movable], axis=1)  # (B, N, K', 3)
     c_d = np.sum(step**2, axis=(-1, -2))
-    bad = toppled(scene, obs.quaternions[:, 1:]) | dropped(scene, obs.positions[:, 1:])
+    limit = config.topple_margin * scene.task.topple_angle
+    bad = ((tilt(obs.quaternions[:, 1:]) > limit) & movable) | dropped(scene, obs.positions[:, 1:])
     c_y = bad.sum(axis=-1).astype(float)
     running = config.v_a * c_a + config.v_c * c_c + config.v_d * c_d + config.v_y * c_y
     final = obs[:, -1]
@@ -154,6 +155,17 @@ def pregrasp_intrusion(scene: Scene, obs: Observation) -> np.ndarray:
     inside = (s >= 0) & (s <= length)
     depth = np.clip(1.0 - lateral / model.pregrasp_half_width, 0.0, 1.0)
     return np.sum(np.where(inside, depth, 0.0), axis=-1)
+
+
+def upset(scene: Scene, obs: Observation, config: PlannerConfig) -> np.ndarray:
+    """(...,) bool: some movable object tilts past ``topple_margin × topple_angle`` or is
+    dropped at some step of a rollout (observations (..., N+1, ...)); the planner's view of
+    toppling, with the config's safety margin below the task's own angle."""
+    limit = config.topple_margin * scene.task.topple_angle
+    movable = np.array(scene.movable_mask)
+    bad = ((tilt(obs.quaternions[..., 1:, :, :]) > limit) & movable) \
+        | dropped(scene, obs.positions[..., 1:, :, :])
+    return np.any(bad, axis=(-1, -2))
 
 
 def robust_objective(j: np.ndarray, e_e: np.ndarray, e_m: np.ndarray,

@@ -38,6 +38,7 @@ from ocl.planning.costs import (
     feasible,
     pregrasp_intrusion,
     robust_objective,
+    upset,
 )
 from ocl.planning.graph import Segment, get_segments
 from ocl.planning.metrics import metric_states, segment_metrics
@@ -179,7 +180,8 @@ class _Layout:
 
 class Planner:
     """STO (``method="sto"``), RobustSTO (``"robust"``) or the CP variant (``"cp"``) on one
-    backend. The backend's live world is not changed by planning."""
+    backend. The backend's live world is not changed by planning. Without a ``config``, the
+    defaults with the scene's ``planner:`` section on top."""
 
     def __init__(self, backend: PhysicsBackend, config: PlannerConfig | None = None,
                  method: Method = "robust") -> None:
@@ -187,7 +189,7 @@ class Planner:
             raise PlanningError(f"unknown planner method {method!r}; valid: {', '.join(KINDS)}")
         self.backend = backend
         self.scene = backend.scene
-        self.config = config or PlannerConfig()
+        self.config = config or PlannerConfig.for_scene(self.scene)
         self.method = method
         self.kind = KINDS[method]
         self.combine = get_combination(self.config.combine)
@@ -279,6 +281,11 @@ class Planner:
         e_e = np.where(any_blown, np.inf, e_e)
         e_m = np.where(any_blown, np.inf, e_m)
         cost = robust_objective(total, e_e, e_m, cfg)
+        if cfg.v_r > 0:
+            # Topple risk: the share of the sample's rollouts, in every world and from every
+            # perturbed start, in which an object tips past the planner's limit or drops.
+            risk = upset(self.scene, obs, cfg).reshape(s_count, per).mean(axis=1)
+            cost = cost + cfg.v_r * risk
         return Evaluation(samples, cost, costs.total, costs.terminal, e_e, e_m, ok, nominal,
                           matrices, sample_obs, result.physics_steps, batch.size)
 

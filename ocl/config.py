@@ -70,7 +70,9 @@ class PlannerConfig:
     ``v_f = 1``: Table I lists it without a value; with 1, a goal cost at the edge of the
     terminal set (``alpha = 10``) uses a fifth of the feasibility budget ``beta = 50``,
     leaving the rest to the running costs, and one collision or topple exceeds it alone.
-    Execution: ``mpc_iterations`` (STO iterations per MPC step), ``cc_step_budget``
+    Execution: ``mpc_iterations`` (STO iterations per MPC step), ``mpc_patience`` (an MPC
+    re-plan, CC's or OCL's, also stops after this many iterations in a row without a better
+    plan; 0: never), ``cc_step_budget``
     (most CC actions, as a multiple of N), ``ocl_recovery`` (OCL runs an infeasible plan's
     end with MPC and continues with CC's MPC within the same budget if the goal does not
     hold; see :mod:`ocl.execution.executor`), ``obs_position_noise`` (m) and
@@ -122,6 +124,7 @@ class PlannerConfig:
     w_phi: float = 0.019
     v_f: float = 1.0
     mpc_iterations: int = 10
+    mpc_patience: int = 0
     ocl_recovery: bool = True
     cc_step_budget: float = 2.0
     obs_position_noise: float = 0.003
@@ -191,7 +194,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"s": 4, "i_max": 10, "sto_s": None, "sto_i_max": None, "sto_stage": False,
               "acceptance": "cost", "goal_margin": 1.0, "optimizer": "greedy", "elites": 1,
               "noise_decay": 1.0, "detours": 0,
-              "robust_sampling_ratio": 1.0, "v_p": 0.0, "topple_margin": 1.0, "v_r": 0.0},
+              "robust_sampling_ratio": 1.0, "v_p": 0.0, "topple_margin": 1.0, "v_r": 0.0,
+              "mpc_patience": 0},
 }
 """Named bases for a config: ``default`` (the dataclass defaults) and ``paper``."""
 
@@ -201,12 +205,13 @@ _FRACTIONS = {"goal_margin", "cem_smoothing", "noise_decay", "topple_margin"}  #
 _NONNEG = {"v_e", "v_m", "v_j", "v_a", "v_c", "v_d", "v_y", "w_phi", "v_f",
            "obs_position_noise", "obs_yaw_noise", "v_p", "v_r", "noise_floor"}
 _COUNTS = {"n_c": 1, "n_w": 0, "s": 1, "i_max": 0, "mpc_iterations": 1, "seed": 0,
-           "elites": 1, "detours": 0}
+           "elites": 1, "detours": 0, "mpc_patience": 0}
 _OPTIONAL_COUNTS = {"sto_s": 1, "sto_i_max": 0}  # None: the same as s / i_max
 # Largest values (counts, and numbers that multiply the work of a plan); the total work of
 # a command is estimated and refused up front when far too large (ocl.execution.budget).
 _MAXIMA = {"n_c": 256, "n_w": 64, "s": 4096, "i_max": 10_000, "mpc_iterations": 10_000,
-           "elites": 4096, "detours": 64, "sto_s": 4096, "sto_i_max": 10_000,
+           "elites": 4096, "detours": 64, "mpc_patience": 10_000, "sto_s": 4096,
+           "sto_i_max": 10_000,
            "seed": 2**63 - 1, "cc_step_budget": 100.0, "c_ro": 1e12, "c_nr": 1e12,
            "threshold": 1e6, "alpha": 1e12, "beta": 1e12, "sampling_scale": 10.0,
            "active_threshold": 10.0, "detour_scale": 10.0, "robust_sampling_ratio": 1.0,

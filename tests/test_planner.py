@@ -129,3 +129,19 @@ def test_straight_candidate_reaches_the_target_in_free_space() -> None:
         from ocl.planning.costs import goal_cost
 
         assert goal_cost(scene, be.observe(), PlannerConfig()) < 1.0
+
+
+def test_detours_start_first_plans_only() -> None:
+    # A first plan's first batch holds the candidate and its 2 x 3 detours; a warm-started
+    # plan (every MPC re-plan but the recovery's first) holds the warm start alone.
+    cfg = PlannerConfig(sto_s=2, sto_i_max=0, detours=1, seed=2)
+    with create_backend("mujoco", reach_scene()) as be:
+        be.settle()
+        obs = be.observe()
+        sizes = []
+        for kwargs in ({}, {"initial": straight_candidate(be.scene, obs,
+                                                           be.scene.task.horizon)}):
+            counting = CountingBackend(be)
+            Planner(counting, cfg, "sto").plan(obs, **kwargs)
+            sizes.append(counting.batches[0].size)
+    assert sizes == [7, 1]

@@ -130,3 +130,20 @@ def test_report_without_a_store_is_a_clear_error(tmp_path) -> None:
 
     with pytest.raises(ConfigError, match="no result store"):
         make_report(tmp_path)
+
+
+def test_execution_time_on_episodes_both_solved(tmp_path) -> None:
+    # OCL and CC both solve s0 and s1; CC alone solves s2 (slowly), OCL alone s3.
+    outcomes = [("s0", "ocl", True, 1.0), ("s0", "cc", True, 3.0),
+                ("s1", "ocl", True, 2.0), ("s1", "cc", True, 5.0),
+                ("s2", "ocl", False, 30.0), ("s2", "cc", True, 40.0),
+                ("s3", "ocl", True, 9.0), ("s3", "cc", False, 1.0)]
+    with ResultStore(tmp_path / "results.sqlite") as store:
+        for k, (scene, method, ok, t) in enumerate(outcomes):
+            store.record(EpisodeOutcome(scene, method, 0, "ok", _report(ok, 1.0, t, 0.5, 1.0),
+                                        None, None, k, k + 1, "t"))
+        store.set_meta({"plan_backend": "mujoco", "exec_backend": "pybullet"})
+    text = make_report(tmp_path).summary_md.read_text()
+    # all episodes: OCL 10.5 s, CC 12.25 s; both solved (s0, s1): 1.5 s vs 4 s, -62%
+    assert "execution time, OCL vs CC: -14%" in text
+    assert "on the 2 episodes both solved: OCL 1.5 s, CC 4 s, -62%" in text

@@ -165,3 +165,35 @@ def test_an_experiment_on_a_folder_of_scene_files_resumes_on_them(tmp_path) -> N
     with pytest.raises(ConfigError, match="--scenes"):
         run_experiment(out, scenes="3", methods=("ol",), plan_backend="mujoco",
                        exec_backend="mujoco", config=tiny, resume=True)
+
+
+def _scripted(costs_per_call: list[list[float]]):
+    """An evaluate_batch whose k-th call scores its samples with the k-th list (feasible,
+    goal cost beyond every margin, so no search is ever done by its goal)."""
+    calls = iter(costs_per_call)
+
+    def evaluate_batch(u: np.ndarray):
+        from ocl.planning.search import Evaluation
+
+        cost = np.array(next(calls), dtype=float)
+        s = len(u)
+        nominal = Observation(*(np.zeros((s, 1)) for _ in Observation.FIELDS))
+        return Evaluation(u, cost, cost, np.full(s, 1e3), cost, cost, np.ones(s, bool), nominal,
+                          [None] * s, [None] * s, 0, s)
+    return evaluate_batch
+
+
+@pytest.mark.parametrize(("patience", "scores", "iterations_run"), [
+    (0, [[9.0]] + [[10.0, 10.0]] * 6, 6),                  # never stalls out: all 6 run
+    (2, [[9.0]] + [[10.0, 10.0]] * 6, 2),                  # two worse batches in a row: stop
+    (2, [[9.0], [10.0, 10.0], [8.0, 10.0], [10.0, 10.0], [10.0, 10.0], [1.0, 1.0],
+         [1.0, 1.0]], 4),                                  # a better plan resets the count
+])
+def test_patience_stops_a_search_that_stalls(patience, scores, iterations_run) -> None:
+    lo, hi, nu = np.array([-1.0]), np.array([1.0]), np.array([0.1])
+    search = Search(PlannerConfig(), False, lo, hi, nu, 2)
+    stats: list = []
+    best, evals = search.run(_scripted(scores), np.zeros((1, 3, 1)), np.random.default_rng(0),
+                             6, "main", stats, None, patience)
+    assert len(evals) == 1 + iterations_run
+    assert best.cost == min(min(s) for s in scores[:1 + iterations_run])

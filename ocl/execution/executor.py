@@ -228,7 +228,8 @@ class Episode:
             pb.set_state(state)
             return self._planner(pb, "sto").plan(
                 pb.observe(), initial, desired=desired, rng=rng,
-                iterations=self.config.mpc_iterations, progress=self._on_iteration("mpc"))
+                iterations=self.config.mpc_iterations, patience=self.config.mpc_patience,
+                progress=self._on_iteration("mpc"))
 
     def _closed_loop(self, pb: PhysicsBackend, world: ExecutionWorld,
                      plan: np.ndarray | None, rng: np.random.Generator, steps: int) -> float:

@@ -199,7 +199,18 @@ def _fmt(i: Interval, scale: float = 1.0, digits: int = 3) -> str:
     return f"{v} [{i.low * scale:.{digits}g}, {i.high * scale:.{digits}g}]"
 
 
-def _paper_lines(by: dict[str, MethodSummary]) -> list[str]:
+def _solved_by_both(rows: Sequence[StoredEpisode], a: str, b: str) -> list[tuple[float, float]]:
+    """Execution times ``(a, b)`` of the (scene, seed) pairs both methods succeeded on."""
+    won: dict[tuple[str, str, int], float] = {}
+    for r in rows:
+        if r.status == "ok" and r.report and r.report.get("success"):
+            won[(r.method, r.scene, r.seed)] = float(r.report["execution_time"])
+    return [(t, won[(b, scene, seed)]) for (m, scene, seed), t in sorted(won.items())
+            if m == a and (b, scene, seed) in won]
+
+
+def _paper_lines(by: dict[str, MethodSummary],
+                 rows: Sequence[StoredEpisode] = ()) -> list[str]:
     """The paper's claims (Sec. VII) beside this run's numbers, where both methods ran."""
     def rate(m: str) -> float:
         return 100 * by[m].success_rate.value if m in by and by[m].episodes else math.nan
@@ -217,6 +228,13 @@ def _paper_lines(by: dict[str, MethodSummary]) -> list[str]:
         if math.isfinite(x) and math.isfinite(y) and y > 0:
             lines.append(f"- execution time, OCL vs CC: {100 * (x / y - 1):+.0f}% "
                          f"(paper: about −40%)")
+        both = _solved_by_both(rows, "ocl", "cc")
+        if both:
+            x2, y2 = (sum(t) / len(both) for t in zip(*both, strict=True))
+            if y2 > 0:
+                lines.append(f"  - on the {len(both)} episodes both solved: OCL {x2:.3g} s, "
+                             f"CC {y2:.3g} s, {100 * (x2 / y2 - 1):+.0f}% (failed episodes "
+                             f"spend their whole step budget re-planning)")
     if "ocl" in by and math.isfinite(by["ocl"].open_loop_fraction.value):
         lines.append(f"- OCL's actions executed open-loop: "
                      f"{_fmt(by['ocl'].open_loop_fraction, 100)}% (paper: 38%, ±13.8)")
@@ -253,7 +271,7 @@ def summary_markdown(rows: Sequence[StoredEpisode], meta: dict[str, Any],
                    f"{_fmt(s.planning_time)} | "
                    f"{_fmt(s.execution_time)} | {_fmt(s.open_loop_fraction, 100)} | "
                    f"{_fmt(s.E_e)} |")
-    paper = _paper_lines({s.method: s for s in stats})
+    paper = _paper_lines({s.method: s for s in stats}, rows)
     if paper:
         out += ["", "## Against the paper's claims (Sec. VII)", "", *paper]
     out += ["", f"## Errors ({len(errors)})", ""]

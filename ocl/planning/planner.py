@@ -315,7 +315,7 @@ class Planner:
     def plan(self, obs0: Observation, initial: np.ndarray | None = None, *,
              horizon: int | None = None, desired: DesiredState | None = None,
              rng: np.random.Generator | None = None, iterations: int | None = None,
-             progress: Progress | None = None) -> PlanResult:
+             patience: int = 0, progress: Progress | None = None) -> PlanResult:
         """Optimise controls from observation ``obs0``.
 
         initial: (N, m) candidate, a warm start (default: the robot model's
@@ -325,7 +325,9 @@ class Planner:
         state (default: the task's goal cost); rng: the planning call's random stream
         (default: seeded by ``config.seed``); iterations: the iteration count of the
         method's search (MPC uses fewer; default ``sto_i_max`` for STO, ``i_max`` for
-        RobustSTO, whose STO stage then keeps ``sto_i_max``).
+        RobustSTO, whose STO stage then keeps ``sto_i_max``); patience: stop the search
+        after this many iterations in a row without a better plan (0: never; MPC re-plans pass
+        ``mpc_patience``).
         """
         t_start = time.perf_counter()
         cfg = self.config
@@ -356,7 +358,7 @@ class Planner:
         if not self.kind.robust:
             best, evals = sto.run(sto_batch, starts, rng,
                                   cfg.sto_iterations if iterations is None else iterations,
-                                  "main", stats, progress)
+                                  "main", stats, progress, patience)
         else:
             layout = self._initial_states(obs0, worlds, rng)
             if cfg.sto_stage:
@@ -373,7 +375,7 @@ class Planner:
 
             best, evals = robust.run(robust_batch, starts, rng,
                                      cfg.i_max if iterations is None else iterations,
-                                     "main", stats, progress)
+                                     "main", stats, progress, patience)
 
         mats = best.matrices
         return PlanResult(

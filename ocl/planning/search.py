@@ -145,8 +145,10 @@ class Search:
 
     def run(self, evaluate_batch: Callable[[np.ndarray], Evaluation], starts: np.ndarray,
             rng: np.random.Generator, iterations: int, stage: str,
-            stats: list[IterationStats], progress: Progress | None) -> tuple[Candidate, list]:
-        """Evaluate ``starts`` (K, N, m), then search for ``iterations`` iterations.
+            stats: list[IterationStats], progress: Progress | None,
+            patience: int = 0) -> tuple[Candidate, list]:
+        """Evaluate ``starts`` (K, N, m), then search for ``iterations`` iterations (fewer
+        once ``patience > 0`` iterations in a row found no better plan).
         Returns the best candidate and the list of every evaluation (for seeding)."""
         cfg = self.config
         t = time.perf_counter()
@@ -159,8 +161,9 @@ class Search:
         sigma = np.broadcast_to(self.nu, mean.shape).astype(float)
         floor = cfg.noise_floor * sigma
         n_elite = max(1, min(cfg.elites, self.samples))
+        stalled = 0
         for it in range(1, iterations + 1):
-            if self.done(best):
+            if self.done(best) or (patience > 0 and stalled >= patience):
                 break
             t = time.perf_counter()
             noise = rng.normal(0.0, 1.0, size=(self.samples, *mean.shape)) * sigma
@@ -173,6 +176,7 @@ class Search:
             accepted = self.key(cand) < self.key(best)
             if accepted:
                 best = cand
+            stalled = 0 if accepted else stalled + 1
             if cfg.optimizer == "cem":
                 elite = ev.controls[order[:n_elite]]
                 if not accepted:  # the best plan so far stays among the elites

@@ -6,7 +6,9 @@ Running cost ``L_t = v_a c_a + v_c c_c + v_d c_d + v_y c_y`` for ``t = 0..N-1``:
 - static collision ``c_c = 1`` if the robot touched a static obstacle during step t;
 - disturbance ``c_d = Σ_k ||p^k_{t+1} - p^k_t||²`` over movable objects, positions in m;
 - toppling ``c_y`` = number of movable objects toppled *or dropped* at ``t+1`` (a dropped
-  object is as much a failure as a toppled one, and β must exclude both).
+  object is as much a failure as a toppled one, and β must exclude both); for the planner
+  an object counts as toppled once tilted past ``topple_margin`` × the task's topple angle
+  (1 in the paper; 0.5 by default, a margin for the execution world).
 
 Terminal cost ``L_N``: the goal cost ``c_g = ||r_GO||² + w_φ φ²`` with ``r_GO`` in **cm**
 and ``φ`` in **degrees** (then Table I's α = 10 means "within about 3 cm and 15°"; see
@@ -117,9 +119,7 @@ def evaluate(scene: Scene, obs: Observation, static_contact: np.ndarray,
     movable = np.array(scene.movable_mask)
     step = np.diff(obs.positions[:, :, movable], axis=1)  # (B, N, K', 3)
     c_d = np.sum(step**2, axis=(-1, -2))
-    limit = config.topple_margin * scene.task.topple_angle
-    bad = ((tilt(obs.quaternions[:, 1:]) > limit) & movable) | dropped(scene, obs.positions[:, 1:])
-    c_y = bad.sum(axis=-1).astype(float)
+    c_y = _upset_objects(scene, obs, config).sum(axis=-1).astype(float)
     running = config.v_a * c_a + config.v_c * c_c + config.v_d * c_d + config.v_y * c_y
     final = obs[:, -1]
     terminal = (goal_cost(scene, final, config) if desired is None
@@ -157,15 +157,18 @@ def pregrasp_intrusion(scene: Scene, obs: Observation) -> np.ndarray:
     return np.sum(np.where(inside, depth, 0.0), axis=-1)
 
 
-def upset(scene: Scene, obs: Observation, config: PlannerConfig) -> np.ndarray:
-    """(...,) bool: some movable object tilts past ``topple_margin × topple_angle`` or is
-    dropped at some step of a rollout (observations (..., N+1, ...)); the planner's view of
-    toppling, with the config's safety margin below the task's own angle."""
+def _upset_objects(scene: Scene, obs: Observation, config: PlannerConfig) -> np.ndarray:
+    """(..., N, K) bool: movable object k tilted past ``topple_margin × topple_angle`` (the
+    planner's safety margin below the task's own angle) or dropped at step t+1, for
+    observations (..., N+1, ...)."""
     limit = config.topple_margin * scene.task.topple_angle
-    movable = np.array(scene.movable_mask)
-    bad = ((tilt(obs.quaternions[..., 1:, :, :]) > limit) & movable) \
-        | dropped(scene, obs.positions[..., 1:, :, :])
-    return np.any(bad, axis=(-1, -2))
+    tipped = (tilt(obs.quaternions[..., 1:, :, :]) > limit) & np.array(scene.movable_mask)
+    return tipped | dropped(scene, obs.positions[..., 1:, :, :])
+
+
+def upset(scene: Scene, obs: Observation, config: PlannerConfig) -> np.ndarray:
+    """(...,) bool: some object is upset (see ``c_y``) at some step of a rollout."""
+    return np.any(_upset_objects(scene, obs, config), axis=(-1, -2))
 
 
 def robust_objective(j: np.ndarray, e_e: np.ndarray, e_m: np.ndarray,

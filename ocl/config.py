@@ -20,11 +20,14 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from ocl.errors import ConfigError
+
+if TYPE_CHECKING:
+    from ocl.scene import Scene
 
 
 @dataclass(frozen=True)
@@ -168,11 +171,10 @@ class PlannerConfig:
         return cls(**{**PRESETS[name], "preset": name, **changes})
 
     @classmethod
-    def for_scene(cls, scene: Any) -> PlannerConfig:
+    def for_scene(cls, scene: Scene) -> PlannerConfig:
         """The defaults with the scene's own ``planner:`` section on top (what the CLI and
         the experiment runner use when nothing else is given)."""
-        return resolve_config(scene.planner_overrides(),
-                              scene_source=str(getattr(scene, "source", None) or "scene"))
+        return resolve_config(scene.planner_overrides(), scene_source=scene.source or scene.name)
 
     @classmethod
     def from_sources(cls, *layers: tuple[str, Mapping[str, Any]]) -> PlannerConfig:

@@ -1,7 +1,9 @@
-"""Process trees of commands started by the tests (Linux ``/proc``)."""
+"""Process trees of commands started by the tests (Linux ``/proc``), and what their
+experiment stores hold."""
 
 from __future__ import annotations
 
+import sqlite3
 from pathlib import Path
 
 
@@ -18,3 +20,15 @@ def descendants(pid: int) -> list[int]:
             out += kids
             todo += kids
     return out
+
+
+def stored_rows(out: Path, table: str = "episodes") -> int:
+    """Rows in ``table`` of the experiment store in ``out`` (0 while it cannot be read)."""
+    try:
+        db = sqlite3.connect(out / "results.sqlite")
+        try:
+            return int(db.execute(f"SELECT COUNT(*) FROM {table}").fetchone()[0])
+        finally:
+            db.close()
+    except sqlite3.Error:
+        return 0

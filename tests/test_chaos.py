@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+from _procs import stored_rows
 from _scenes import free_scene, reach_scene
 
 from ocl.scene import save
@@ -33,22 +34,11 @@ WALL = {"planning_time", "execution_time", "replanning_time", "motion_time",
         "planning_time_s", "execution_time_s", "wall_time"}
 
 
-def _has_meta(out: Path) -> bool:
-    try:
-        db = sqlite3.connect(out / "results.sqlite")
-        try:
-            return bool(db.execute("SELECT COUNT(*) FROM meta").fetchone()[0])
-        finally:
-            db.close()
-    except sqlite3.Error:
-        return False
-
-
 def _experiment(out: Path, scenes: Path, resume: bool) -> list[str]:
     """The experiment's command; a resume of a store that holds its settings names none
     (it must continue exactly the stored experiment)."""
     cmd = [sys.executable, "-m", "ocl.cli", "experiment", "--out", str(out), "--no-progress"]
-    if resume and _has_meta(out):
+    if resume and stored_rows(out, "meta") > 0:
         return [*cmd, "--resume"]
     return [*cmd, "--scenes", str(scenes), "--methods", "ol,cc", "--seeds", str(SEEDS),
             "--plan-backend", "mujoco", "--exec-backend", "mujoco", *TINY,

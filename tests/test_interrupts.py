@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
-from _procs import descendants
+from _procs import descendants, stored_rows
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").is_file(),
                                 reason="needs Linux /proc")
@@ -108,17 +108,6 @@ def test_bench(tmp_path, sig) -> None:
     _check(code, lines, left, sig)
 
 
-def _stored(out: Path) -> int:
-    try:
-        db = sqlite3.connect(out / "results.sqlite")
-        try:
-            return int(db.execute("SELECT COUNT(*) FROM episodes").fetchone()[0])
-        finally:
-            db.close()
-    except sqlite3.Error:
-        return 0
-
-
 @pytest.mark.parametrize("executor", ["local", "ray"])
 @pytest.mark.parametrize("sig", SIGNALS, ids=["SIGINT", "SIGTERM"])
 def test_experiment(tmp_path, sig, executor) -> None:
@@ -129,7 +118,7 @@ def test_experiment(tmp_path, sig, executor) -> None:
             "--out", str(out),
             "--plan-backend", "mujoco", "--exec-backend", "mujoco", "--no-progress",
             "--executor", executor, "--workers", "2", *TINY]
-    code, lines, left = interrupt(argv, sig, lambda: _stored(out) >= 1, tmp_path,
+    code, lines, left = interrupt(argv, sig, lambda: stored_rows(out) >= 1, tmp_path,
                                   settle=0.3)
     _check(code, lines, left, sig)
     assert not list(out.glob("*.tmp"))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import platform
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -177,16 +178,23 @@ def _robust_plan(name: str, scene: Any, config: PlannerConfig, workers: int | No
     return plan, wall, memory, engine
 
 
+Tick = Callable[[str], None]
+"""A progress callback: one line of text per finished measurement."""
+
+
 def bench_planner(name: str, scene_name: str = "default", repeats: int = 1,
-                  scaling: bool = True) -> dict[str, Any]:
-    """Planner efficiency against the engine's own batched limit, method times, scaling.
+                  scaling: bool = False, progress: Tick | None = None) -> dict[str, Any]:
+    """Planner efficiency against the engine's own batched limit, method times, memory;
+    with ``scaling``, also the N_c x N_w x workers table of seconds per RobustSTO iteration.
 
     The limit is measured by replaying, straight through ``backend.rollout``, the very
     batches the RobustSTO call handed the engine (contact-rich samples cost more than
-    free-space ones, so any other batch would measure a different workload).
+    free-space ones, so any other batch would measure a different workload). ``progress``
+    gets one line per finished measurement (the scaling table has 18 rows).
     """
+    tick = progress or (lambda line: None)
     scene = load(scene_name)
-    base = PlannerConfig(seed=0)
+    base = PlannerConfig.for_scene(scene).replace(seed=0)
     # (b) a full RobustSTO call; the stop rule is off (threshold 0) so that it runs all
     # I_max iterations and measures a steady state. The STO stage is off here and in the
     # scaling table: they measure RobustSTO's own batches ((N_w + 1)(1 + N_c) rollouts per
@@ -195,69 +203,95 @@ def bench_planner(name: str, scene_name: str = "default", repeats: int = 1,
     plan, wall, memory, engine = _robust_plan(name, scene, full, None, replay=True)
     effective = plan.physics_steps / wall
     limit = plan.physics_steps / engine
-    per_iter = max(s.rollouts for s in plan.iterations)
+    # Iteration 0 evaluates the first batch (the candidate and its detours), every later
+    # iteration S samples; each sample needs (N_w + 1)(1 + N_c) rollouts.
+    per_iter = plan.iterations[-1].rollouts
+    tick(f"{name}: RobustSTO {len(plan.iterations) - 1} iterations in {wall:.2f} s, "
+         f"efficiency {effective / limit:.3f}")
     out: dict[str, Any] = {
         "engine": backend_class(name).engine_version(),
         "batched_limit_steps_per_s": round(limit),
         "planner_effective_steps_per_s": round(effective),
         "efficiency": round(effective / limit, 3),
         "robust_sto": {"wall_s": round(wall, 3), "iterations": len(plan.iterations) - 1,
+                       "first_batch_rollouts": plan.iterations[0].rollouts,
                        "rollouts_per_iteration": per_iter,
                        "physics_steps": plan.physics_steps},
         "planning_time_s": {},
     }
-    # (d) ol vs rol vs cp at the defaults (their own stop rules).
+    # (d) ol vs rol vs cp at the defaults (their own stop rules), best of ``repeats``.
     kinds: tuple[tuple[str, PlannerKind], ...] = (("ol", "sto"), ("rol", "robust"), ("cp", "cp"))
     for label, method in kinds:
-        p, w, _, _ = _robust_plan(name, scene, base, None, method)
-        out["planning_time_s"][label] = round(w, 3)
+        walls = [_robust_plan(name, scene, base, None, method)[1] for _ in range(repeats)]
+        out["planning_time_s"][label] = round(min(walls), 3)
+        tick(f"{name}: {label} plans in {min(walls):.2f} s")
     if scaling:
-        # (e) seconds per RobustSTO iteration over N_c, N_w and 1 vs all workers.
-        table: list[dict[str, Any]] = []
-        short = base.replace(threshold=1e-9, alpha=1e-9, i_max=2, sto_stage=False)
-        for workers in (1, None):
-            for n_c in (2, 4, 8):
-                for n_w in (2, 4, 8):
-                    cfg = short.replace(n_c=n_c, n_w=n_w)
-                    p, w, mem, _ = _robust_plan(name, scene, cfg, workers)
-                    rows = p.iterations[-1].rollouts
-                    table.append({"workers": workers or os.cpu_count(), "n_c": n_c, "n_w": n_w,
-                                  "rollouts_per_iteration": rows,
-                                  "s_per_iteration": round(w / (len(p.iterations) - 0.75), 3),
-                                  "peak_memory_mib": round(mem, 1)})
-        out["scaling"] = table
-        one = {(r["n_c"], r["n_w"]): r["s_per_iteration"] for r in table if r["workers"] == 1}
-        two = {(r["n_c"], r["n_w"]): r["s_per_iteration"] for r in table if r["workers"] != 1}
-        out["speedup_all_workers_over_1"] = round(
-            float(np.mean([one[k] / two[k] for k in one])), 3)
-        out["peak_memory_mib_nc8_nw8"] = max(r["peak_memory_mib"] for r in table
-                                             if (r["n_c"], r["n_w"]) == (8, 8))
-    out["peak_memory_mib"] = round(memory, 1)
+        out.update(_scaling(name, scene, base, tick))
+    out["peak_memory_mib"] = round(max(memory, peak_memory_mib()), 1)
     return out
+
+
+SCALING_GRID = (2, 4, 8)
+"""The N_c and N_w values of the scaling table (each against each, 1 worker and all)."""
+
+
+def _scaling(name: str, scene: Any, base: PlannerConfig, tick: Tick) -> dict[str, Any]:
+    """(e) seconds per RobustSTO iteration over N_c, N_w and 1 vs all workers."""
+    table: list[dict[str, Any]] = []
+    short = base.replace(threshold=1e-9, alpha=1e-9, i_max=2, sto_stage=False)
+    rows = 2 * len(SCALING_GRID) ** 2
+    for workers in (1, None):
+        for n_c in SCALING_GRID:
+            for n_w in SCALING_GRID:
+                cfg = short.replace(n_c=n_c, n_w=n_w)
+                p, w, mem, _ = _robust_plan(name, scene, cfg, workers)
+                row = {"workers": workers or os.cpu_count(), "n_c": n_c, "n_w": n_w,
+                       "rollouts_per_iteration": p.iterations[-1].rollouts,
+                       "s_per_iteration": round(w / (len(p.iterations) - 0.75), 3),
+                       "peak_memory_mib": round(mem, 1)}
+                table.append(row)
+                tick(f"{name}: scaling {len(table)}/{rows}: workers {row['workers']}, "
+                     f"N_c {n_c}, N_w {n_w}: {row['s_per_iteration']:.3f} s per iteration")
+    one = {(r["n_c"], r["n_w"]): r["s_per_iteration"] for r in table if r["workers"] == 1}
+    two = {(r["n_c"], r["n_w"]): r["s_per_iteration"] for r in table if r["workers"] != 1}
+    top = (SCALING_GRID[-1], SCALING_GRID[-1])
+    return {"scaling": table,
+            "speedup_all_workers_over_1": round(float(np.mean([one[k] / two[k] for k in one])),
+                                                3),
+            "peak_memory_mib_nc8_nw8": max(r["peak_memory_mib"] for r in table
+                                           if (r["n_c"], r["n_w"]) == top)}
 
 
 BENCHMARKS = ("backends", "planner")
 
 
-def run(what: str, scene: str = "default", repeats: int = 3,
-        backends: list[str] | None = None) -> dict[str, Any]:
-    if repeats < 1:
+def run(what: str, scene: str = "default", repeats: int | None = None,
+        backends: list[str] | None = None, *, scaling: bool = False,
+        progress: Tick | None = None) -> dict[str, Any]:
+    """Run benchmark ``what`` (:data:`BENCHMARKS`) on every backend named (default: all).
+    ``repeats``: timing repeats, the best kept (default 3 for ``backends``, 1 for ``planner``,
+    whose planning calls take seconds each); ``scaling`` and ``progress`` are the planner
+    benchmark's (:func:`bench_planner`)."""
+    if repeats is not None and repeats < 1:
         raise ConfigError(f"--repeats must be >= 1, got {repeats}")
     if what not in BENCHMARKS:
         raise ConfigError(f"unknown benchmark {what!r}; available: {', '.join(BENCHMARKS)}")
     names = backends or available_backends()
     for n in names:
         backend_class(n)
+    start = time.perf_counter()
     result: dict[str, Any] = {
         "benchmark": what, "scene": scene, "cpu_count": os.cpu_count(),
         "machine": platform.machine(), "python": platform.python_version(), "backends": {}}
     for name in names:
-        result["backends"][name] = (bench_backend(name, scene, repeats) if what == "backends"
-                                    else bench_planner(name, scene, repeats))
+        result["backends"][name] = (
+            bench_backend(name, scene, repeats or 3) if what == "backends"
+            else bench_planner(name, scene, repeats or 1, scaling, progress))
     # The whole run's peak: worker processes are gone by now, so take the largest of the
     # per-backend peaks (measured while their workers were alive) and this process's own.
     result["peak_memory_mib"] = round(max([peak_memory_mib()] + [
         r.get("peak_memory_mib", 0.0) for r in result["backends"].values()]), 1)
+    result["wall_s"] = round(time.perf_counter() - start, 1)
     return result
 
 
@@ -269,7 +303,16 @@ def format_result(result: dict[str, Any]) -> str:
             lines.append(f"  {name:<9} batched limit {r['batched_limit_steps_per_s']:>8} "
                          f"steps/s, RobustSTO {r['planner_effective_steps_per_s']:>8} steps/s, "
                          f"efficiency {r['efficiency']:.2f}; planning time "
-                         + ", ".join(f"{k} {v:.2f} s" for k, v in r["planning_time_s"].items()))
+                         + ", ".join(f"{k} {v:.2f} s" for k, v in r["planning_time_s"].items())
+                         + f"; peak {r['peak_memory_mib']} MiB")
+            for row in r.get("scaling", []):
+                lines.append(f"    workers {row['workers']}  N_c {row['n_c']}  N_w {row['n_w']}  "
+                             f"{row['rollouts_per_iteration']:>4} rollouts  "
+                             f"{row['s_per_iteration']:.3f} s per iteration")
+            if "speedup_all_workers_over_1" in r:
+                lines.append(f"    all workers over 1: x{r['speedup_all_workers_over_1']:.2f}")
+        lines.append(f"  peak memory of the whole run: {result['peak_memory_mib']} MiB, "
+                     f"{result['wall_s']:.0f} s")
         return "\n".join(lines)
     for name, r in result["backends"].items():
         lines.append(f"  {name:<9} single core {r['single_core_steps_per_s']:>8} steps/s   "

@@ -80,10 +80,17 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from ocl import bench
     from ocl.errors import ConfigError
 
-    if not 1 <= args.repeats <= MAX_REPEATS:
+    if args.repeats is not None and not 1 <= args.repeats <= MAX_REPEATS:
         raise ConfigError(f"--repeats {args.repeats}: expected an integer in [1, {MAX_REPEATS}]")
+    if args.scaling and args.what != "planner":
+        raise ConfigError("--scaling belongs to 'ocl bench planner'")
     backends = args.backend.split(",") if args.backend else None
-    result = bench.run(args.what, scene=args.scene, repeats=args.repeats, backends=backends)
+
+    def tick(line: str) -> None:
+        print(line, file=sys.stderr, flush=True)
+
+    result = bench.run(args.what, scene=args.scene, repeats=args.repeats, backends=backends,
+                       scaling=args.scaling, progress=tick)
     print(json.dumps(result, indent=2) if args.json else bench.format_result(result))
     return 0
 
@@ -148,14 +155,20 @@ def add_bench(sub: Any) -> None:
     p = sub.add_parser("bench", help="benchmarks (not tests): physics throughput, memory")
     p.add_argument("what", choices=["backends", "planner", "search"],
                    help="backends: physics steps/s single-core vs batched; planner: RobustSTO "
-                        "efficiency against the batched limit, ol/rol/cp planning times, "
-                        "N_c x N_w x workers scaling, peak memory; search: first-plan "
-                        "feasibility and goal cost of optimiser variants against planning "
-                        "time (anytime curves, search.json and search.png in --out)")
+                        "efficiency against the batched limit, ol/rol/cp planning times, peak "
+                        "memory (with --scaling also the N_c x N_w x workers table); search: "
+                        "first-plan feasibility and goal cost of optimiser variants against "
+                        "planning time (anytime curves, search.json and search.png in --out)")
     p.add_argument("--backend", help="comma-separated backends (default: every registered; "
                                      "search: mujoco)")
     p.add_argument("--scene", default="default", help="scene name or file")
-    p.add_argument("--repeats", type=int, default=3, help="timing repeats (best is kept)")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="timing repeats, the best is kept (default: 3 for backends, 1 for "
+                        "planner)")
+    p.add_argument("--scaling", action="store_true",
+                   help="planner: also time a RobustSTO iteration for N_c, N_w in 2, 4, 8 "
+                        "with 1 worker and with all (18 rows per engine, progress on stderr; "
+                        "minutes)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--scenes", metavar="N|A:B|PATH",
                    help="search: scene set (count, seed range A:B or scene files; default "

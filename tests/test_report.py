@@ -12,30 +12,21 @@ from ocl.experiment.report import (
     make_report,
     mean_interval,
     summarize,
-    t_cdf,
-    t_quantile,
     wilson_interval,
 )
 from ocl.experiment.store import EpisodeOutcome, ResultStore
 
 
-@pytest.mark.parametrize(("p", "df", "expected"), [
-    (0.975, 1, 12.706), (0.975, 2, 4.303), (0.975, 4, 2.776), (0.975, 10, 2.228),
-    (0.975, 19, 2.093), (0.975, 30, 2.042), (0.975, 100, 1.984), (0.995, 5, 4.032),
-    (0.95, 9, 1.833), (0.9, 3, 1.638), (0.975, 1e5, 1.960)])
-def test_t_quantile_matches_tables(p, df, expected) -> None:
-    assert t_quantile(p, df) == pytest.approx(expected, abs=6e-4)
-    assert t_quantile(1 - p, df) == pytest.approx(-t_quantile(p, df), abs=1e-12)
-
-
-def test_t_cdf_and_quantile_invert_each_other() -> None:
-    assert t_cdf(0.0, 3) == 0.5
-    assert t_cdf(1.0, 1) == pytest.approx(0.75, abs=1e-14)  # Cauchy: 1/2 + atan(1)/pi
-    for df in (1, 2.5, 7, 40):
-        for p in (0.51, 0.6, 0.9, 0.999):
-            assert t_cdf(t_quantile(p, df), df) == pytest.approx(p, abs=1e-12)
-    with pytest.raises(ValueError, match="0 < p < 1 and df > 0"):
-        t_quantile(1.0, 3)
+@pytest.mark.parametrize(("values", "t975"), [
+    ([1.0, 3.0], 12.706), ([1, 2, 3, 4, 5], 2.776), (list(range(11)), 2.228),
+    (list(range(31)), 2.042)])
+def test_mean_interval_uses_the_t_table(values, t975) -> None:
+    """The half width is t_{0.975, n-1} s / sqrt(n), with t from a printed table."""
+    i = mean_interval(values)
+    n = len(values)
+    mean = sum(values) / n
+    s = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
+    assert (i.high - i.low) / 2 == pytest.approx(t975 * s / math.sqrt(n), rel=3e-4)
 
 
 def test_wilson_interval_known_values() -> None:

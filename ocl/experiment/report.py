@@ -17,9 +17,7 @@ out of every rate, mean and interval. The report is a pure function of the store
 it writes the same summary. Figures are drawn on matplotlib's object API (no pyplot, no
 global backend switch) and written atomically.
 
-The t quantile needs no SciPy: the Student-t CDF is ``1 - I_x(df/2, 1/2) / 2`` with
-``x = df / (df + t²)`` (the regularised incomplete beta, by its continued fraction), inverted
-by bisection to machine precision.
+The Wilson interval and the Student-t quantile are SciPy's (``scipy.stats``).
 """
 
 from __future__ import annotations
@@ -32,11 +30,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from scipy import stats
+
 from ocl.errors import ConfigError
 from ocl.experiment.store import STORE, ResultStore, StoredEpisode
 
-Z95 = 1.959963984540054
-"""The standard normal's 0.975 quantile."""
 PAPER_ORDER = ("ol", "rol", "cp", "cc", "ocl")
 COLORS = {"ol": "#8c8c8c", "rol": "#d62728", "cp": "#ff7f0e", "cc": "#1f77b4",
           "ocl": "#2ca02c"}
@@ -44,75 +42,14 @@ COLORS = {"ol": "#8c8c8c", "rol": "#d62728", "cp": "#ff7f0e", "cc": "#1f77b4",
 # ------------------------------------------------------------------------------ statistics
 
 
-def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion; ``(nan, nan)`` for ``n = 0``."""
+def wilson_interval(successes: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (SciPy's); ``(nan, nan)`` for
+    ``n = 0``."""
     if n == 0:
         return (math.nan, math.nan)
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    ci = stats.binomtest(successes, n).proportion_ci(confidence_level=level, method="wilson")
     # At 0 or n successes the bound is exactly 0 or 1; the formula would give it ± round-off.
-    return (0.0 if successes == 0 else max(0.0, centre - half),
-            1.0 if successes == n else min(1.0, centre + half))
-
-
-def _beta_cf(a: float, b: float, x: float) -> float:
-    """Continued fraction of the incomplete beta (modified Lentz)."""
-    tiny, c, d = 1e-300, 1.0, 1.0 - (a + b) * x / (a + 1)
-    d = 1 / (d if abs(d) > tiny else tiny)
-    h = d
-    for m in range(1, 500):
-        for num in (m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
-                    -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1))):
-            d = 1 + num * d
-            d = 1 / (d if abs(d) > tiny else tiny)
-            c = 1 + num / c
-            c = c if abs(c) > tiny else tiny
-            h *= d * c
-        if abs(d * c - 1) < 1e-15:
-            break
-    return h
-
-
-def betainc(a: float, b: float, x: float) -> float:
-    """The regularised incomplete beta function ``I_x(a, b)``."""
-    if x <= 0:
-        return 0.0
-    if x >= 1:
-        return 1.0
-    log_front = (math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x)
-                 + b * math.log1p(-x))
-    # The continued fraction converges fast for x < (a + 1) / (a + b + 2); use symmetry else.
-    if x < (a + 1) / (a + b + 2):
-        return math.exp(log_front) * _beta_cf(a, b, x) / a
-    return 1 - math.exp(log_front) * _beta_cf(b, a, 1 - x) / b
-
-
-def t_cdf(t: float, df: float) -> float:
-    """The Student-t distribution function with ``df`` degrees of freedom."""
-    # Near t = 0 the tail form cancels (1 - ~0.5); there P(|T| < t) = I_{t²/(df+t²)}(½, df/2).
-    if t * t < df:
-        half = 0.5 * betainc(0.5, df / 2, t * t / (df + t * t))
-        return 0.5 + half if t >= 0 else 0.5 - half
-    tail = 0.5 * betainc(df / 2, 0.5, df / (df + t * t))
-    return 1 - tail if t >= 0 else tail
-
-
-def t_quantile(p: float, df: float) -> float:
-    """The ``p`` quantile of Student's t with ``df > 0`` degrees of freedom."""
-    if not 0 < p < 1 or not df > 0:
-        raise ValueError(f"t_quantile needs 0 < p < 1 and df > 0, got p={p}, df={df}")
-    if p < 0.5:
-        return -t_quantile(1 - p, df)
-    lo, hi = 0.0, 1.0
-    while t_cdf(hi, df) < p:
-        lo, hi = hi, 2 * hi
-    for _ in range(200):
-        mid = (lo + hi) / 2
-        if mid in (lo, hi):
-            break
-        lo, hi = (mid, hi) if t_cdf(mid, df) < p else (lo, mid)
-    return (lo + hi) / 2
+    return (0.0 if successes == 0 else float(ci.low), 1.0 if successes == n else float(ci.high))
 
 
 @dataclass(frozen=True)
@@ -136,7 +73,7 @@ def mean_interval(values: Sequence[float], level: float = 0.95,
     if n == 1:
         return Interval(mean, math.nan, math.nan, 1)
     s = math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (n - 1))
-    half = t_quantile((1 + level) / 2, n - 1) * s / math.sqrt(n)
+    half = float(stats.t.ppf((1 + level) / 2, n - 1)) * s / math.sqrt(n)
     return Interval(mean, max(bounds[0], mean - half), min(bounds[1], mean + half), n)
 
 

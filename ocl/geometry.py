@@ -73,3 +73,30 @@ def quaternion_of(rotation: np.ndarray) -> tuple[float, float, float, float]:
     if qa[0] < 0:
         qa = -qa
     return (float(qa[0]), float(qa[1]), float(qa[2]), float(qa[3]))
+
+
+def matrix_quaternion(m: np.ndarray) -> np.ndarray:
+    """(..., 4) unit quaternions (w, x, y, z, w >= 0) of rotation matrices (..., 3, 3), for
+    drawing robot links (:meth:`ocl.robots.base.RobotModel.visual_parts`); the branches are
+    Shepperd's, as in :func:`quaternion_of`, taken in a fixed order."""
+    m = np.asarray(m, dtype=float)
+    flat = m.reshape(-1, 3, 3)
+    out = np.empty((len(flat), 4))
+    for i, r in enumerate(flat):
+        tr = r[0, 0] + r[1, 1] + r[2, 2]
+        if tr > 0:
+            s = 2 * math.sqrt(tr + 1)
+            q = (s / 4, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s)
+        elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+            s = 2 * math.sqrt(1 + r[0, 0] - r[1, 1] - r[2, 2])
+            q = ((r[2, 1] - r[1, 2]) / s, s / 4, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s)
+        elif r[1, 1] > r[2, 2]:
+            s = 2 * math.sqrt(1 + r[1, 1] - r[0, 0] - r[2, 2])
+            q = ((r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, s / 4, (r[1, 2] + r[2, 1]) / s)
+        else:
+            s = 2 * math.sqrt(1 + r[2, 2] - r[0, 0] - r[1, 1])
+            q = ((r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, s / 4)
+        qa = np.array(q)
+        qa /= np.linalg.norm(qa)
+        out[i] = qa if qa[0] >= 0 else -qa
+    return out.reshape(*m.shape[:-2], 4)

@@ -24,12 +24,12 @@ from ocl import scene as scenes
 from ocl.cli.view import load_source
 from ocl.execution.episode import EpisodeReport
 from ocl.experiment.store import STORE, EpisodeOutcome, ResultStore
+from ocl.geometry import matrix_quaternion
 from ocl.robots import robot_model
 from ocl.robots.planar import gripper_height
 from ocl.view.scene3d import (
     START_OPACITY,
     build_view,
-    matrix_quaternion,
     rgb,
     yaw_quaternion,
 )

@@ -14,7 +14,9 @@ joint values directly; they ask the scene's :class:`RobotModel` (:func:`robot_mo
 - :meth:`~RobotModel.metric_entries`: the robot's entries of a metric state
   (``metric_joints``);
 - :attr:`~RobotModel.static_contact_links`: the links whose touching a static obstacle
-  counts as a collision (the backends sense exactly these).
+  counts as a collision (the backends sense exactly these);
+- :meth:`~RobotModel.visual_parts`: the robot's rigid parts, their shapes and their world
+  poses at joint values, for the 3-D view (:mod:`ocl.view.scene3d`).
 
 Two implementations: :class:`ocl.robots.planar.PlanarGripperModel` and
 :class:`ocl.robots.panda.PandaModel`. :class:`RobotType` gathers a type's scene fields, their
@@ -50,6 +52,36 @@ class GripperFrame:
     point: np.ndarray
     axis: np.ndarray
     palm: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class MeshFile:
+    """A mesh file placed in a part's frame: its vertices ``v`` (m) are drawn at
+    ``v @ rotation.T + offset``."""
+
+    path: str
+    rotation: np.ndarray
+    """(3, 3)"""
+    offset: np.ndarray
+    """(3,)"""
+
+
+@dataclass(frozen=True, eq=False)
+class VisualPart:
+    """One rigid part of the robot as the 3-D view draws it, at ``T`` joint configurations.
+
+    ``positions`` (T, 3) and ``quaternions`` (T, 4, wxyz) are the world pose of the part's
+    frame; its shape, in that frame, is the box of ``half_extents`` centred on it or, when
+    ``meshes`` is not empty, those mesh files together. ``gripper``: the part belongs to the
+    gripper (drawn dark) rather than to an arm (drawn lighter).
+    """
+
+    name: str
+    positions: np.ndarray
+    quaternions: np.ndarray
+    gripper: bool
+    half_extents: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    meshes: tuple[MeshFile, ...] = ()
 
 
 class RobotModel(ABC):
@@ -125,6 +157,11 @@ class RobotModel(ABC):
     def footprint(self, joints: np.ndarray) -> list[SceneObject]:
         """The robot at joint values ``joints`` (n_q,) as boxes in the x-y plane (the parts
         low enough to meet objects on the shelf), for overlap checks."""
+
+    @abstractmethod
+    def visual_parts(self, joints: np.ndarray) -> list[VisualPart]:
+        """The robot's rigid parts at joint values ``joints`` (T, n_q), posed for drawing
+        (no engine: the same kinematics as :meth:`frame_from_joints`)."""
 
     def start_overlaps(self) -> list[str]:
         """What the robot overlaps at its initial joints: ``"<part> overlaps object X"`` /

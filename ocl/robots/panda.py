@@ -35,8 +35,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ocl.geometry import matrix_quaternion
 from ocl.robots import ik
-from ocl.robots.base import GripperFrame, RobotModel, RobotType
+from ocl.robots.base import GripperFrame, MeshFile, RobotModel, RobotType, VisualPart
 from ocl.robots.urdf import Urdf, load_urdf, mesh_vertices, pybullet_data_path, rpy_matrix
 from ocl.scene import bounds
 from ocl.scene.model import Box, Pose2D, Scene, SceneObject
@@ -212,6 +213,23 @@ class PandaModel(RobotModel):
                     max((low[:, 2].max() - low[:, 2].min()) / 2, 1e-4))
             out.append(SceneObject(f"robot_{link}", Box(half),
                                    Pose2D(ca * c - cb * s, ca * s + cb * c, heading)))
+        return out
+
+
+    def visual_parts(self, joints: np.ndarray) -> list[VisualPart]:
+        """One part per link with collision meshes (:data:`COLLISION_LINKS`), drawn with those
+        meshes; the hand and the fingers are the gripper."""
+        frames = self.link_frames(joints)
+        out = []
+        for link in COLLISION_LINKS:
+            meshes = tuple(MeshFile(c.mesh, rpy_matrix(c.rpy), np.asarray(c.xyz))
+                           for c in self.urdf.link(link).collisions)
+            if not meshes:
+                continue
+            t = frames[link]
+            out.append(VisualPart(link, t[:, :3, 3].copy(), matrix_quaternion(t[:, :3, :3]),
+                                  gripper=f"robot_{link}" in (self.gripper_parts or ()),
+                                  meshes=meshes))
         return out
 
 

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ocl.robots.base import GripperFrame, RobotModel, RobotType
+from ocl.robots.base import GripperFrame, RobotModel, RobotType, VisualPart
 from ocl.scene import bounds
 from ocl.scene.model import Box, Pose2D, Scene, SceneObject
 from ocl.scene.parse import Field, parse_flat, ranged, vector
@@ -207,6 +207,23 @@ class PlanarGripperModel(RobotModel):
 
     def footprint(self, joints: np.ndarray) -> list[SceneObject]:
         return gripper_footprint_objects(self.scene, joints)
+
+    def visual_parts(self, joints: np.ndarray) -> list[VisualPart]:
+        """Palm and fingers, each a box turned by the yaw joint at the gripper's height."""
+        joints = np.asarray(joints, dtype=float)
+        z = gripper_height(self.scene)
+        x, y, yaw = joints[:, 0], joints[:, 1], joints[:, 2]
+        c, s = np.cos(yaw), np.sin(yaw)
+        quat = np.zeros((*yaw.shape, 4))
+        quat[..., 0] = np.cos(yaw / 2)
+        quat[..., 3] = np.sin(yaw / 2)
+        out = []
+        for b in gripper_boxes(self.robot.gripper):
+            px, py, pz = b.pos
+            pos = np.stack([x + c * px - s * py, y + s * px + c * py, np.full_like(x, z + pz)],
+                           -1)
+            out.append(VisualPart(b.name, pos, quat, gripper=True, half_extents=b.half_extents))
+        return out
 
 
 # ------------------------------------------------------------------------------ scene fields

@@ -3,8 +3,9 @@
 :func:`build_view` turns a scene (and, optionally, an episode report) into a :class:`View3D`
 that knows nothing of any viewer library: the shelf and static obstacles, every object with
 its real geometry (boxes, cylinders, imported meshes read from the scene's files) at each
-executed step, the objects' start poses faded, the robot (the planar gripper's boxes or the
-Panda's links) at each executed step, the plan's gripper path coloured by segment (the PNG's
+executed step, the objects' start poses faded, the robot at each executed step (the parts
+its robot model gives, :meth:`~ocl.robots.base.RobotModel.visual_parts`: the planar
+gripper's boxes, the Panda's links), the plan's gripper path coloured by segment (the PNG's
 colours), the executed gripper path, the metric computation's sampled object positions and
 the panel text. :mod:`ocl.view.server` shows it with viser; the tests check it directly.
 
@@ -25,9 +26,6 @@ import numpy as np
 # The only imports of other OCL modules in this file (the package is being restructured).
 from ocl.errors import SceneError
 from ocl.robots import robot_model
-from ocl.robots.panda import COLLISION_LINKS, PandaModel, panda_urdf
-from ocl.robots.planar import gripper_boxes, gripper_height
-from ocl.robots.urdf import rpy_matrix
 from ocl.scene import Box, Cylinder, Mesh, Scene, Shape
 from ocl.viz import NON_ROBUST_COLOR, ROBUST_COLOR, STATIC_COLOR
 
@@ -156,31 +154,6 @@ def yaw_quaternion(yaw: np.ndarray | float) -> np.ndarray:
     return out
 
 
-def matrix_quaternion(m: np.ndarray) -> np.ndarray:
-    """(..., 4) unit quaternions (w, x, y, z, w >= 0) of rotation matrices (..., 3, 3)."""
-    m = np.asarray(m, dtype=float)
-    flat = m.reshape(-1, 3, 3)
-    out = np.empty((len(flat), 4))
-    for i, r in enumerate(flat):
-        tr = r[0, 0] + r[1, 1] + r[2, 2]
-        if tr > 0:
-            s = 2 * math.sqrt(tr + 1)
-            q = (s / 4, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s)
-        elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
-            s = 2 * math.sqrt(1 + r[0, 0] - r[1, 1] - r[2, 2])
-            q = ((r[2, 1] - r[1, 2]) / s, s / 4, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s)
-        elif r[1, 1] > r[2, 2]:
-            s = 2 * math.sqrt(1 + r[1, 1] - r[0, 0] - r[2, 2])
-            q = ((r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, s / 4, (r[1, 2] + r[2, 1]) / s)
-        else:
-            s = 2 * math.sqrt(1 + r[2, 2] - r[0, 0] - r[1, 1])
-            q = ((r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, s / 4)
-        qa = np.array(q)
-        qa /= np.linalg.norm(qa)
-        out[i] = qa if qa[0] >= 0 else -qa
-    return out.reshape(*m.shape[:-2], 4)
-
-
 # ------------------------------------------------------------------------------- geometry
 
 
@@ -232,38 +205,26 @@ def _static_bodies(scene: Scene) -> list[Body]:
 
 
 def _robot_bodies(scene: Scene, joints: np.ndarray) -> list[Body]:
-    """The robot at joint values ``joints`` (T, n_q): one body per gripper box or arm link."""
+    """The robot at joint values ``joints`` (T, n_q): one body per part of the robot model
+    (:meth:`~ocl.robots.base.RobotModel.visual_parts`: the planar gripper's boxes, an arm's
+    links)."""
     joints = np.atleast_2d(np.asarray(joints, dtype=float))
-    model = robot_model(scene)
     out = []
-    if isinstance(model, PandaModel):
-        frames = model.link_frames(joints)
-        urdf = panda_urdf()
-        for link in COLLISION_LINKS:
+    for part in robot_model(scene).visual_parts(joints):
+        if part.meshes:
             verts, faces, n = [], [], 0
-            for c in urdf.link(link).collisions:
-                v, f = _load_mesh(c.mesh, 1.0)
-                verts.append(v @ rpy_matrix(c.rpy).T + np.asarray(c.xyz))
+            for m in part.meshes:
+                v, f = _load_mesh(m.path, 1.0)
+                verts.append(v @ m.rotation.T + m.offset)
                 faces.append(f + n)
                 n += len(v)
-            if not verts:
-                continue
-            t = frames[link]
-            gripper = f"robot_{link}" in (model.gripper_parts or ())
-            out.append(Body(f"robot/{link}", Geometry("mesh", vertices=np.concatenate(verts),
-                                                      faces=np.concatenate(faces)),
-                            rgb(ROBOT_COLOR if gripper else ARM_COLOR),
-                            t[:, :3, 3].copy(), matrix_quaternion(t[:, :3, :3])))
-        return out
-    z = gripper_height(scene)
-    x, y, yaw = joints[:, 0], joints[:, 1], joints[:, 2]
-    c, s = np.cos(yaw), np.sin(yaw)
-    quat = yaw_quaternion(yaw)
-    for b in gripper_boxes(scene.robot.gripper):
-        px, py, pz = b.pos
-        pos = np.stack([x + c * px - s * py, y + s * px + c * py, np.full_like(x, z + pz)], -1)
-        out.append(Body(f"robot/{b.name}", Geometry("box", half_extents=b.half_extents),
-                        rgb(ROBOT_COLOR), pos, quat))
+            geometry = Geometry("mesh", vertices=np.concatenate(verts),
+                                faces=np.concatenate(faces))
+        else:
+            geometry = Geometry("box", half_extents=part.half_extents)
+        out.append(Body(f"robot/{part.name}", geometry,
+                        rgb(ROBOT_COLOR if part.gripper else ARM_COLOR), part.positions,
+                        part.quaternions))
     return out
 
 

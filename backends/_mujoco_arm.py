@@ -1,4 +1,5 @@
-"""The Franka Panda in MuJoCo: the cleaned URDF attached to the scene's spec.
+"""The Franka Panda in MuJoCo (:class:`PandaBuilder`): the cleaned URDF attached to the
+scene's spec. Its builder keeps the conventions of :mod:`ocl.backends._mujoco_robots`.
 
 Modelling choices (measured in ``tests/test_panda.py``; see also ``docs/design.md``):
 
@@ -53,46 +54,55 @@ ARM_KV = SERVO_KV
 ROBOT_COLOR = (0.85, 0.85, 0.88, 1.0)
 
 
-def build_panda(spec: mujoco.MjSpec, scene: Scene) -> None:
-    """Attach the Panda, its actuators and its finger holds to ``spec`` (see the module)."""
-    urdf = panda_urdf()
-    child = mujoco.MjSpec.from_string(urdf.text())
-    child.compiler.fusestatic = False
-    for eq in list(child.equalities):  # the fingers' mimic: each finger is held instead
-        child.delete(eq)
-    x, y, z, yaw = scene.robot.base
-    frame = spec.worldbody.add_frame(pos=[x, y, z], quat=list(yaw_quaternion(yaw)))
-    spec.attach(child, frame=frame, prefix=PREFIX)
-    for body in spec.bodies:
-        if body.name.startswith(PREFIX):
-            body.gravcomp = 1.0
-    for geom in spec.geoms:
-        if geom.parent.name.startswith(PREFIX):
-            geom.contype, geom.conaffinity = 2, 1
-            geom.condim = 3
-            geom.friction = [1.0, 0.005, 0.0001]
-            geom.rgba = list(ROBOT_COLOR)
-    joints = [spec.joint(PREFIX + n) for n in ARM_JOINTS]
-    for j, name in zip(joints, ARM_JOINTS, strict=True):
-        effort = urdf.joint(name).effort
-        j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        j.actfrcrange = [-effort, effort]
-        j.actgravcomp = True
-    for j in joints:
-        a = spec.add_actuator(name=f"servo_{j.name}", target=j.name,
-                              trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        a.set_to_intvelocity(kp=ARM_KP)
-    for j in joints:
-        a = spec.add_actuator(name=f"feedforward_{j.name}", target=j.name,
-                              trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        a.set_to_velocity(kv=ARM_KV)
-    for name in FINGER_JOINTS:
-        eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=PREFIX + name)
-        eq.data[0] = scene.robot.finger_opening / 2  # joint1 = polycoef[0]: held open
-    spec.body(GRIPPER_BODY).add_site(name="gripper_point")
+class PandaBuilder:
+    """The Panda's MuJoCo builder (:class:`~ocl.backends._mujoco_robots.MuJoCoRobotBuilder`)."""
 
+    root_body = ROOT_BODY
 
-def finger_qpos(scene: Scene) -> tuple[float, float]:
-    """The finger joints' held values (m)."""
-    w = scene.robot.finger_opening / 2
-    return (w, w)
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+
+    def build(self, spec: mujoco.MjSpec, site: str) -> None:
+        """Attach the Panda, its actuators and its finger holds to ``spec`` (see the
+        module), and the site ``site`` at G."""
+        scene = self.scene
+        urdf = panda_urdf()
+        child = mujoco.MjSpec.from_string(urdf.text())
+        child.compiler.fusestatic = False
+        for eq in list(child.equalities):  # the fingers' mimic: each finger is held instead
+            child.delete(eq)
+        x, y, z, yaw = scene.robot.base
+        frame = spec.worldbody.add_frame(pos=[x, y, z], quat=list(yaw_quaternion(yaw)))
+        spec.attach(child, frame=frame, prefix=PREFIX)
+        for body in spec.bodies:
+            if body.name.startswith(PREFIX):
+                body.gravcomp = 1.0
+        for geom in spec.geoms:
+            if geom.parent.name.startswith(PREFIX):
+                geom.contype, geom.conaffinity = 2, 1
+                geom.condim = 3
+                geom.friction = [1.0, 0.005, 0.0001]
+                geom.rgba = list(ROBOT_COLOR)
+        joints = [spec.joint(PREFIX + n) for n in ARM_JOINTS]
+        for j, name in zip(joints, ARM_JOINTS, strict=True):
+            effort = urdf.joint(name).effort
+            j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            j.actfrcrange = [-effort, effort]
+            j.actgravcomp = True
+        for j in joints:
+            a = spec.add_actuator(name=f"servo_{j.name}", target=j.name,
+                                  trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            a.set_to_intvelocity(kp=ARM_KP)
+        for j in joints:
+            a = spec.add_actuator(name=f"feedforward_{j.name}", target=j.name,
+                                  trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            a.set_to_velocity(kv=ARM_KV)
+        for name in FINGER_JOINTS:
+            eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=PREFIX + name)
+            eq.data[0] = scene.robot.finger_opening / 2  # joint1 = polycoef[0]: held open
+        spec.body(GRIPPER_BODY).add_site(name=site)
+
+    def held_joints(self) -> dict[str, float]:
+        """The finger joints at half the scene's ``finger_opening`` each (m)."""
+        w = self.scene.robot.finger_opening / 2
+        return {PREFIX + name: w for name in FINGER_JOINTS}

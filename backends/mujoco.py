@@ -2,7 +2,9 @@
 ``mujoco.MjSpec``, one compiled model per world, batched rollouts on native threads
 (``mujoco.rollout``). The modelling choices (cone, integrator, velocity servos, friction
 priority, exact state, sensors for G) are in ``docs/design.md`` ("MuJoCo"); mesh objects
-and the Panda are built by :mod:`ocl.backends._mujoco_mesh` and :mod:`ocl.backends._mujoco_arm`.
+are built by :mod:`ocl.backends._mujoco_mesh`, the robot by its type's builder
+(:mod:`ocl.backends._mujoco_robots`: the planar gripper's :mod:`~ocl.backends._mujoco_planar`,
+the Panda's :mod:`~ocl.backends._mujoco_arm`), which this module looks up by type.
 """
 
 from __future__ import annotations
@@ -25,38 +27,16 @@ from ocl.backend import (
 )
 from ocl.errors import BackendError
 from ocl.geometry import rotate, yaw_quaternion
-from ocl.robots.planar import (
-    CARRIAGE_INERTIA,
-    CARRIAGE_MASS,
-    SLIDE_FORCE_LIMIT,
-    YAW_TORQUE_LIMIT,
-    gripper_boxes,
-    gripper_height,
-    gripper_mass_properties,
-    gripper_point_offset,
-)
 from ocl.scene import Box, Mesh, Scene
 
-from . import _mujoco_arm, _mujoco_mesh
+from . import _mujoco_mesh, _mujoco_robots
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
-SLIDE_KP = 2.0e4
-"""N/m stiffness of the x/y position servo on the integrated velocity command."""
-SLIDE_KV = 300.0
-"""N s/m feed-forward velocity gain of the x/y drives (≈ critical damping for 1.2 kg)."""
-YAW_KP = 40.0
-"""N m/rad stiffness of the yaw servo."""
-YAW_KV = 0.8
-"""N m s/rad yaw feed-forward gain."""
 MODEL_CACHE = 32
 """How many compiled worlds a backend keeps."""
-ROBOTS = ("planar_gripper", "panda")
-"""Robot types this backend builds."""
 GRIPPER_SITE = "gripper_point"
-ROBOT_ROOT = {"planar_gripper": "robot_x", "panda": _mujoco_arm.ROOT_BODY}
-"""The body whose subtree is the robot, per robot type (its contact with the static body
-is the static-contact event)."""
+"""The site at G that every robot builder adds (its z axis is the forward axis)."""
 
 
 class MuJoCoBackend(PhysicsBackend):
@@ -67,9 +47,7 @@ class MuJoCoBackend(PhysicsBackend):
     def __init__(self, scene: Scene, params: WorldParams | None = None, *,
                  workers: int | None = None) -> None:
         super().__init__(scene, params, workers=workers)
-        if scene.robot.type not in ROBOTS:
-            raise BackendError(f"mujoco: robot type {scene.robot.type!r} is not supported "
-                               f"(supported: {', '.join(map(repr, ROBOTS))})")
+        self._robot = _mujoco_robots.builder(scene)
         for o in scene.objects:
             _mujoco_mesh.check_mesh(o)
         self._spec = self._build_spec()
@@ -112,10 +90,7 @@ class MuJoCoBackend(PhysicsBackend):
                             quat=list(yaw_quaternion(b.yaw)),
                             friction=[1.0, 0.005, 0.0001], rgba=[0.75, 0.62, 0.45, 1])
 
-        if scene.robot.type == "panda":
-            _mujoco_arm.build_panda(spec, scene)
-        else:
-            self._build_robot(spec)
+        self._robot.build(spec, GRIPPER_SITE)  # first after the static body: see _mujoco_robots
 
         self._object_bodies, self._object_geoms = [], []
         for o in scene.objects:
@@ -134,7 +109,7 @@ class MuJoCoBackend(PhysicsBackend):
 
         sensor = spec.add_sensor(name="robot_static_contact", type=mujoco.mjtSensor.mjSENS_CONTACT)
         sensor.objtype = mujoco.mjtObj.mjOBJ_XBODY
-        sensor.objname = ROBOT_ROOT[scene.robot.type]
+        sensor.objname = self._robot.root_body
         sensor.reftype = mujoco.mjtObj.mjOBJ_BODY
         sensor.refname = "static"
         sensor.intprm[0] = 1  # data = found
@@ -145,46 +120,6 @@ class MuJoCoBackend(PhysicsBackend):
             spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE,
                             objname=GRIPPER_SITE)
         return spec
-
-    def _build_robot(self, spec: mujoco.MjSpec) -> None:
-        g = self.scene.robot.gripper
-        limits = (SLIDE_FORCE_LIMIT, SLIDE_FORCE_LIMIT, YAW_TORQUE_LIMIT)
-        gains = ((SLIDE_KP, SLIDE_KV), (SLIDE_KP, SLIDE_KV), (YAW_KP, YAW_KV))
-        parent = spec.worldbody
-        joints = []
-        for name, axis, jtype in (("robot_x", [1, 0, 0], mujoco.mjtJoint.mjJNT_SLIDE),
-                                  ("robot_y", [0, 1, 0], mujoco.mjtJoint.mjJNT_SLIDE),
-                                  ("gripper", [0, 0, 1], mujoco.mjtJoint.mjJNT_HINGE)):
-            body = parent.add_body(name=name)
-            body.explicitinertial = True
-            if name == "robot_x":
-                body.pos = [0, 0, gripper_height(self.scene)]
-            if name == "gripper":
-                # G's site: its z axis is the gripper's forward x (a turn of 90° about y).
-                body.add_site(name=GRIPPER_SITE, pos=[gripper_point_offset(g), 0, 0],
-                              quat=[np.cos(np.pi / 4), 0, np.sin(np.pi / 4), 0])
-                mass, com, inertia = gripper_mass_properties(g)
-                body.mass, body.ipos, body.inertia = mass, list(com), list(inertia)
-                for b in gripper_boxes(g):
-                    body.add_geom(name=f"robot_{b.name}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                                  pos=list(b.pos), size=list(b.half_extents),
-                                  friction=[1.0, 0.005, 0.0001], rgba=[0.3, 0.3, 0.35, 1])
-            else:
-                body.mass, body.inertia = CARRIAGE_MASS, list(CARRIAGE_INERTIA)
-            j = body.add_joint(name=f"joint_{name}", type=jtype, axis=axis)
-            joints.append(j)
-            parent = body
-        for j, limit in zip(joints, limits, strict=True):
-            j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            j.actfrcrange = [-limit, limit]
-        for j, (kp, _) in zip(joints, gains, strict=True):
-            a = spec.add_actuator(name=f"servo_{j.name}", target=j.name,
-                                  trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            a.set_to_intvelocity(kp=kp)
-        for j, (_, kv) in zip(joints, gains, strict=True):
-            a = spec.add_actuator(name=f"feedforward_{j.name}", target=j.name,
-                                  trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            a.set_to_velocity(kv=kv)
 
     def _world_model(self, params: WorldParams) -> mujoco.MjModel:
         """The compiled model of one world (cached: compiling costs ~1 ms)."""
@@ -237,9 +172,8 @@ class MuJoCoBackend(PhysicsBackend):
         self._g_sensor = m.sensor("gripper_pos").adr[0]
         self._axis_sensor = m.sensor("gripper_axis").adr[0]
         self._site = m.site(GRIPPER_SITE).id
-        self._fingers = ([m.jnt_qposadr[m.joint(_mujoco_arm.PREFIX + j).id]
-                          for j in ("panda_finger_joint1", "panda_finger_joint2")]
-                         if self.scene.robot.type == "panda" else [])
+        self._held = [(m.jnt_qposadr[m.joint(name).id], value)
+                      for name, value in self._robot.held_joints().items()]
         # Robot kinematics are the same in every world: one scratch model and data serve
         # single observations and inverse kinematics without touching the live world.
         self._kin_model = m
@@ -264,15 +198,13 @@ class MuJoCoBackend(PhysicsBackend):
         for j, q in enumerate(self.scene.robot.initial):
             self._data.qpos[j] = q
             self._data.act[j] = q
-        self._hold_fingers(self._data)
+        self._hold_joints(self._data)
         mujoco.mj_forward(self._model, self._data)
 
-    def _hold_fingers(self, d: mujoco.MjData) -> None:
-        """Put an arm's finger joints at their held opening (their equality's value)."""
-        if not self._fingers:  # the planar gripper has no finger joints
-            return
-        for adr, w in zip(self._fingers, _mujoco_arm.finger_qpos(self.scene), strict=False):
-            d.qpos[adr] = w
+    def _hold_joints(self, d: mujoco.MjData) -> None:
+        """Put the robot's held joints (an arm's fingers) at their held values."""
+        for adr, value in self._held:
+            d.qpos[adr] = value
 
     def get_state(self) -> np.ndarray:
         state = np.empty(self._nstate)
@@ -309,7 +241,7 @@ class MuJoCoBackend(PhysicsBackend):
         n = self._n_joints
         d.qpos[:] = m.qpos0
         d.qpos[:n] = np.asarray(joints, dtype=float)
-        self._hold_fingers(d)
+        self._hold_joints(d)
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
@@ -358,7 +290,7 @@ class MuJoCoBackend(PhysicsBackend):
         d.act[:n] = obs.joints
         d.ctrl[:n] = obs.joint_velocities
         d.ctrl[n:2 * n] = obs.joint_velocities
-        self._hold_fingers(d)
+        self._hold_joints(d)
         quat = np.asarray(obs.quaternions, dtype=float)
         quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
         local_ang = rotate(quat, np.asarray(obs.angular_velocities), inverse=True)

@@ -1,4 +1,6 @@
-"""The Franka Panda in PyBullet: the cleaned URDF built as a multibody, velocity motors.
+"""The Franka Panda in PyBullet (:class:`PandaBuilder`, a
+:class:`~ocl.backends._pybullet_robots.PyBulletRobotBuilder`): the cleaned URDF built as a
+multibody, velocity motors.
 
 Building (every state load rebuilds the world, see :mod:`ocl.backends.pybullet`):
 ``loadURDF`` parses the meshes and computes their hulls each time (15-20 ms a load), so the
@@ -24,10 +26,11 @@ command, ``q_ref``, the two finger positions, the two finger velocities.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
+from ocl.backend import GripperKinematics
 from ocl.errors import BackendError
 from ocl.robots.panda import (
     ARM_JOINTS,
@@ -48,20 +51,32 @@ ROBOT_COLOR = (0.85, 0.85, 0.88, 1.0)
 STATIC_FRICTION = 1.0
 
 
-def state_size(n: int) -> int:
-    """Robot-state length for ``n`` arm joints."""
-    return 4 * n + 4
-
-
 def _quat(pb: Any, rpy: tuple[float, float, float]) -> list[float]:
     return list(pb.getQuaternionFromEuler(rpy))
 
 
 class PandaBuilder:
-    """Builds the Panda in one client; holds the collision hulls computed there once."""
+    """The Panda in one client: builds it on every load (from collision hulls computed there
+    once), drives it and reads it back."""
+
+    provides_kinematics: ClassVar[bool] = True
+
+    @staticmethod
+    def state_size(scene: Scene) -> int:
+        """``4 n + 4`` (see the module docstring)."""
+        return 4 * scene.robot.n_joints + 4
+
+    @staticmethod
+    def state(scene: Scene, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        w = scene.robot.finger_opening / 2
+        return np.concatenate([q, qd, qd, q, [w, w], [0.0, 0.0]])
 
     def __init__(self, pb: Any, kw: dict[str, int], scene: Scene, render: bool) -> None:
         self.pb, self.kw, self.scene, self.render = pb, kw, scene, render
+        self.body = -1
+        n = scene.robot.n_joints
+        self.cmd = np.zeros(n)
+        self.q_ref = np.zeros(n)  # the integrated command
         self.urdf = panda_urdf()
         for link in self.urdf.links:
             if any(v != 0 for v in link.inertial.inertia[3:]):
@@ -158,32 +173,59 @@ class PandaBuilder:
         pb.setJointMotorControlArray(robot, self.fingers, pb.POSITION_CONTROL,
                                      targetPositions=[width, width],
                                      forces=[FINGER_FORCE, FINGER_FORCE], **kw)
+        self.body = robot
+        self.cmd, self.q_ref = s[2 * n:3 * n].copy(), s[3 * n:4 * n].copy()
         return robot
 
-    def command(self, robot: int, u: np.ndarray, q_ref: np.ndarray) -> None:
-        """Velocity motors for one physics step: ``u + K (q_ref - q)`` within the efforts."""
+    def command(self, u: np.ndarray) -> None:
+        """Hold the velocity command ``u`` (n,); the motors are set every physics step."""
+        self.cmd = np.array(u, dtype=float)
+
+    def substep(self, h: float) -> None:
+        """Velocity motors for one physics step of ``h`` s, ``u + K (q_ref - q)`` within
+        the efforts, and the integrated command advanced by it."""
         pb, kw = self.pb, self.kw
-        q = np.array([st[0] for st in pb.getJointStates(robot, self.arm, **kw)])
+        q = np.array([st[0] for st in pb.getJointStates(self.body, self.arm, **kw)])
         efforts = [self.urdf.joint(j).effort for j in ARM_JOINTS]
-        pb.setJointMotorControlArray(robot, self.arm, pb.VELOCITY_CONTROL,
-                                     targetVelocities=u + POSITION_CORRECTION * (q_ref - q),
+        pb.setJointMotorControlArray(self.body, self.arm, pb.VELOCITY_CONTROL,
+                                     targetVelocities=self.cmd
+                                     + POSITION_CORRECTION * (self.q_ref - q),
                                      forces=efforts, **kw)
+        self.q_ref = self.q_ref + self.cmd * h
 
-    def read(self, robot: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Arm joint values and velocities (n,), finger values and velocities (2,)."""
+    def read(self) -> np.ndarray:
+        """The robot state (``4 n + 4``,): arm joint values and velocities, the command,
+        ``q_ref``, finger values and velocities."""
         pb, kw = self.pb, self.kw
-        arm = pb.getJointStates(robot, self.arm, **kw)
-        fingers = pb.getJointStates(robot, self.fingers, **kw)
-        return (np.array([a[0] for a in arm]), np.array([a[1] for a in arm]),
-                np.array([f[0] for f in fingers]), np.array([f[1] for f in fingers]))
+        arm = pb.getJointStates(self.body, self.arm, **kw)
+        fingers = pb.getJointStates(self.body, self.fingers, **kw)
+        return np.concatenate([np.array([a[0] for a in arm]), np.array([a[1] for a in arm]),
+                               self.cmd, self.q_ref, np.array([f[0] for f in fingers]),
+                               np.array([f[1] for f in fingers])])
 
-    def gripper_frame(self, robot: int) -> tuple[np.ndarray, np.ndarray]:
+    def _link_frame(self) -> tuple[np.ndarray, np.ndarray]:
         """G (3,) and the rotation (3, 3) of the gripper link, from Bullet's kinematics."""
         pb, kw = self.pb, self.kw
-        st = pb.getLinkState(robot, self.gripper, computeForwardKinematics=True, **kw)
+        st = pb.getLinkState(self.body, self.gripper, computeForwardKinematics=True, **kw)
         return (np.array(st[4]), np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3))
 
-    def jacobian(self, robot: int, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def gripper_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        g, rot = self._link_frame()
+        return g, rot[:, 2].copy()
+
+    def kinematics(self, joints: np.ndarray) -> GripperKinematics:
+        """G, the gripper frame and its Jacobians at arm ``joints`` (n,), the fingers held:
+        moves the robot there without stepping."""
+        q = np.asarray(joints, dtype=float)
+        width = self.scene.robot.finger_opening / 2
+        movable = self.arm + self.fingers
+        self.pb.resetJointStatesMultiDof(self.body, movable,
+                                         [[v] for v in (*q, width, width)], **self.kw)
+        point, rot = self._link_frame()
+        jp, jr = self._jacobian(q)
+        return GripperKinematics(point, rot, jp, jr)
+
+    def _jacobian(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(3, n) position and rotation Jacobians of the gripper link's origin."""
         pb, kw = self.pb, self.kw
         width = self.scene.robot.finger_opening / 2
@@ -191,7 +233,7 @@ class PandaBuilder:
         zeros = [0.0] * len(q)
         # The gripper link is massless with its inertial frame at the link origin, so the
         # COM-relative point (0, 0, 0) is G itself.
-        jt, jr = pb.calculateJacobian(robot, self.gripper, [0.0, 0.0, 0.0], q, zeros, zeros,
-                                      **kw)
+        jt, jr = pb.calculateJacobian(self.body, self.gripper, [0.0, 0.0, 0.0], q, zeros,
+                                      zeros, **kw)
         n = len(ARM_JOINTS)
         return np.array(jt)[:, :n], np.array(jr)[:, :n]

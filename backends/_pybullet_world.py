@@ -1,10 +1,13 @@
 """The PyBullet world behind :class:`~ocl.backends.pybullet.PyBulletBackend`: one
 ``DIRECT`` client holding the scene, its state array and the builds of every body.
 
-How the scene is modelled in Bullet (static compound, objects, the planar gripper), the
-state layout and why every state load rebuilds the world are in ``docs/design.md``
-("PyBullet"). It is one module of about 550 lines because the world's builds and
-its state loads are one thing: every state load is a full rebuild.
+How the scene is modelled in Bullet (static compound, objects), the state layout and why
+every state load rebuilds the world are in ``docs/design.md`` ("PyBullet"). The robot is
+built, driven and read back by its type's builder (:mod:`ocl.backends._pybullet_robots`:
+the planar gripper's :mod:`~ocl.backends._pybullet_planar`, the Panda's
+:mod:`~ocl.backends._pybullet_arm`), which this module looks up by type. It is one module
+because the world's builds and its state loads are one thing: every state load is a full
+rebuild.
 """
 
 from __future__ import annotations
@@ -27,33 +30,18 @@ from ocl.backend import (
 )
 from ocl.errors import BackendError
 from ocl.geometry import yaw_quaternion
-from ocl.robots.planar import (
-    CARRIAGE_INERTIA,
-    CARRIAGE_MASS,
-    SLIDE_FORCE_LIMIT,
-    YAW_TORQUE_LIMIT,
-    gripper_boxes,
-    gripper_height,
-    gripper_mass_properties,
-    gripper_point_offset,
-)
 from ocl.scene import Box, Cylinder, Mesh, Scene
 
-from . import _pybullet_arm, _pybullet_mesh
+from . import _pybullet_mesh
+from ._pybullet_robots import PyBulletRobotBuilder, builder_class
 
 GRAVITY = (0.0, 0.0, -9.81)
-ROBOT_STATE = 9
-"""Leading entries of the full state for the planar gripper: joint values, joint velocities,
-velocity command (an arm has :func:`robot_state_size` entries)."""
-ROBOTS = ("planar_gripper", "panda")
-"""Robot types this backend builds."""
 OBJECT_STATE = 13
 """Entries per object in the full state: position, quaternion wxyz, linear, angular velocity."""
 STATIC_FRICTION = 1.0
-"""lateralFriction of the shelf, obstacles and robot: 1, so that products give each object's
-own coefficient (see the module docstring)."""
+"""lateralFriction of the shelf and obstacles (and of the robots, in their builders): 1, so
+that products give each object's own coefficient (see ``docs/design.md``)."""
 STATIC_COLOR = (0.72, 0.6, 0.45, 1.0)
-ROBOT_COLOR = (0.25, 0.25, 0.3, 1.0)
 
 _P = ParamSpec("_P")
 _R = TypeVar("_R")
@@ -115,20 +103,18 @@ def _engine(what: str) -> Callable[[Callable[_P, _R]], Callable[_P, _R]]:
     return wrap
 
 
-def check_scene(scene: Scene) -> None:
-    """Reject what this backend cannot build, with the reason."""
-    if scene.robot.type not in ROBOTS:
-        raise BackendError(f"pybullet: robot type {scene.robot.type!r} is not supported by the "
-                           f"pybullet backend (supported: {', '.join(map(repr, ROBOTS))})")
+def check_scene(scene: Scene) -> type[PyBulletRobotBuilder]:
+    """Reject what this backend cannot build, with the reason; the robot's builder."""
+    builder = builder_class(scene)
     for o in scene.objects:
         _pybullet_mesh.check_mesh(o)
+    return builder
 
 
 def robot_state_size(scene: Scene) -> int:
-    """Leading robot entries of the full state: 9 (planar gripper), ``4 n + 4`` (arm)."""
-    if scene.robot.is_arm:
-        return _pybullet_arm.state_size(scene.robot.n_joints)
-    return ROBOT_STATE
+    """Leading robot entries of the full state (the robot's builder says how many: 9 for
+    the planar gripper, ``4 n + 4`` for the Panda)."""
+    return builder_class(scene).state_size(scene)
 
 
 def state_size(scene: Scene) -> int:
@@ -137,11 +123,8 @@ def state_size(scene: Scene) -> int:
 
 
 def _robot_state(scene: Scene, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """Robot entries at joints ``q`` moving at ``qd`` (the command), fingers held."""
-    if not scene.robot.is_arm:
-        return np.concatenate([q, qd, qd])
-    w = scene.robot.finger_opening / 2
-    return np.concatenate([q, qd, qd, q, [w, w], [0.0, 0.0]])
+    """Robot entries at joints ``q`` moving at ``qd`` (the command), held joints held."""
+    return builder_class(scene).state(scene, q, qd)
 
 
 def _xyzw(q: tuple[float, float, float, float]) -> list[float]:
@@ -206,18 +189,14 @@ class _World:
     """
 
     def __init__(self, scene: Scene, params: WorldParams, *, render: bool = True) -> None:
-        check_scene(scene)
+        builder = check_scene(scene)
         self.scene = scene
         self.params = params
         self._pb = _pybullet()
         self._substeps = scene.task.substeps
-        self._n = scene.robot.n_joints
-        self._nr = robot_state_size(scene)
-        self._cmd = np.zeros(self._n)
-        self._q_ref = np.zeros(self._n)  # arms: the integrated command
-        self._arm: _pybullet_arm.PandaBuilder | None = None
+        self._nr = builder.state_size(scene)
         self._bodies: list[int] = []
-        self._robot = self._static = -1
+        self._static = -1
         # The state as loaded, reported as it is until the world steps: Bullet stores a
         # rigid body's orientation as a matrix, and reading it back as a quaternion moves the
         # last bits. A non-finite state is never handed to Bullet (NaN poses corrupt its
@@ -236,8 +215,7 @@ class _World:
         try:
             if not render:
                 self._unload_renderer()
-            if scene.robot.is_arm:
-                self._arm = _pybullet_arm.PandaBuilder(self._pb, self._kw, scene, render)
+            self._robot = builder(self._pb, self._kw, scene, render)  # the robot in this client
             self.set_state(initial_state(scene, params))
         except BaseException:
             self.close()
@@ -278,12 +256,7 @@ class _World:
                         for k, o in enumerate(self.scene.objects)]
         self._bodies = [self._build_object(k, s[self._slot(k)])
                         for k in range(len(self.scene.objects))]
-        if self._arm is not None:
-            self._robot = self._arm.build(s[0:self._nr])
-            n = self._n
-            self._cmd, self._q_ref = s[2 * n:3 * n].copy(), s[3 * n:4 * n].copy()
-        else:
-            self._robot = self._build_robot(s[0:ROBOT_STATE])
+        self._robot.build(s[0:self._nr])
         pb.performCollisionDetection(**kw)  # contacts are stale until a collision pass
 
     def _build_static(self) -> int:
@@ -356,69 +329,12 @@ class _World:
             pb.resetBaseVelocity(body, s[7:10], s[10:13], **kw)
         return body
 
-    def _build_robot(self, s: np.ndarray) -> int:
-        """Create the robot in robot state ``s`` (9,): joints, joint velocities, command."""
-        pb, kw = self._pb, self._kw
-        boxes = gripper_boxes(self.scene.robot.gripper)
-        mass, com, inertia = gripper_mass_properties(self.scene.robot.gripper)
-        n = len(boxes)
-        args = {"shapeTypes": [pb.GEOM_BOX] * n,
-                "halfExtents": [list(b.half_extents) for b in boxes]}
-        # createMultiBody places a link's collision shapes in the *link* frame (measured:
-        # they do not move with linkInertialFramePositions), so the boxes keep their gripper-
-        # frame positions while the inertial frame sits at the COM; the link frame, and thus
-        # the joint value, stays the gripper frame.
-        col = pb.createCollisionShapeArray(
-            **args, collisionFramePositions=[list(b.pos) for b in boxes], **kw)
-        vis = -1
-        if self._render:
-            vis = pb.createVisualShapeArray(
-                **args, visualFramePositions=[list(b.pos) for b in boxes],
-                rgbaColors=[list(ROBOT_COLOR)] * n, **kw)
-        robot = pb.createMultiBody(
-            0.0, -1, -1, [0.0, 0.0, gripper_height(self.scene)], [0, 0, 0, 1],
-            linkMasses=[CARRIAGE_MASS, CARRIAGE_MASS, mass],
-            linkCollisionShapeIndices=[-1, -1, col], linkVisualShapeIndices=[-1, -1, vis],
-            linkPositions=[[0, 0, 0]] * 3, linkOrientations=[[0, 0, 0, 1]] * 3,
-            linkInertialFramePositions=[[0, 0, 0], [0, 0, 0], list(com)],
-            linkInertialFrameOrientations=[[0, 0, 0, 1]] * 3,
-            linkParentIndices=[0, 1, 2],  # 0 is the base: a chain base -> x -> y -> yaw
-            linkJointTypes=[pb.JOINT_PRISMATIC, pb.JOINT_PRISMATIC, pb.JOINT_REVOLUTE],
-            linkJointAxis=[[1, 0, 0], [0, 1, 0], [0, 0, 1]], **kw)
-        # Body-wide settings go in a call of their own: PyBullet 3.2.7 applies a link's
-        # ``mass`` to the *base* when damping or activationState come in the same call.
-        pb.changeDynamics(robot, -1, linearDamping=0.0, angularDamping=0.0,
-                          activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING, **kw)
-        for link, (m, diag) in enumerate(((CARRIAGE_MASS, CARRIAGE_INERTIA),
-                                          (CARRIAGE_MASS, CARRIAGE_INERTIA),
-                                          (mass, tuple(inertia)))):
-            pb.changeDynamics(robot, link, mass=m, localInertiaDiagonal=diag,
-                              lateralFriction=STATIC_FRICTION, restitution=0.0,
-                              spinningFriction=0.0, rollingFriction=0.0, jointDamping=0.0,
-                              **kw)
-        # Joints come with a braking default motor: switch it off before driving them.
-        pb.setJointMotorControlArray(robot, [0, 1, 2], pb.VELOCITY_CONTROL,
-                                     targetVelocities=[0.0] * 3, forces=[0.0] * 3, **kw)
-        pb.resetJointStatesMultiDof(robot, [0, 1, 2], [[v] for v in s[0:3]],
-                                    targetVelocities=[[v] for v in s[3:6]], **kw)
-        self._robot = robot
-        self._command(s[6:9])
-        return robot
-
     def apply_params(self, params: WorldParams) -> None:
         """Switch to ``params``; the state becomes the scene's initial one."""
         self.params = params
         self.set_state(initial_state(self.scene, params))
 
     # -- state -----------------------------------------------------------------------------
-
-    def _command(self, u: np.ndarray) -> None:
-        self._cmd = np.array(u, dtype=float)
-        if self._arm is not None:
-            return  # an arm's motors are set every physics step (see step)
-        self._pb.setJointMotorControlArray(
-            self._robot, [0, 1, 2], self._pb.VELOCITY_CONTROL, targetVelocities=self._cmd,
-            forces=[SLIDE_FORCE_LIMIT, SLIDE_FORCE_LIMIT, YAW_TORQUE_LIMIT], **self._kw)
 
     @_engine("reading the state")
     def get_state(self) -> np.ndarray:
@@ -427,14 +343,7 @@ class _World:
             return self._held.copy()
         pb, kw = self._pb, self._kw
         s = np.empty(state_size(self.scene))
-        if self._arm is not None:
-            q, qd, fq, fqd = self._arm.read(self._robot)
-            s[0:self._nr] = np.concatenate([q, qd, self._cmd, self._q_ref, fq, fqd])
-        else:
-            joints = pb.getJointStates(self._robot, [0, 1, 2], **kw)
-            s[0:3] = [j[0] for j in joints]
-            s[3:6] = [j[1] for j in joints]
-            s[6:9] = self._cmd
+        s[0:self._nr] = self._robot.read()
         for k, body in enumerate(self._bodies):
             pos, (x, y, z, w) = pb.getBasePositionAndOrientation(body, **kw)
             lin, ang = pb.getBaseVelocity(body, **kw)
@@ -477,19 +386,8 @@ class _World:
         if self._held is not None and not np.all(np.isfinite(self._held)):
             nan = np.full(3, np.nan)
             return obs.replace(gripper_point=nan, gripper_axis=nan.copy())
-        g, axis = self.gripper_frame()
+        g, axis = self._robot.gripper_frame()
         return obs.replace(gripper_point=g, gripper_axis=axis)
-
-    def gripper_frame(self) -> tuple[np.ndarray, np.ndarray]:
-        """G and the forward axis (3,) of the robot as Bullet holds it."""
-        if self._arm is not None:
-            g, rot = self._arm.gripper_frame(self._robot)
-            return g, rot[:, 2].copy()
-        pb = self._pb
-        st = pb.getLinkState(self._robot, 2, computeForwardKinematics=True, **self._kw)
-        forward = np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)[:, 0]
-        off = gripper_point_offset(self.scene.robot.gripper)
-        return np.array(st[4]) + off * forward, forward
 
     # -- stepping --------------------------------------------------------------------------
 
@@ -503,14 +401,12 @@ class _World:
                 return False
             self._held = None
         pb, kw = self._pb, self._kw
-        self._command(u)
-        robot, static = self._robot, self._static
+        self._robot.command(u)
+        robot, static = self._robot.body, self._static
         contact = False
         h = self.scene.task.timestep
         for i in range(self._substeps):
-            if self._arm is not None:
-                self._arm.command(robot, self._cmd, self._q_ref)
-                self._q_ref = self._q_ref + self._cmd * h
+            self._robot.substep(h)
             pb.stepSimulation(**kw)
             if not contact:
                 contact = any(c[8] <= 0.0 for c in
@@ -521,20 +417,12 @@ class _World:
 
     @_engine("computing kinematics")
     def kinematics(self, joints: np.ndarray) -> GripperKinematics:
-        """G, the gripper frame and its Jacobians at arm ``joints`` (n,). Moves this world's
-        robot there without stepping: use a world kept for kinematics only."""
-        if self._arm is None:
-            raise BackendError("pybullet: gripper kinematics are provided for arms only")
-        pb, arm = self._pb, self._arm
-        q = np.asarray(joints, dtype=float)
-        width = self.scene.robot.finger_opening / 2
-        movable = arm.arm + arm.fingers
-        pb.resetJointStatesMultiDof(self._robot, movable,
-                                    [[v] for v in (*q, width, width)], **self._kw)
+        """G, the gripper frame and its Jacobians at ``joints`` (n,), where the robot's
+        builder provides them. Moves this world's robot there without stepping: use a world
+        kept for kinematics only."""
+        k = self._robot.kinematics(np.asarray(joints, dtype=float))
         self._held = None
-        point, rot = arm.gripper_frame(self._robot)
-        jp, jr = arm.jacobian(self._robot, q)
-        return GripperKinematics(point, rot, jp, jr)
+        return k
 
     @_engine("rendering")
     def render(self, width: int, height: int) -> np.ndarray:

@@ -5,8 +5,10 @@ fields and their validation, its kinematics and footprint, and its
 :class:`~ocl.robots.base.RobotModel` (what the core asks of a robot), all gathered in one
 :class:`~ocl.robots.base.RobotType` named ``ROBOT_TYPE``. :data:`ROBOT_TYPES` names the
 module of every type; the scene parser and :func:`robot_model` find a type through it.
-Adding a robot is one module here, one line in :data:`ROBOT_TYPES` and one adapter per
-engine.
+Adding a robot is one module here, one line in :data:`ROBOT_TYPES` and one builder per
+engine, registered by type name in that engine's registry (``BUILDERS`` in
+:mod:`ocl.backends._mujoco_robots` and :mod:`ocl.backends._pybullet_robots`; the engines
+never test a robot type themselves). See ``docs/design.md``, "Adding a robot".
 
 This package imports no robot module itself: a type's module is imported the first time the
 type is asked for, so that the scene layer (which the robot modules build on) can read the

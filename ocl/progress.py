@@ -25,12 +25,16 @@ class _Display:
                                   disable=not self.enabled)
 
     def __enter__(self) -> Self:
-        self._progress.__enter__()
+        # A disabled display is never started: rich releases before 14.3 write a newline
+        # to stderr when a disabled Progress stops, a stray line before an error message.
+        if self.enabled:
+            self._progress.__enter__()
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
-        self._progress.__exit__(exc_type, exc, tb)
+        if self.enabled:
+            self._progress.__exit__(exc_type, exc, tb)
 
 
 class PlanProgress(_Display):

@@ -37,6 +37,7 @@ class ExperimentProgress:
         )
 
         self.enabled, self.tty = enabled, sys.stderr.isatty()
+        self._live = enabled and self.tty
         self.console = Console(stderr=True)
         self._bar = Progress(TextColumn("experiment"), BarColumn(),
                              TextColumn("{task.completed}/{task.total} done"),
@@ -46,11 +47,15 @@ class ExperimentProgress:
         self._task: Any = None
 
     def __enter__(self) -> ExperimentProgress:
-        self._bar.__enter__()
+        # Never started when off: rich releases before 14.3 write a newline to stderr when a
+        # disabled Progress stops, a stray line before an error message.
+        if self._live:
+            self._bar.__enter__()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self._bar.__exit__(None, None, None)
+        if self._live:
+            self._bar.__exit__(None, None, None)
 
     def __call__(self, t: Any) -> None:
         """Called with each :class:`ocl.experiment.runner.Tick` (the first before any episode)."""

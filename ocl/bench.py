@@ -238,7 +238,9 @@ SCALING_GRID = (2, 4, 8)
 def _scaling(name: str, scene: Any, base: PlannerConfig, tick: Tick) -> dict[str, Any]:
     """(e) seconds per RobustSTO iteration over N_c, N_w and 1 vs all workers."""
     table: list[dict[str, Any]] = []
-    short = base.replace(threshold=1e-9, alpha=1e-9, i_max=2, sto_stage=False)
+    # The stop rules are off (no plan is robust below a threshold of 1e-9), so that every
+    # row runs its I_max iterations.
+    short = base.replace(threshold=1e-9, i_max=2, sto_stage=False)
     rows = 2 * len(SCALING_GRID) ** 2
     for workers in (1, None):
         for n_c in SCALING_GRID:

@@ -53,12 +53,13 @@ VARIANTS: dict[str, dict[str, Any]] = {
 METHODS = ("sto", "robust")
 
 
-def variant_config(name: str, budget: float = 1.0) -> PlannerConfig:
-    """The config of a named variant, every iteration count scaled by ``budget``."""
+def variant_config(name: str, budget: float = 1.0, task: str = "reach") -> PlannerConfig:
+    """The config of a named variant for task type ``task``, every iteration count scaled
+    by ``budget``."""
     if name not in VARIANTS:
         raise ConfigError(f"unknown search variant {name!r}; available: {', '.join(VARIANTS)}")
     values = dict(VARIANTS[name])
-    cfg = PlannerConfig.from_preset(values.pop("preset", "default"), **values)
+    cfg = PlannerConfig.from_preset(values.pop("preset", "default"), task, **values)
     if budget != 1.0:
         def scale(n: int) -> int:
             return max(1, round(n * budget))
@@ -81,10 +82,14 @@ def _first_feasible_time(plan: PlanResult, method: str) -> float | None:
 
 def run_search(scenes: str = DEFAULT_SCENES, variants: tuple[str, ...] = ("paper", "default"),
                methods: tuple[str, ...] = METHODS, budgets: tuple[float, ...] = (1.0,),
-               backend: str = "mujoco", progress: Any = None) -> dict[str, Any]:
-    """Plan every scene with every variant, method and budget; see the module docstring."""
+               backend: str = "mujoco", progress: Any = None,
+               task: str = "reach") -> dict[str, Any]:
+    """Plan every scene with every variant, method and budget; see the module docstring.
+    A generated scene set is of task type ``task``."""
+    from ocl.tasks import generate_scene
+
     for v in variants:
-        variant_config(v)
+        variant_config(v, task=task)
     bad = [m for m in methods if m not in METHODS]
     if bad or not methods:
         raise ConfigError(f"bench search: methods must be from {', '.join(METHODS)}, got "
@@ -93,14 +98,17 @@ def run_search(scenes: str = DEFAULT_SCENES, variants: tuple[str, ...] = ("paper
         raise ConfigError(f"bench search: budgets must be positive, got {list(budgets)}")
     backend_class(backend)
     scene_set = parse_scene_set(scenes)
-    scene_list = scene_set.load()
+    scene_list = scene_set.load(lambda seed: generate_scene(seed, task=task))
+    for v in variants:
+        for kind in sorted({sc.task.type for sc in scene_list}):
+            variant_config(v, task=kind)
     runs = []
     for variant in variants:
         for method in methods:
             for budget in budgets:
-                cfg = variant_config(variant, budget)
                 per_scene = []
                 for scene in scene_list:
+                    cfg = variant_config(variant, budget, scene.task.type)
                     rng = np.random.default_rng(np.random.SeedSequence(0).spawn(3)[0])
                     with create_backend(backend, scene) as be:
                         be.settle(1.0)  # as an episode does before its first plan

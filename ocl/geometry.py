@@ -18,6 +18,14 @@ def yaw_of(quaternions: np.ndarray) -> np.ndarray:
     return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def tilt(quaternions: np.ndarray) -> np.ndarray:
+    """Angle (rad) between each body's z axis and world z, for wxyz quaternions (..., 4):
+    the body z axis in world coordinates has z component ``1 - 2(x² + y²)``."""
+    q = np.asarray(quaternions, dtype=float)
+    cos = 1.0 - 2.0 * (q[..., 1] ** 2 + q[..., 2] ** 2)
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
 def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
     """The wxyz quaternion of a turn by ``yaw`` (rad) about z."""
     return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))

@@ -1,8 +1,8 @@
-"""The five execution methods and the planner each one plans with (paper Sec. VII).
+"""The names of the five execution methods (paper Sec. VII); each one is an object in
+:mod:`ocl.execution.methods` (its planner, how it executes, the physics it needs).
 
 Numpy-free on purpose: the CLI reads these names to build its parser, and registering
-commands must not load the planner. The executor, the experiment runner and the CLI all
-read them from here.
+commands must not load the planner.
 
 - ``ol``: STO on ``J``, executed open-loop;
 - ``rol``: RobustSTO on ``J_R``, open-loop;
@@ -22,11 +22,7 @@ model's metrics only."""
 METHODS: tuple[str, ...] = ("ol", "rol", "cp", "cc", "ocl")
 """Every execution method, in the paper's order."""
 
-PLANNER_METHOD: dict[str, PlannerKind] = {"ol": "sto", "rol": "robust", "cp": "cp", "cc": "sto",
-                                  "ocl": "robust"}
-"""Execution method -> the :class:`~ocl.planning.planner.Planner` method it plans with."""
-
 PLAN_METHODS: tuple[str, ...] = ("ol", "rol", "cp")
 """The methods ``ocl plan`` accepts: those that plan once (their planner is distinct)."""
 
-__all__ = ["METHODS", "PLANNER_METHOD", "PLAN_METHODS", "PlannerKind"]
+__all__ = ["METHODS", "PLAN_METHODS", "PlannerKind"]

@@ -22,6 +22,7 @@ from matplotlib.patches import Circle, Polygon, Rectangle
 from ocl.geometry import yaw_of
 from ocl.robots import robot_model
 from ocl.scene import Box, Cylinder, Scene
+from ocl.tasks import task_of
 
 if TYPE_CHECKING:
     from ocl.execution.episode import EpisodeReport
@@ -33,14 +34,15 @@ def draw_objects(ax: Axes, scene: Scene, positions: np.ndarray | None = None,
                  quaternions: np.ndarray | None = None, *, alpha: float = 1.0,
                  outline_only: bool = False, label: bool = True) -> None:
     """Draw every object's footprint at the scene poses or at observed ``positions`` (K, 3)
-    and ``quaternions`` (K, 4)."""
+    and ``quaternions`` (K, 4); the task's own objects with a heavier outline."""
+    key = set(task_of(scene).key_objects())
     for k, o in enumerate(scene.objects):
         if positions is None:
             x, y, yaw = o.pose.x, o.pose.y, o.pose.yaw
         else:
             x, y = positions[k, :2]
             yaw = float(yaw_of(quaternions[k])) if quaternions is not None else 0.0
-        style: dict[str, Any] = dict(alpha=alpha, lw=1.2 if o.name == scene.target else 0.8)
+        style: dict[str, Any] = dict(alpha=alpha, lw=1.2 if o.name in key else 0.8)
         if outline_only:
             style.update(fill=False, ec=o.color[:3])
         else:
@@ -124,17 +126,30 @@ def save_figure(fig: plt.Figure, path: str | Path, dpi: int = 150) -> Path:
     return path
 
 
+def draw_markers(ax: Axes, scene: Scene, kinds: tuple[str, ...] = ("disc", "ring")) -> None:
+    """The task's markers (:meth:`ocl.tasks.base.Task.markers`) of the given kinds: goal
+    regions as faint discs, outlines as dashed rings."""
+    for m in task_of(scene).markers():
+        if m.kind not in kinds:
+            continue
+        x, y, _ = m.center
+        if m.kind == "disc":
+            ax.add_patch(Circle((x, y), m.radius, fc=m.color[:3], alpha=0.25, ec=m.color[:3],
+                                lw=1.0, ls="--", zorder=0.5))
+        else:
+            ax.add_patch(Circle((x, y), m.radius, fill=False, ec=m.color[:3], ls="--", lw=1.0))
+
+
 def scene_figure(scene: Scene, path: str | Path) -> Path:
-    """A top-down PNG of ``scene``: shelf, walls, objects (target outlined), robot."""
+    """A top-down PNG of ``scene``: shelf, walls, objects, robot and the task's markers (the
+    reach target's dashed ring, a push's goal region)."""
     fig, ax = plt.subplots(figsize=(6, 7))
     draw_static(ax, scene)
+    draw_markers(ax, scene)
     draw_objects(ax, scene)
     draw_robot(ax, scene, np.array(scene.robot.initial))
-    t = scene.object(scene.target)
-    ax.add_patch(Circle((t.pose.x, t.pose.y), t.shape.footprint_radius + 0.012, fill=False,
-                        ec="green", ls="--", lw=1.0))
-    setup_axes(ax, scene, f"scene {scene.name!r}: {len(scene.objects)} objects, "
-                          f"target {scene.target!r} (dashed)")
+    setup_axes(ax, scene, f"scene {scene.name!r}: {len(scene.objects)} objects\n"
+                          f"{task_of(scene).describe()}")
     return save_figure(fig, path)
 
 
@@ -150,6 +165,7 @@ def episode_figure(scene: Scene, report: EpisodeReport, path: str | Path) -> Pat
     r = report
     fig, ax = plt.subplots(figsize=(7, 7.5))
     draw_static(ax, scene)
+    draw_markers(ax, scene, ("disc",))  # goal regions; an object's ring would hide its path
     pos = np.array(r.executed_positions)
     quat = np.array(r.executed_quaternions)
     draw_objects(ax, scene, pos[0], quat[0], alpha=0.25, label=False)

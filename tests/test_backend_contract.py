@@ -16,8 +16,9 @@ from ocl.backend import (
     draw_world_params,
 )
 from ocl.errors import BackendError, SceneError
-from ocl.planning.events import dropped, tilt, toppled
+from ocl.geometry import tilt
 from ocl.scene import load
+from ocl.tasks.clutter import dropped, toppled
 
 
 def test_unknown_backend_lists_available() -> None:
@@ -87,10 +88,12 @@ def test_topple_and_drop_rules() -> None:
     quat = np.tile([1.0, 0, 0, 0], (k, 1))
     for i, angle in enumerate([0.0, 0.5, 0.9, math.pi / 2]):
         quat[i] = [math.cos(angle / 2), math.sin(angle / 2), 0, 0]
+    movable, task = np.array(scene.movable_mask), scene.task
     assert np.allclose(tilt(quat)[:4], [0, 0.5, 0.9, math.pi / 2])
-    assert toppled(scene, quat)[:4].tolist() == [False, False, True, True]
+    assert toppled(quat, movable, task.topple_angle)[:4].tolist() == [False, False, True, True]
     pos = np.array([[o.pose.x, o.pose.y, scene.resting_z(o)] for o in scene.objects])
-    assert not dropped(scene, pos).any()
+    assert not dropped(pos, scene.shelf, task.drop_margin, movable).any()
     pos[1, 0] = scene.shelf.x_max + 0.05  # past the back edge
     pos[2, 2] = -0.3                       # fell below the surface
-    assert dropped(scene, pos).tolist()[:3] == [False, True, True]
+    assert dropped(pos, scene.shelf, task.drop_margin, movable).tolist()[:3] == \
+        [False, True, True]

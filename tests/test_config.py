@@ -13,19 +13,37 @@ from ocl.errors import ConfigError
 
 def test_table_one_defaults() -> None:
     c = PlannerConfig()
-    assert (c.c_ro, c.c_nr, c.n_c, c.n_w, c.alpha, c.beta) == (1, 1000, 4, 4, 10, 50)
+    assert (c.c_ro, c.c_nr, c.n_c, c.n_w, c.beta) == (1, 1000, 4, 4, 50)
     assert (c.s, c.i_max, c.v_e, c.v_m, c.v_j) == (4, 10, 2, 0.5, 1)
     assert (c.v_a, c.v_c, c.v_d, c.v_y, c.w_phi) == (0.001, 200, 1000, 200, 0.019)
     assert c.threshold == 1.2 and c.combine == "worst"
 
 
+def test_concerns_hold_the_flat_names() -> None:
+    c = PlannerConfig(n_c=8, v_d=500, mpc_iterations=3, metric_mode="all")
+    assert (c.metrics.n_c, c.task.v_d, c.execution.mpc_iterations) == (8, 500, 3)
+    assert c.metric_state.mode == "all" and c.to_dict()["metric_mode"] == "all"
+    assert c.replace(c_ro=2.0).graph.c_ro == 2.0 and c.replace(c_ro=2.0).metrics == c.metrics
+    assert PlannerConfig.from_sources(("x", c.to_dict())) == c
+    assert c.task_type == "reach" and "v_p" in c.to_dict()
+    with pytest.raises(ConfigError, match="unknown planner parameter 'v_pp'"):
+        PlannerConfig(v_pp=1)
+
+
+def test_the_goal_level_is_the_task_s_not_a_planner_parameter() -> None:
+    with pytest.raises(ConfigError) as e:
+        resolve_config({}, None, ["alpha=12"])
+    assert "alpha: the goal set's level is the task's now" in str(e.value)
+    assert "task: {goal_alpha" in str(e.value)
+
+
 def test_layers_in_priority_order(tmp_path: Path) -> None:
     f = tmp_path / "c.yaml"
     f.write_text("planner: {n_c: 6, n_w: 3, combine: mean}\n")
-    c = resolve_config({"n_c": 5, "i_max": 7, "alpha": 12}, f, ["n_w=2", "s=8"], seed=9)
-    assert (c.n_c, c.n_w, c.i_max, c.alpha, c.s, c.seed, c.combine) == (6, 2, 7, 12.0, 8, 9,
-                                                                         "mean")
-    assert isinstance(c.alpha, float)
+    c = resolve_config({"n_c": 5, "i_max": 7, "beta": 12}, f, ["n_w=2", "s=8"], seed=9)
+    assert (c.n_c, c.n_w, c.i_max, c.beta, c.s, c.seed, c.combine) == (6, 2, 7, 12.0, 8, 9,
+                                                                       "mean")
+    assert isinstance(c.beta, float)
 
 
 @pytest.mark.parametrize(("items", "message"), [

@@ -131,7 +131,7 @@ def test_video_must_be_a_gif() -> None:
 
 
 def test_an_infeasible_plans_end_is_not_trusted_open_loop() -> None:
-    from ocl.execution.executor import _distrust_the_end
+    from ocl.execution.methods import _distrust_the_end
     from ocl.planning.graph import Segment
 
     assert _distrust_the_end([Segment(0, 5, True)]) == [Segment(0, 5, False)]

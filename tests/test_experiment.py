@@ -21,7 +21,7 @@ from ocl.execution.episode import EpisodeReport
 from ocl.experiment.runner import EpisodeTask, run_experiment, run_local, run_task
 from ocl.experiment.store import EpisodeOutcome, ResultStore
 from ocl.scene import from_dict, to_dict
-from ocl.scene.generate import generate_scene
+from ocl.tasks import generate_scene
 
 TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, sto_s=2, sto_i_max=1, mpc_iterations=1,
                      cc_step_budget=1.2)
@@ -244,7 +244,7 @@ def test_cli_experiment_and_report(tmp_path, capsys) -> None:
 
 def test_cli_lists_match_the_real_ones() -> None:
     from ocl.cli import experiment as cli_experiment
-    from ocl.scene.generate import DIFFICULTIES
+    from ocl.tasks.layout import DIFFICULTIES
 
     assert tuple(DIFFICULTIES) == cli_experiment.LEVELS
     for d in DIFFICULTIES.values():

@@ -21,6 +21,7 @@ from ocl import scene as S
 from ocl.backend import create_backend
 from ocl.config import PlannerConfig
 from ocl.errors import SceneError
+from ocl.geometry import tilt
 from ocl.meshes.geometry import (
     AUTO_SIZE,
     Decomposition,
@@ -33,7 +34,6 @@ from ocl.meshes.importer import (
     import_into,
     save_scene,
 )
-from ocl.planning.events import tilt
 
 BACKENDS = ["mujoco", "pybullet"]
 CHEAP = Decomposition(resolution=10_000, max_parts=4)
@@ -304,9 +304,9 @@ def test_fill_shelf_with_meshes_is_a_function_of_the_seed(tmp_path: Path, cache,
     files = [d / "random_urdfs" / f"{i:03d}" / f"{i:03d}.obj" for i in (0, 2, 3, 5)]
     a = fill_shelf_with_meshes(base, files, 3, tmp_path / "a", count=3, cache=cache)
     b = fill_shelf_with_meshes(base, files, 3, tmp_path / "b", count=3, cache=cache)
-    assert len(a.objects) == 3 and a.target in a.object_names
+    assert len(a.objects) == 3 and a.task.target in a.object_names
     assert [(o.name, o.pose) for o in a.objects] == [(o.name, o.pose) for o in b.objects]
-    assert max(a.objects, key=lambda o: o.pose.x).name == a.target
+    assert max(a.objects, key=lambda o: o.pose.x).name == a.task.target
     path = S.save(a, tmp_path / "a" / "a.yaml")
     assert S.load(path) == a.replace(source=str(path))
 
@@ -388,7 +388,7 @@ def test_cli_import_places_the_target_and_a_second_import_hits_the_cache(
     code, stdout, _ = _run_cli([*args, "--out", str(tmp_path / "b" / "b.yaml")], capsys)
     assert code == 0 and "(cache hit)" in stdout
     scene = S.load(tmp_path / "b" / "b.yaml")
-    ring_obj = scene.object(scene.target)
+    ring_obj = scene.object(scene.task.target)
     assert ring_obj.name == "ring" and ring_obj.mass == 0.5 and ring_obj.friction == 0.35
     others = [o for o in scene.objects if o.name != "ring"]
     assert not any(S.footprints_overlap(ring_obj, o) for o in others)

@@ -288,23 +288,32 @@ def _scene(n_roll: int = 5, n_times: int = 4) -> np.ndarray:
 MOVABLE = np.array([True, True, False])
 
 
+_STATE_KEYS = ("mode", "active_threshold", "include_joints", "orientation_scale")
+
+
+def _ms(*args, **kw):
+    """metric_states with the state options as keywords, as the tests read best."""
+    state = MetricStateConfig(**{k: kw.pop(k) for k in list(kw) if k in _STATE_KEYS})
+    return metric_states(*args, state, **kw)
+
+
 def test_active_objects_are_selected() -> None:
     pos = _scene()
-    states, selected = metric_states(pos, movable_mask=MOVABLE)
+    states, selected = _ms(pos, movable_mask=MOVABLE)
     assert selected.tolist() == [True, False, False]
     np.testing.assert_array_equal(states, pos[:, :, 0])
-    states, selected = metric_states(pos, movable_mask=MOVABLE, mode="all")
+    states, selected = _ms(pos, movable_mask=MOVABLE, mode="all")
     assert selected.tolist() == [True, True, False]
     np.testing.assert_array_equal(states, pos[:, :, :2].reshape(5, 4, 6))
-    assert metric_states(pos)[1].tolist() == [True, False, True]  # default: all movable
+    assert _ms(pos)[1].tolist() == [True, False, True]  # default: all movable
 
 
 def test_active_threshold_boundary_is_strict() -> None:
     pos = np.zeros((2, 3, 2, 3))
     pos[1, 2, 0, 0] = 1e-3  # exactly 1 mm: not active
     pos[1, 2, 1, 0] = 1.001e-3
-    assert metric_states(pos)[1].tolist() == [False, True]
-    assert metric_states(pos, active_threshold=0.5e-3)[1].tolist() == [True, True]
+    assert _ms(pos)[1].tolist() == [False, True]
+    assert _ms(pos, active_threshold=0.5e-3)[1].tolist() == [True, True]
 
 
 def test_bystanders_do_not_dilute_the_ratio() -> None:
@@ -314,15 +323,15 @@ def test_bystanders_do_not_dilute_the_ratio() -> None:
     pos[1:, 0, 0, 0] = [0.02, -0.02]  # pushed object: deviations halve
     pos[1:, 1, 0, 0] = [0.01 + 0.3, -0.01 + 0.3]
     pos[0, 1, 0, 0] = 0.3
-    active = metric_states(pos)[0]
-    every = metric_states(pos, mode="all")[0]
+    active = _ms(pos)[0]
+    every = _ms(pos, mode="all")[0]
     assert math.isclose(expected_metric(active[0], active[1:]), 0.5, rel_tol=1e-6)
     assert 0.5 < expected_metric(every[0], every[1:]) < 0.9
 
 
 def test_no_active_object_gives_empty_state_and_metric_one() -> None:
     pos = np.ones((4, 3, 2, 3))
-    states, selected = metric_states(pos)
+    states, selected = _ms(pos)
     assert states.shape == (4, 3, 0) and not selected.any()
     assert segment_metrics([(states[0], states[1:])])[0, 2] == 1.0
 
@@ -330,14 +339,14 @@ def test_no_active_object_gives_empty_state_and_metric_one() -> None:
 def test_joints_and_orientation() -> None:
     pos = _scene()
     joints = np.arange(5 * 4 * 2, dtype=float).reshape(5, 4, 2)
-    states, _ = metric_states(pos, movable_mask=MOVABLE, include_joints=True, joints=joints)
+    states, _ = _ms(pos, movable_mask=MOVABLE, include_joints=True, joints=joints)
     np.testing.assert_array_equal(states[..., 3:], joints)
 
     angle, scale = 0.3, 0.1
     quats = np.zeros((5, 4, 3, 4))
     quats[..., 0] = 1.0
     quats[2, 3, 1] = [np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)]  # only turns
-    states, selected = metric_states(pos, object_quats=-quats, orientation_scale=scale)
+    states, selected = _ms(pos, object_quats=-quats, orientation_scale=scale)
     assert selected.tolist() == [True, True, True]  # the turning object is now active
     assert states.shape == (5, 4, 18)
     distance = np.linalg.norm(states[2, 3] - states[0, 3])
@@ -345,7 +354,7 @@ def test_joints_and_orientation() -> None:
     flipped = quats.copy()
     flipped[2] *= -1  # q and -q are the same orientation
     np.testing.assert_allclose(
-        metric_states(pos, object_quats=flipped, orientation_scale=scale)[0], states, atol=1e-15
+        _ms(pos, object_quats=flipped, orientation_scale=scale)[0], states, atol=1e-15
     )
 
 
@@ -365,7 +374,7 @@ def test_orientation_distance_is_geodesic_from_the_nominal() -> None:
     turn, extra, scale = quat(2, np.pi / 2), 0.2, 0.5
     quats[0, 1, 0] = turn  # the nominal turns 90 degrees about z
     quats[1, 1, 0] = mul(turn, quat(0, extra))  # the sample also tilts about its own x
-    states, _ = metric_states(pos, object_quats=quats, orientation_scale=scale)
+    states, _ = _ms(pos, object_quats=quats, orientation_scale=scale)
     assert np.allclose(states[0], 0.0)
     assert np.isclose(np.linalg.norm(states[1, 1] - states[0, 1]), scale * extra, rtol=1e-12)
     np.testing.assert_allclose(states[1, 1, 3:], [scale * extra, 0, 0], atol=1e-15)  # body x
@@ -375,26 +384,26 @@ def test_config_validation_and_mapping() -> None:
     config = MetricStateConfig.from_mapping({"mode": "all", "include_joints": False})
     assert config == MetricStateConfig(mode="all")
     pos = _scene()
-    got = config.states(pos, movable_mask=MOVABLE)
-    want = metric_states(pos, movable_mask=MOVABLE, mode="all")
+    got = metric_states(pos, config, movable_mask=MOVABLE)
+    want = _ms(pos, movable_mask=MOVABLE, mode="all")
     np.testing.assert_array_equal(got[0], want[0])
     with pytest.raises(ConfigError) as info:
         MetricStateConfig.from_mapping({"mode": "all", "treshold": 1e-3})
-    assert "unknown metric state option(s) treshold; valid: mode, active_threshold" in str(
-        info.value
-    )
+    assert "unknown MetricStateConfig option(s) treshold; valid: mode, active_threshold" in \
+        str(info.value)
     bad = [
-        ({"mode": "some"}, "mode must be 'active' or 'all'"),
-        ({"active_threshold": -1.0}, "active_threshold must be >= 0"),
-        ({"active_threshold": math.nan}, "active_threshold"),
-        ({"include_joints": 1}, "include_joints must be a bool"),
-        ({"orientation_scale": 0.0}, "orientation_scale must be None or > 0"),
+        ({"mode": "some"}, "metric_mode: expected one of active, all"),
+        ({"active_threshold": -1.0}, "active_threshold: expected a number in (0, 10]"),
+        ({"active_threshold": math.nan}, "active_threshold: expected a finite number"),
+        ({"include_joints": 1}, "metric_joints: expected true or false"),
+        ({"orientation_scale": 0.0}, "metric_orientation_scale: expected a positive finite"),
     ]
     for values, message in bad:
-        with pytest.raises(ConfigError, match=message):
+        with pytest.raises(ConfigError) as info:
             MetricStateConfig.from_mapping(values)
-    with pytest.raises(ConfigError, match="mode must be"):
-        metric_states(pos, mode="none")  # type: ignore[arg-type]
+        assert message in str(info.value)
+    with pytest.raises(ConfigError, match="needs a MetricStateConfig"):
+        metric_states(pos, {"mode": "all"})  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize(
@@ -422,5 +431,5 @@ def test_config_validation_and_mapping() -> None:
 def test_metric_states_bad_inputs(kwargs: dict, message: str) -> None:
     kwargs = {"object_positions": _scene(), **kwargs}
     with pytest.raises(MetricsError) as info:
-        metric_states(**kwargs)
+        _ms(kwargs.pop("object_positions"), **kwargs)
     assert message in str(info.value)

@@ -11,11 +11,12 @@ from ocl.backend import Observation, create_backend
 from ocl.config import PlannerConfig
 from ocl.errors import ExecutionError, SceneError
 from ocl.execution.executor import check_robot_start, run_episode
-from ocl.planning.costs import DesiredState, desired_state_cost, goal_cost
 from ocl.robots import robot_model
 from ocl.robots.panda import ARM_JOINTS, GRIPPER_LINK, PandaModel, panda_urdf
 from ocl.robots.panda import ROBOT_TYPE as PANDA
 from ocl.scene import from_dict, load, save, to_dict
+from ocl.tasks import task_of, with_subject
+from ocl.tasks.base import DesiredState
 
 SCENE = load("panda_shelf")
 ENGINES = ("mujoco", "pybullet")
@@ -25,7 +26,7 @@ def _free_scene():
     """panda_shelf with one object in the far corner: the arm moves in free space."""
     far = dataclasses.replace(SCENE.objects[0], pose=dataclasses.replace(
         SCENE.objects[0].pose, x=0.38, y=0.3))
-    return SCENE.replace(objects=(far,), target=far.name)
+    return with_subject(SCENE.replace(objects=(far,)), far.name)
 
 
 def _at(be, joints: np.ndarray) -> Observation:
@@ -49,7 +50,7 @@ def test_the_scene_loads_with_the_arm_behind_clutter() -> None:
     assert SCENE.uncertainty.mass == (0.5, 0.8) and SCENE.uncertainty.friction == (0.2, 0.4)
     # The target is behind another object on the straight line from G to it.
     g0 = robot_model(SCENE).frame_from_joints(np.array(r.initial)).point
-    t = SCENE.object(SCENE.target)
+    t = SCENE.object(SCENE.task.target)
     blockers = [o for o in SCENE.objects if o.name != t.name and g0[0] < o.pose.x < t.pose.x
                 and abs(o.pose.y - t.pose.y) < o.shape.footprint_radius + 0.03]
     assert blockers
@@ -179,7 +180,7 @@ def test_static_contact_fires_when_the_arm_drives_into_a_wall(engine) -> None:
         obs = be.observe()
         here = be.gripper_kinematics(obs.joints)
         wall = np.array([0.2, scene.shelf.y_max + 0.02, 0.06])  # inside the left wall
-        rot = model.pregrasp_rotation(here.point, wall, here.rotation)
+        rot = model.approach_rotation(here.point, wall, here.rotation)
         from ocl.robots import ik
 
         goal = ik.solve(be.gripper_kinematics, obs.joints, wall, rot, model.lower,
@@ -191,36 +192,36 @@ def test_static_contact_fires_when_the_arm_drives_into_a_wall(engine) -> None:
 
 
 @pytest.mark.parametrize("engine", ENGINES)
-def test_inverse_kinematics_reaches_the_pregrasp(engine) -> None:
+def test_inverse_kinematics_reaches_the_target(engine) -> None:
     model: PandaModel = robot_model(SCENE)  # type: ignore[assignment]
     with create_backend(engine, SCENE) as be:
         obs = be.observe()
-        res = model.pregrasp_joints(be, obs)
+        target = obs.positions[SCENE.index(SCENE.task.target)]
+        res = model.approach_joints(be, obs, target)
         assert res.converged and res.position_error < 1e-3
         g = _at(be, res.joints)
-        target = obs.positions[SCENE.target_index]
         np.testing.assert_allclose(g.gripper_point, target, atol=1e-3)
         assert g.gripper_axis[2] < 0  # pitched down into the shelf
-        u = model.initial_candidate(be, obs, SCENE.task.horizon)
+        u = model.approach_candidate(be, obs, target, SCENE.task.horizon)
         assert u.shape == (SCENE.task.horizon, 7)
         assert np.all(np.abs(u) <= 0.5 + 1e-12)
 
 
 def test_goal_cost_uses_the_engines_gripper_point() -> None:
-    cfg = PlannerConfig()
+    task = task_of(SCENE)
     with create_backend("mujoco", SCENE) as be:
         model: PandaModel = robot_model(SCENE)  # type: ignore[assignment]
         obs = be.observe()
-        at_goal = _at(be, model.pregrasp_joints(be, obs).joints)
-        assert goal_cost(SCENE, at_goal, cfg) < 0.05  # within ~2 mm and 1 degree
-        assert goal_cost(SCENE, obs, cfg) > 100  # 28 cm away: > 784 cm²
+        target = obs.positions[SCENE.index(SCENE.task.target)]
+        at_goal = _at(be, model.approach_joints(be, obs, target).joints)
+        assert task.goal_cost(at_goal) < 0.05  # within ~2 mm and 1 degree
+        assert task.goal_cost(obs) > 100  # 28 cm away: > 784 cm²
         # Without the engine's fields the model computes G from the joints: same cost.
         bare = at_goal.replace(gripper_point=None, gripper_axis=None)
-        assert goal_cost(SCENE, bare, cfg) == pytest.approx(goal_cost(SCENE, at_goal, cfg),
-                                                            abs=1e-9)
+        assert task.goal_cost(bare) == pytest.approx(task.goal_cost(at_goal), abs=1e-9)
         d = DesiredState.of(at_goal)
-        assert desired_state_cost(SCENE, at_goal, d, cfg) == pytest.approx(0.0, abs=1e-9)
-        assert desired_state_cost(SCENE, obs, d, cfg) > 100
+        assert task.state_cost(at_goal, d) == pytest.approx(0.0, abs=1e-9)
+        assert task.state_cost(obs, d) > 100
 
 
 def test_observation_carries_the_gripper_fields_through_its_operations() -> None:
@@ -253,5 +254,5 @@ def test_a_tiny_episode_runs_in_each_direction(direction) -> None:
     # The arm moved toward the target in the execution world.
     model = robot_model(scene)
     g = model.frame_from_joints(np.array(r.executed_joints)).point
-    target = scene.object(scene.target)
+    target = scene.object(scene.task.target)
     assert abs(g[-1, 0] - target.pose.x) < abs(g[0, 0] - target.pose.x)

@@ -9,7 +9,8 @@ from _scenes import free_scene, reach_scene
 from ocl.backend import PhysicsBackend, available_backends, create_backend
 from ocl.config import PlannerConfig
 from ocl.errors import PlanningError
-from ocl.planning.planner import Planner, straight_candidate
+from ocl.planning.planner import Planner
+from ocl.tasks import task_of
 
 BACKENDS = available_backends()
 
@@ -122,13 +123,12 @@ def test_straight_candidate_reaches_the_target_in_free_space() -> None:
     scene = free_scene()
     with create_backend("mujoco", scene) as be:
         obs = be.observe()
-        u = straight_candidate(scene, obs, scene.task.horizon)
+        task = task_of(scene)
+        (u,) = task.candidates(be, obs, scene.task.horizon)
         assert np.allclose(u, u[0]) and u[0, 0] > 0 and abs(u[0, 1]) < 1e-12
         for step in u:
             be.step(step)
-        from ocl.planning.costs import goal_cost
-
-        assert goal_cost(scene, be.observe(), PlannerConfig()) < 1.0
+        assert task.goal_cost(be.observe()) < 1.0
 
 
 def test_detours_start_first_plans_only() -> None:
@@ -139,8 +139,8 @@ def test_detours_start_first_plans_only() -> None:
         be.settle()
         obs = be.observe()
         sizes = []
-        for kwargs in ({}, {"initial": straight_candidate(be.scene, obs,
-                                                           be.scene.task.horizon)}):
+        for kwargs in ({}, {"initial": task_of(be.scene).candidates(
+                be, obs, be.scene.task.horizon)[0]}):
             counting = CountingBackend(be)
             Planner(counting, cfg, "sto").plan(obs, **kwargs)
             sizes.append(counting.batches[0].size)

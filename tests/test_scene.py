@@ -25,10 +25,10 @@ def default_data() -> dict:
 
 def test_default_scene_matches_the_paper_setup() -> None:
     sc = S.load("default")
-    movable = [o for o in sc.objects if o.movable and o.name != sc.target]
+    movable = [o for o in sc.objects if o.movable and o.name != sc.task.target]
     assert len(movable) >= 7
     assert {o.shape.kind for o in movable} == {"box", "cylinder"}
-    target = sc.object(sc.target)
+    target = sc.object(sc.task.target)
     assert target.shape.kind == "cylinder" and target.color[1] > 0.6  # green
     assert sc.uncertainty.mass == (0.5, 0.8) and sc.uncertainty.friction == (0.2, 0.4)
     assert {b.name for b in sc.static_boxes} >= {

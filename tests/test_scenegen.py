@@ -1,8 +1,10 @@
-"""Generated clutter scenes: reproducible from the seed, no overlaps, resting, and blocked."""
+"""Generated reaching scenes: reproducible from the seed, no overlaps, resting, and blocked;
+and the same scenes as before tasks became a seam (files recorded by the old generator)."""
 
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,11 +12,11 @@ from _cli import run_cli
 
 from ocl.backend import create_backend
 from ocl.errors import SceneError
-from ocl.planning.events import tilt
-from ocl.planning.planner import straight_candidate
+from ocl.geometry import tilt
 from ocl.planning.uncertainty import robot_footprint_objects
 from ocl.scene import Shelf, footprints_overlap, load
-from ocl.scene.generate import DIFFICULTIES, generate, generate_scene
+from ocl.tasks import generate, generate_scene, task_of
+from ocl.tasks.layout import DIFFICULTIES
 
 CASES = [(seed, level) for level in DIFFICULTIES for seed in (0, 1, 2)]
 
@@ -62,11 +64,11 @@ def test_target_is_blocked_and_objects_rest(scenes, case) -> None:
         assert np.abs(obs.positions[:, :2] - placed).max() < 0.003
         assert tilt(obs.quaternions).max() < np.radians(2)
         moved = np.zeros(len(scene.objects))
-        for u in straight_candidate(scene, obs, scene.task.horizon):
+        for u in task_of(scene).candidates(world, obs, scene.task.horizon)[0]:
             world.step(u)
             now = world.observe().positions
             moved = np.maximum(moved, np.linalg.norm(now - obs.positions, axis=1))
-    others = [k for k, n in enumerate(scene.object_names) if n != scene.target]
+    others = [k for k, n in enumerate(scene.object_names) if n != scene.task.target]
     assert moved[others].max() > 0.005
 
 
@@ -76,7 +78,7 @@ def test_difficulty_sets_counts_and_blockers(scenes) -> None:
         assert len(scene.objects) == d.objects + 1
         blockers = [n for n in scene.object_names if n.startswith("blocker_")]
         assert d.blockers[0] <= len(blockers) <= d.blockers[1], (seed, level, blockers)
-        target = scene.object(scene.target)
+        target = scene.object(scene.task.target)
         assert target.shape.kind == "cylinder" and target.color[:3] == (0.1, 0.75, 0.2)
         assert target.pose.x >= scene.shelf.x_min + scene.shelf.depth / 2  # back half
     g = generate(3, difficulty="easy")
@@ -102,7 +104,7 @@ def test_cli_scene_generate(tmp_path, capsys) -> None:
     assert load(out) == generate_scene(5, difficulty="hard")
     assert "gen-hard-0005" in capsys.readouterr().out
     for bad, msg in ((["--seed", "-2"], "seed must be an integer >= 0"),
-                     (["--seed", "1", "--objects", "99"], "objects (besides the target)"),
+                     (["--seed", "1", "--objects", "99"], "objects (besides the task's own)"),
                      (["--seed", "x"], "invalid int value"),
                      (["--seed", "1", "--difficulty", "nope"], "invalid choice")):
         assert run_cli(["scene", "generate", *bad, "--out", str(tmp_path / "bad.yaml")]) == 2
@@ -110,3 +112,21 @@ def test_cli_scene_generate(tmp_path, capsys) -> None:
         assert msg in err and len(err.strip().splitlines()) == 1, err
     assert run_cli(["scene", "generate", "--seed", "1", "--out", str(tmp_path / "x.txt")]) == 2
     assert "expected a .yaml, .yml or .json" in capsys.readouterr().err
+
+
+GENERATED = Path(__file__).resolve().parent / "golden" / "scenes"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in GENERATED.glob("*.yaml")))
+def test_the_generator_makes_the_scenes_it_made_before_tasks_were_a_seam(scenes, name) -> None:
+    """Files written by ``ocl scene generate`` before the generator moved into the reach
+    task (their top-level ``target``, the old format) load as the same scenes the reach
+    task's generator makes now."""
+    old = load(GENERATED / name)
+    seed, level = int(name.split("_")[-1][:-5]), name.split("_")[1]
+    objects = 3 if name == "gen_easy_4.yaml" else None
+    assert "\ntarget: " in (GENERATED / name).read_text()  # the old, top-level form
+    new = scenes.get((seed, level)) if objects is None else None
+    if new is None:
+        new = generate_scene(seed, difficulty=level, objects=objects)
+    assert new == old.replace(source=None)

@@ -13,11 +13,11 @@ from hypothesis import strategies as st
 from ocl.backend import Observation, create_backend
 from ocl.config import PRESETS, PlannerConfig, resolve_config
 from ocl.errors import ConfigError
-from ocl.planning.costs import pregrasp_intrusion
 from ocl.planning.planner import Planner
 from ocl.planning.search import Candidate, Search, detour_candidates
 from ocl.robots import robot_model
 from ocl.scene.sets import parse_scene_set
+from ocl.tasks import task_of
 
 QUICK = PlannerConfig(n_c=2, n_w=1, s=2, i_max=2, sto_s=4, sto_i_max=3, seed=3)
 
@@ -48,8 +48,8 @@ def _cand(cost: float, feasible: bool, terminal: float, e_e: float = 0.5) -> Can
 
 def test_feasibility_first_ranking_and_the_paper_ranking() -> None:
     lo, hi, nu = np.array([-1.0]), np.array([1.0]), np.array([0.1])
-    first = Search(PlannerConfig(goal_margin=0.5), False, lo, hi, nu, 4)
-    paper = Search(PlannerConfig.from_preset("paper"), False, lo, hi, nu, 4)
+    first = Search(PlannerConfig(goal_margin=0.5).search, 10.0, False, lo, hi, nu, 4)
+    paper = Search(PlannerConfig.from_preset("paper").search, 10.0, False, lo, hi, nu, 4)
     cheap_infeasible = _cand(5.0, False, 30.0)
     feasible_edge = _cand(20.0, True, 9.0)   # feasible, goal cost beyond the margin
     feasible_deep = _cand(25.0, True, 2.0)   # feasible, well inside the goal region
@@ -58,7 +58,7 @@ def test_feasibility_first_ranking_and_the_paper_ranking() -> None:
     # the goal margin decides when the search may stop; robustness too for RobustSTO
     assert not first.done(feasible_edge) and first.done(feasible_deep)
     assert paper.done(feasible_edge)
-    robust = Search(PlannerConfig(), True, lo, hi, nu, 4)
+    robust = Search(PlannerConfig().search, 10.0, True, lo, hi, nu, 4, threshold=1.2)
     assert not robust.done(_cand(1.0, True, 1.0, e_e=3.0))
     assert robust.done(_cand(1.0, True, 1.0, e_e=0.9))
 
@@ -71,6 +71,7 @@ def _obs_with(scene, joints, positions) -> Observation:
 
 def test_pregrasp_intrusion_sees_a_blocker_between_the_fingers() -> None:
     scene = reach_scene()
+    task = task_of(scene)
     model = robot_model(scene)
     q = np.array([0.0, 0.0, 0.0])
     frame = model.frame_from_joints(q)
@@ -78,16 +79,17 @@ def test_pregrasp_intrusion_sees_a_blocker_between_the_fingers() -> None:
     with create_backend("mujoco", scene) as be:
         obs = be.observe()
     pos = np.array(obs.positions)
-    t, other = scene.target_index, 1 - scene.target_index
+    t = scene.index(scene.task.target)
+    other = 1 - t
     pos[other, :2] = inside[:2]
     pos[t, :2] = [0.4, 0.2]
-    got = pregrasp_intrusion(scene, obs.replace(joints=q, positions=pos))
+    got = task.intrusion(obs.replace(joints=q, positions=pos))
     assert got == pytest.approx(1.0, abs=1e-9)
-    pos[other, :2] = inside[:2] + [0.0, 0.8 * model.pregrasp_half_width]  # off-centre
-    assert 0.0 < pregrasp_intrusion(scene, obs.replace(joints=q, positions=pos)) < 0.5
+    pos[other, :2] = inside[:2] + [0.0, 0.8 * model.grasp_half_width]  # off-centre
+    assert 0.0 < task.intrusion(obs.replace(joints=q, positions=pos)) < 0.5
     pos[other, :2] = [0.4, -0.2]  # far away
     pos[t, :2] = inside[:2]       # the target itself belongs there: no cost
-    assert pregrasp_intrusion(scene, obs.replace(joints=q, positions=pos)) == 0.0
+    assert task.intrusion(obs.replace(joints=q, positions=pos)) == 0.0
 
 
 @pytest.mark.parametrize("backend_name", ["mujoco", "pybullet"])
@@ -191,7 +193,7 @@ def _scripted(costs_per_call: list[list[float]]):
 ])
 def test_patience_stops_a_search_that_stalls(patience, scores, iterations_run) -> None:
     lo, hi, nu = np.array([-1.0]), np.array([1.0]), np.array([0.1])
-    search = Search(PlannerConfig(), False, lo, hi, nu, 2)
+    search = Search(PlannerConfig().search, 10.0, False, lo, hi, nu, 2)
     stats: list = []
     best, evals = search.run(_scripted(scores), np.zeros((1, 3, 1)), np.random.default_rng(0),
                              6, "main", stats, None, patience)

@@ -77,7 +77,7 @@ def test_episode_frames_follow_the_executed_trajectory(report: EpisodeReport) ->
     pos = np.array(report.executed_positions)
     assert view.frames == report.actions + 1 == len(pos)
     np.testing.assert_allclose(view.times, np.arange(view.frames) * scene.task.dt)
-    k = scene.target_index
+    k = scene.index(scene.task.target)
     target = view.body("objects/target")
     np.testing.assert_allclose(target.positions, pos[:, k])
     start = view.body("start/target")

@@ -274,10 +274,10 @@ def _value(rng: random.Random) -> str:
 def case_set(seed: int, tmp: Path) -> Outcome:
     """``ocl plan --set NAME=VALUE`` with parameters that are refused before planning (the
     accepted ones are cut short: ``i_max=0`` keeps a case fast)."""
-    from ocl.config import PlannerConfig
+    from ocl.config import parameter_names
 
     rng = random.Random(seed)
-    names = [f.name for f in PlannerConfig.__dataclass_fields__.values()] + ["zz", "", "=x"]
+    names = [*parameter_names(), "alpha", "zz", "", "=x"]
     sets = [f"{rng.choice(names)}={_value(rng)}" for _ in range(rng.randint(1, 3))]
     if rng.random() < 0.1:
         sets.append(rng.choice(["novalue", "=", "a==b"]))

@@ -230,6 +230,9 @@ def main() -> int:
     p.add_argument("dir", type=Path)
     p.add_argument("--exact", action="store_true",
                    help="compare exactly whatever the engine versions")
+    p.add_argument("--ignore", action="append", default=[], metavar="KEY",
+                   help="top-level report key left out of the comparison (repeatable), e.g. "
+                        "config, whose fields change with new parameters")
     p = sub.add_parser("diff", help="how far two recordings of the same runs are apart")
     p.add_argument("dir", type=Path)
     p.add_argument("other", type=Path)
@@ -257,6 +260,9 @@ def main() -> int:
     for path in sorted(args.dir.glob("*.json")):
         golden = json.loads(path.read_text())
         new = record(path.name)
+        for key in args.ignore:
+            golden.pop(key, None)
+            new.pop(key, None)
         exact = True if args.exact else same_engines(golden, new)
         diffs = compare(golden, new, exact=exact)
         mode = "exactly" if exact else \

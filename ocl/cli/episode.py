@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ocl.methods import METHODS, PLAN_METHODS, PLANNER_METHOD
+from ocl.methods import METHODS, PLAN_METHODS
 
 if TYPE_CHECKING:
     from ocl.config import PlannerConfig
@@ -19,24 +19,25 @@ def _config(args: argparse.Namespace, scene: Scene) -> PlannerConfig:
     from ocl.config import resolve_config
 
     return resolve_config(scene.planner_overrides(), args.config, args.set,
-                          scene_source=str(scene.source), seed=args.seed, preset=args.preset)
+                          scene_source=str(scene.source), seed=args.seed, preset=args.preset,
+                          task=scene.task.type)
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from ocl import scene as scenes
     from ocl.backend import create_backend
-    from ocl.execution.budget import check_budget, plan_rollouts
+    from ocl.execution.budget import check_budget, plan_steps
+    from ocl.execution.methods import method
     from ocl.planning.planner import Planner
     from ocl.progress import PlanProgress
 
     scene = scenes.load(args.scene)
     config = _config(args, scene)
-    steps = plan_rollouts(config, args.method)
-    check_budget(steps * scene.task.horizon * scene.task.substeps, yes=args.yes,
+    check_budget(plan_steps(scene, config, args.method), yes=args.yes,
                  what=f"this plan ({args.method})")
     with create_backend(args.backend, scene) as backend:
         backend.settle()
-        planner = Planner(backend, config, PLANNER_METHOD[args.method])
+        planner = Planner(backend, config, method(args.method).planner)
         with PlanProgress(f"{args.method.upper()} on {args.backend}", config.i_max,
                           enabled=not args.json) as bar:
             result = planner.plan(backend.observe(), progress=bar.update)
@@ -45,15 +46,15 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         out.update(scene=scene.name, backend=args.backend, method=args.method, seed=config.seed)
         print(json.dumps(out, indent=2))
     else:
-        print(describe_plan(result, args.method))
+        print(describe_plan(result, args.method, planner.task.alpha))
     return 0
 
 
-def describe_plan(result: PlanResult, method: str) -> str:
+def describe_plan(result: PlanResult, method: str, alpha: float) -> str:
+    beta = result.config.task.beta
     lines = [f"{method.upper()} plan: {'feasible' if result.feasible else 'NOT feasible'}, "
-             f"J = {result.J:.3g}, L_N = {result.terminal_cost:.3g} (alpha "
-             f"{result.config.alpha:g}), J < beta {result.config.beta:g}: "
-             f"{result.config.beta > result.J}"]
+             f"J = {result.J:.3g}, L_N = {result.terminal_cost:.3g} (alpha {alpha:g}), "
+             f"J < beta {beta:g}: {beta > result.J}"]
     if result.segment_metrics is not None:
         lines.append(f"  E^r_e = {result.E_e:.3f}, E^r_m = {result.E_m:.3f}, J_R = "
                      f"{result.J_R:.3g}; robust (E^r_e <= {result.config.threshold:g}): "

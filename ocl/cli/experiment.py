@@ -81,10 +81,12 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     """``ocl experiment``: run the episodes into ``--out``, then write the report."""
     from ocl.config import resolve_config
     from ocl.experiment.report import make_report
-    from ocl.experiment.runner import run_experiment
+    from ocl.experiment.runner import experiment_task, run_experiment
 
-    config = (resolve_config({}, args.config, args.set, preset=args.preset)
-              if args.config is not None or args.set or args.preset else None)
+    config = None
+    if args.config is not None or args.set or args.preset:
+        kind = experiment_task(Path(args.out), args.scenes, args.task)
+        config = resolve_config({}, args.config, args.set, preset=args.preset, task=kind)
     with ExperimentProgress(enabled=not args.no_progress) as bar:
         result = run_experiment(
             args.out, scenes=args.scenes,
@@ -93,7 +95,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             plan_backend=args.plan_backend, exec_backend=args.exec_backend,
             executor=args.executor, workers=args.workers, resume=args.resume,
             retry_errors=args.retry_errors, difficulty=args.difficulty,
-            objects=args.objects, config=config, progress=bar, yes=args.yes)
+            objects=args.objects, config=config, progress=bar, yes=args.yes, task=args.task)
     report = make_report(result.out_dir)
     print(f"experiment: {result.total} episodes ({result.ran} run now, {result.skipped} "
           f"already stored, {result.errors} errors now) in {result.store}")
@@ -125,9 +127,9 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_scene_generate(args: argparse.Namespace) -> int:
-    """``ocl scene generate``: one blocked clutter scene from a seed, written to ``--out``."""
+    """``ocl scene generate``: one random scene of a task from a seed, written to ``--out``."""
     from ocl.scene import save
-    from ocl.scene.generate import generate
+    from ocl.tasks import generate
 
     out = Path(args.out)
     if out.suffix not in (".yaml", ".yml", ".json"):
@@ -136,7 +138,8 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
         raise SceneError(f"--out {out}: is a folder; give a file name")
     if args.meshes:
         return _generate_from_meshes(args, out)
-    generated = generate(args.seed, objects=args.objects, difficulty=args.difficulty)
+    generated = generate(args.seed, task=args.task or "reach", objects=args.objects,
+                         difficulty=args.difficulty)
     out.parent.mkdir(parents=True, exist_ok=True)
     save(generated.scene, out)
     print(f"wrote {out}: {generated.summary()}")
@@ -154,12 +157,14 @@ def _generate_from_meshes(args: argparse.Namespace, out: Path) -> int:
                                    count=count)
     scene = scene.replace(name=f"meshes-{args.seed:04d}")
     save_scene(scene, out)
-    print(f"wrote {out}: {len(scene.objects)} mesh objects from {args.meshes}, target "
-          f"{scene.target!r}")
+    from ocl.tasks import task_of
+
+    print(f"wrote {out}: {len(scene.objects)} mesh objects from {args.meshes}; "
+          f"{task_of(scene).describe()}")
     return 0
 
 
-# Written out rather than imported from ocl.scene.generate, which loads numpy: registering
+# Written out rather than imported from ocl.tasks.layout, which loads numpy: registering
 # commands must not slow down every ``ocl`` call. The generator validates against the real
 # list; tests/test_experiment.py checks these agree.
 LEVELS = ("easy", "medium", "hard")
@@ -196,10 +201,12 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     p.add_argument("--plan-backend", help="planning engine (default mujoco)")
     p.add_argument("--exec-backend", default=None,
                    help="execution engine (default: the other engine)")
+    p.add_argument("--task", help="task type of the generated scenes, and of the scene "
+                                  "files (default: reach; ocl tasks lists them)")
     p.add_argument("--difficulty", choices=list(LEVELS),
                    help=f"generated scenes ({LEVELS_HELP}; default: medium)")
-    p.add_argument("--objects", type=int, help="objects besides the target (default: the "
-                                               "difficulty's)")
+    p.add_argument("--objects", type=int, help="clutter objects besides the task's own "
+                                               "(default: the difficulty's)")
     p.add_argument("--config", help="YAML/JSON file of planner parameters for every episode")
     p.add_argument("--preset", choices=["default", "paper"],
                    help="planner preset of every episode: paper = the paper's Table I search "
@@ -216,11 +223,12 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     p.add_argument("dir", help="the experiment folder (holding results.sqlite)")
     p.set_defaults(handler=cmd_report)
 
-    p = scene_sub.add_parser("generate", help="generate a clutter scene whose straight "
-                                              "reach is blocked, from a seed")
+    p = scene_sub.add_parser("generate", help="generate a random scene of a task from a seed "
+                                              "(reach: the straight reach blocked)")
     p.add_argument("--seed", type=int, required=True, help="generator seed (>= 0)")
-    p.add_argument("--objects", type=int, help="objects besides the target (default: the "
-                                               "difficulty's)")
+    p.add_argument("--task", help="task type (default: reach; ocl tasks lists them)")
+    p.add_argument("--objects", type=int, help="clutter objects besides the task's own "
+                                               "(default: the difficulty's)")
     p.add_argument("--difficulty", choices=list(LEVELS), default="medium",
                    help=f"{LEVELS_HELP} (default: medium)")
     p.add_argument("--out", required=True, help="scene file to write (.yaml or .json)")

@@ -1,4 +1,5 @@
-"""The inspection commands: ``ocl backends``, ``ocl scene show``, ``ocl bench``."""
+"""The inspection commands: ``ocl backends``, ``ocl tasks``, ``ocl scene show``,
+``ocl bench``."""
 
 from __future__ import annotations
 
@@ -25,6 +26,28 @@ def _cmd_backends(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tasks(args: argparse.Namespace) -> int:
+    from ocl.tasks import available_tasks, module_of, task_type
+
+    rows = []
+    for name in available_tasks():
+        try:
+            kind = task_type(name)
+            rows.append({"name": name, "module": module_of(name),
+                         "description": kind.description})
+        except Exception as e:  # noqa: BLE001 - a broken plugin is listed, not fatal
+            rows.append({"name": name, "module": module_of(name),
+                         "description": f"unavailable: {e}"})
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        width = max(len(r["name"]) for r in rows)
+        mod = max(len(r["module"]) for r in rows)
+        for r in rows:
+            print(f"{r['name']:<{width}}  {r['module']:<{mod}}  {r['description']}")
+    return 0
+
+
 def _cmd_scene_show(args: argparse.Namespace) -> int:
     from ocl import scene as scenes
     from ocl.viz import scene_figure
@@ -39,6 +62,10 @@ def _cmd_scene_show(args: argparse.Namespace) -> int:
 
 def describe_scene(scene: Scene) -> str:
     """A human-readable summary of a scene."""
+    from ocl.tasks import task_of
+
+    task = task_of(scene)
+    key = set(task.key_objects())
     u, t, sh, r = scene.uncertainty, scene.task, scene.shelf, scene.robot
     lines = [
         f"scene {scene.name!r} ({scene.source or 'in memory'})",
@@ -47,11 +74,11 @@ def describe_scene(scene: Scene) -> str:
         f"  shelf    x {sh.x_min:g}..{sh.x_max:g} m, y {sh.y_min:g}..{sh.y_max:g} m, surface "
         f"z {sh.surface_z:g} m, walls {', '.join(sh.walls) or 'none'}; "
         f"{len(scene.obstacles)} extra obstacles",
-        f"  task     N = {t.horizon} steps of dt = {t.dt:g} s ({t.horizon * t.dt:g} s), "
-        f"timestep {t.timestep:g} s ({t.substeps} substeps)",
+        f"  task     {task.describe()}; N = {t.horizon} steps of dt = {t.dt:g} s "
+        f"({t.horizon * t.dt:g} s), timestep {t.timestep:g} s ({t.substeps} substeps)",
         f"  bounds   mass {list(u.mass)} kg, friction {list(u.friction)}, size scale "
         f"{list(u.size_scale)}; pose noise {u.pose.position:g} m, {u.pose.yaw:g} rad",
-        f"  objects  {len(scene.objects)} (target {scene.target!r}):",
+        f"  objects  {len(scene.objects)}:",
     ]
     for o in scene.objects:
         s = o.shape
@@ -61,7 +88,7 @@ def describe_scene(scene: Scene) -> str:
             dims = f"radius {s.radius:g}, half height {s.half_height:g}"
         else:
             dims = f"{Path(s.file).name} x{s.scale:g}"
-        flag = " *target*" if o.name == scene.target else ("" if o.movable else " (fixed)")
+        flag = " *task*" if o.name in key else ("" if o.movable else " (fixed)")
         lines.append(f"    {o.name:<16} {s.kind:<8} {dims:<34} at ({o.pose.x:.3f}, "
                      f"{o.pose.y:.3f}, {o.pose.yaw:.2f}) m={o.mass:g} kg mu={o.friction:g}"
                      f"{flag}")
@@ -141,6 +168,10 @@ def add_commands(sub: Any) -> Any:
     p = sub.add_parser("backends", help="list the registered physics engines")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=_cmd_backends)
+
+    p = sub.add_parser("tasks", help="list the registered tasks (OCL's own and plugins)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(handler=_cmd_tasks)
 
     scene = sub.add_parser("scene", help="inspect scenes").add_subparsers(
         dest="scene_command", metavar="SUBCOMMAND", required=True)

@@ -72,6 +72,7 @@ def cmd_scene_import(args: argparse.Namespace) -> int:
     from ocl import scene as scenes
     from ocl.meshes.geometry import Decomposition, DecompositionCache
     from ocl.meshes.importer import MeshImport, import_into
+    from ocl.tasks import subject_of, task_type
 
     base = scenes.load(args.into)
     meshes = [Path(m) for m in args.meshes]
@@ -98,6 +99,8 @@ def cmd_scene_import(args: argparse.Namespace) -> int:
              **i.mesh.info()} for i in imported]},
             indent=2))
         return 0
+    subject, field = subject_of(scene), task_type(scene.task.type).subject
+    mark = f" *{field}*"
     for i in imported:
         o, m = i.object, i.mesh
         d = m.decomposition
@@ -114,7 +117,7 @@ def cmd_scene_import(args: argparse.Namespace) -> int:
         print(f"{o.name}: {m.source.name} x{shown} -> {1000 * ex[0]:.0f} x {1000 * ex[1]:.0f} x "
               f"{1000 * ex[2]:.0f} mm, {how}; mass {o.mass:.3g} kg, mu {o.friction:g}, at "
               f"({o.pose.x:.3f}, {o.pose.y:.3f}, {o.pose.yaw:.2f})"
-              f"{' *target*' if o.name == scene.target else ''}")
+              f"{mark if o.name == subject else ''}")
         for note in m.notes:
             print(f"    {note}")
     print(f"wrote {args.out} ({len(scene.objects)} objects) and its meshes/ folder")

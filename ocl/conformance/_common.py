@@ -70,8 +70,8 @@ def tiny_scene(objects: list[dict[str, Any]] | None = None, *,
         "robot": {"initial": list(initial)},
         "static": {"shelf": {"x_min": 0.0, "depth": 0.4, "width": 0.6}},
         "objects": objects,
-        "target": objects[0]["name"],
-        "task": {"timestep": 0.005, "dt": 0.2, "horizon": 5, **task},
+        "task": {"type": "reach", "target": objects[0]["name"], "timestep": 0.005, "dt": 0.2,
+                 "horizon": 5, **task},
     }, source="<conformance scene>")
 
 

@@ -30,8 +30,8 @@ from ocl.conformance._common import (
     tiny_scene,
 )
 from ocl.geometry import yaw_quaternion
-from ocl.planning.events import toppled
 from ocl.scene import Scene
+from ocl.tasks.clutter import toppled
 
 G = 9.81
 
@@ -261,7 +261,8 @@ def boolean_checks(make: Factory) -> dict[str, tuple[bool, str]]:
         be.set_from_observation(obs.replace(positions=pos, quaternions=quat))
         for _ in range(5):
             be.step([0.0, 0.0, 0.0])
-        top = bool(toppled(tall, be.observe().quaternions)[0])
+        top = bool(toppled(be.observe().quaternions, np.array(tall.movable_mask),
+                           tall.task.topple_angle)[0])
         out["topple_event"] = (top, "a pole released at 20° tilt falls over")
 
     with make(tiny_scene()) as be:

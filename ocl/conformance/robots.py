@@ -109,7 +109,7 @@ def _panda_scene(objects: list[dict[str, Any]] | None = None,
     if initial is not None:
         robot["initial"] = list(initial)
     return from_dict({"name": "conformance_panda", "robot": robot, "static": d["static"],
-                      "objects": objects, "target": objects[0]["name"], "task": d["task"]},
+                      "objects": objects, "task": {**d["task"], "target": objects[0]["name"]}},
                      source="<conformance scene>")
 
 
@@ -149,7 +149,7 @@ def _reach(be: PhysicsBackend, point: np.ndarray, steps: int) -> np.ndarray:
     model: Any = robot_model(scene)
     obs = be.observe()
     here = be.gripper_kinematics(obs.joints)
-    rot = model.pregrasp_rotation(here.point, point, here.rotation)
+    rot = model.approach_rotation(here.point, point, here.rotation)
     goal = ik.solve(be.gripper_kinematics, obs.joints, point, rot, model.lower,
                     model.upper).joints
     u = (goal - obs.joints) / (steps * scene.task.dt)

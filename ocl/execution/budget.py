@@ -3,7 +3,8 @@
 Every planner search is a fixed number of batched rollouts of ``horizon × substeps``
 physics steps each (the planner's configuration says how many), so the work of an episode
 is known up front to within a small factor: :func:`episode_steps` counts it from above,
-without running anything. A command whose estimate would take longer than
+without running anything, with the planner's own batch sizes (each method counts its own:
+:meth:`ocl.execution.methods.Method.work`). A command whose estimate would take longer than
 :data:`RUNAWAY_S` at :data:`STEPS_PER_SECOND` per worker is refused with one line that
 gives the estimate, unless the user passes ``--yes``. Together with the scene bounds
 (:data:`ocl.scene.bounds.MAX_PLAN_STEPS`) and the planner's caps, this is what keeps a
@@ -11,8 +12,6 @@ command the CLI accepted from running for ever.
 """
 
 from __future__ import annotations
-
-import math
 
 from ocl.config import PlannerConfig
 from ocl.errors import ConfigError
@@ -25,40 +24,25 @@ RUNAWAY_S = 24 * 3600.0
 """An estimate above this many seconds is refused without ``--yes``."""
 
 
-def _rollouts_sto(samples: int, iterations: int) -> int:
-    return samples * (iterations + 1)
-
-
-def _rollouts_robust(cfg: PlannerConfig, n_w: int) -> int:
-    per_sample = ((n_w + 1) * (1 + cfg.n_c) if cfg.world_nominal == "per_world"
-                  else 1 + cfg.n_c * (n_w + 1))
-    candidates = 1 + cfg.detours
-    return (cfg.s * (cfg.i_max + 1) + candidates) * per_sample
-
-
-def plan_rollouts(cfg: PlannerConfig, method: str) -> int:
-    """Rollouts of one plan by ``method`` (``ol``: STO; ``rol``/``ocl``: RobustSTO; ``cp``:
-    RobustSTO on the nominal model only), counted from above."""
-    sto = _rollouts_sto(cfg.sto_samples, cfg.sto_iterations) * (1 + cfg.detours)
-    if method == "ol":
-        return sto
-    robust = _rollouts_robust(cfg, 0 if method == "cp" else cfg.n_w)
-    return robust + (sto if cfg.sto_stage else 0)
-
-
 def episode_steps(scene: Scene, cfg: PlannerConfig, method: str) -> int:
     """Physics steps of one episode of ``method`` in ``scene`` (planning and execution),
-    counted from above."""
+    counted from above by the method itself (:meth:`ocl.execution.methods.Method.work`)."""
+    from ocl.execution.methods import method as method_of
+
+    return method_of(method).work(scene, cfg)
+
+
+def plan_steps(scene: Scene, cfg: PlannerConfig, method: str) -> int:
+    """Physics steps of ``method``'s first plan in ``scene`` (``ocl plan``), counted from
+    the planner's batch sizes (:func:`ocl.planning.planner.plan_rollouts`)."""
+    from ocl.execution.methods import method as method_of
+    from ocl.planning.planner import plan_rollouts
+    from ocl.tasks import task_of
+
     n = scene.task.horizon
-    plan = n * scene.task.substeps
-    mpc_step = cfg.sto_samples * (cfg.mpc_iterations + 1) * plan
-    cc_steps = math.ceil(cfg.cc_step_budget * n)
-    if method == "cc":
-        return cc_steps * (mpc_step + scene.task.substeps)
-    steps = plan_rollouts(cfg, "rol" if method == "ocl" else method) * plan + plan
-    if method == "ocl":
-        steps += (n + (cc_steps if cfg.ocl_recovery else 0)) * mpc_step
-    return steps
+    rollouts = plan_rollouts(cfg, method_of(method).planner, scene.robot.n_joints, n,
+                             task_of(scene, cfg).n_candidates)
+    return rollouts * n * scene.task.substeps
 
 
 def describe(steps: float, workers: int = 1) -> str:

@@ -11,6 +11,8 @@ from typing import Any
 
 WALL_TIME_FIELDS = ("planning_time", "execution_time", "replanning_time")
 """Fields that measure wall time: they differ between otherwise identical runs."""
+REACH_BEFORE_TASKS = {"type": "reach", "goal": "pre-grasp region", "alpha": 10.0}
+"""The task of a report stored before reports named theirs (every such run reached)."""
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,8 @@ class EpisodeReport:
     executed_quaternions: list
     true_params: dict[str, list[float]]
     config: dict[str, Any]
+    task: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(REACH_BEFORE_TASKS))
+    """The task's type, what its goal set means and its level ``alpha``."""
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -71,6 +75,9 @@ class EpisodeReport:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> EpisodeReport:
         d = dict(d)
+        if "task" not in d:  # stored before reports named their task
+            alpha = (d.get("config") or {}).get("alpha", REACH_BEFORE_TASKS["alpha"])
+            d["task"] = {**REACH_BEFORE_TASKS, "alpha": alpha}
         for k in ("E_e", "E_m", "terminal_cost"):
             d[k] = math.nan if d[k] is None else float(d[k])
         d["failures"] = tuple(d["failures"])
@@ -102,8 +109,8 @@ class EpisodeReport:
             f"{self.method.upper()} on {self.scene!r}: planned in {self.plan_backend}, "
             f"executed in {self.exec_backend} (seed {self.seed})",
             f"  result      {outcome}",
-            f"  goal cost   {self.terminal_cost:.3g} (pre-grasp region: <= "
-            f"{self.config['alpha']:g})",
+            f"  goal cost   {self.terminal_cost:.3g} ({self.task['goal']}: <= "
+            f"{self.task['alpha']:g})",
             f"  plan        feasible {self.plan_feasible}, E^r_e {self.E_e:.3f}, E^r_m "
             f"{self.E_m:.3f}, segments {segs}",
             f"  actions     {self.actions} ({self.open_loop_actions} open-loop, "

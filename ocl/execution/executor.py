@@ -6,39 +6,16 @@ physical parameters are drawn from the scene's bounds and whose true initial obj
 are the observed ones plus a draw from the state uncertainty. The executor sees the
 execution world only through observations with noise (uniform, ``obs_position_noise`` m and
 ``obs_yaw_noise`` rad per object; defaults 3 mm and 0.03 rad, a good motion-capture
-system's error).
+system's error). The method (:mod:`ocl.execution.methods`) decides how the first plan is
+cut and executed; the task (:mod:`ocl.tasks`) whether the episode succeeded.
 
-Methods, all sharing one :class:`~ocl.planning.planner.Planner`:
-
-- ``ol``: STO on ``J``, executed open-loop;
-- ``rol``: RobustSTO on ``J_R``, open-loop;
-- ``cp``: RobustSTO with the nominal-model ("normal") metrics only, open-loop;
-- ``cc``: MPC — before every action, STO on ``J`` from the observed state over a receding
-  horizon of ``N`` steps, warm-started with the last plan shifted by one step, until the
-  goal holds or ``cc_step_budget × N`` actions are spent;
-- ``ocl``: RobustSTO, GetSegments, robust segments open-loop, each non-robust segment
-  ``p→q`` with shrinking-horizon MPC warm-started with the plan and a terminal cost toward
-  the planned state at ``q`` (for the last segment, ``q = N``, the task's own goal cost).
-
-MPC re-plans run ``mpc_iterations`` STO iterations each (the first plan of every method
-runs the full ``I_max``).
-
-Beyond the paper (``ocl_recovery``, on by default): when RobustSTO returns an *infeasible*
-plan, its last segment is run with MPC even if robust (an open-loop end that misses the goal
-is robust in vain), and when OCL's plan is spent without the goal holding, OCL continues
-with CC's receding-horizon MPC within the same step budget as CC (``cc_step_budget × N``).
-Without it OCL is held to N actions while CC gets 2N, and an infeasible plan dooms it.
-
-Planning time is the wall time before the first action; execution
-time is the motion time (actions × dt) plus the wall time spent re-planning during
-execution.
+Planning time is the wall time before the first action; execution time is the motion time
+(actions × dt) plus the wall time spent re-planning during execution.
 """
 
 from __future__ import annotations
 
-import math
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -54,21 +31,15 @@ from ocl.backend import (
 from ocl.config import PlannerConfig
 from ocl.errors import ExecutionError
 from ocl.execution.episode import EpisodeReport
-from ocl.execution.progress_events import (
-    ActionTaken,
-    PlanIteration,
-    Progress,
-    SegmentsPlanned,
-    SegmentStarted,
-)
-from ocl.methods import METHODS, PLANNER_METHOD
-from ocl.planning.costs import DesiredState, goal_cost
-from ocl.planning.events import dropped, toppled
+from ocl.execution.methods import Run
+from ocl.execution.methods import method as method_of
+from ocl.execution.progress_events import PlanIteration, Progress, SegmentsPlanned
 from ocl.planning.graph import Segment
 from ocl.planning.planner import Planner, PlanResult
 from ocl.planning.uncertainty import perturb, rest_in_world
 from ocl.robots import robot_model
 from ocl.scene import Scene
+from ocl.tasks import task_of
 
 SETTLE = 1.0
 """Seconds both worlds rest with zero control before the episode starts."""
@@ -116,7 +87,7 @@ class ExecutionWorld:
     def observe(self) -> Observation:
         """The true state plus observation noise on every object's position and yaw."""
         true = self.backend.observe()
-        c = self.config
+        c = self.config.execution
         if c.obs_position_noise == 0 and c.obs_yaw_noise == 0:
             return true
         noisy = perturb(self.scene, true, self.rng, 1, position=c.obs_position_noise,
@@ -143,14 +114,13 @@ class Episode:
                  exec_backend: str | None = None, seed: int = 0,
                  config: PlannerConfig | None = None, progress: Progress | None = None,
                  workers: int | None = None, video: str | None = None) -> None:
-        if method not in METHODS:
-            raise ExecutionError(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
+        self.method = method_of(method)
         self.scene = scene
-        self.method = method
         self.plan_backend_name = plan_backend
         self.exec_backend_name = exec_backend or default_exec_backend(plan_backend)
         self.seed = seed
         self.config = (config or PlannerConfig.for_scene(scene)).replace(seed=seed)
+        self.task = task_of(scene, self.config)
         self.progress = progress or (lambda e: None)
         self.workers = workers
         self.video = video
@@ -178,102 +148,18 @@ class Episode:
                 save_gif(world.frames, self.video, 1.0 / 25.0)
             return report
 
-    def _planner(self, backend: PhysicsBackend, kind: str) -> Planner:
-        return Planner(backend, self.config, kind)  # type: ignore[arg-type]
-
-    def _on_iteration(self, stage: str) -> Callable[[Any], None]:
-        return lambda s: self.progress(PlanIteration(stage, s))  # type: ignore[arg-type]
-
     def _run(self, pb: PhysicsBackend, world: ExecutionWorld, observed: Observation,
              rng: np.random.Generator, true_params: WorldParams) -> EpisodeReport:
-        n = self.scene.task.horizon
         t0 = time.perf_counter()
-        first = self._planner(pb, PLANNER_METHOD[self.method]).plan(
-            observed, rng=rng, progress=self._on_iteration("plan"))
+        first = Planner(pb, self.config, self.method.planner).plan(
+            observed, rng=rng, progress=lambda s: self.progress(PlanIteration("plan", s)))
         planning_time = time.perf_counter() - t0
-        # OCL cuts its plan; the open-loop methods run it whole; CC is all closed-loop.
-        segments = (first.segments() if self.method == "ocl"
-                    else [Segment(0, n, self.method != "cc")])
-        if self.method == "ocl" and not first.feasible and self.config.ocl_recovery:
-            segments = _distrust_the_end(segments)
+        segments = self.method.segments(first, self.config)
         self.progress(SegmentsPlanned(segments, first))
-
-        budget = max(1, math.ceil(self.config.cc_step_budget * n))
-        replan_time = 0.0
-        open_loop = 0
-        if self.method == "cc":
-            replan_time = self._closed_loop(pb, world, first.controls, rng, budget)
-        else:
-            for seg in segments:
-                self.progress(SegmentStarted(seg))
-                if seg.robust or self.method != "ocl":
-                    for k in range(seg.start, seg.end):
-                        world.act(first.controls[k])
-                        open_loop += 1
-                        self.progress(ActionTaken(k, True))
-                else:
-                    replan_time += self._segment_mpc(pb, world, first, seg, rng)
-            if self.method == "ocl" and self.config.ocl_recovery and world.actions < budget:
-                # Beyond the paper: if the plan's end missed the goal, keep going with the
-                # receding-horizon MPC that CC uses, within the same step budget.
-                replan_time += self._closed_loop(pb, world, None, rng,
-                                                 budget - world.actions)
+        run = Run(pb, world, rng, self.config, self.task, first, self.progress)
+        open_loop, replan_time = self.method.execute(run, segments)
         return self._report(first, world, segments, planning_time, replan_time, open_loop,
                             true_params)
-
-    def _mpc_plan(self, pb: PhysicsBackend, obs: Observation, initial: np.ndarray | None,
-                  desired: DesiredState | None, rng: np.random.Generator) -> PlanResult:
-        state = pb.state_from_observation(obs)
-        with pb.preserved_state():
-            pb.set_state(state)
-            return self._planner(pb, "sto").plan(
-                pb.observe(), initial, desired=desired, rng=rng,
-                iterations=self.config.mpc_iterations, patience=self.config.mpc_patience,
-                progress=self._on_iteration("mpc"))
-
-    def _closed_loop(self, pb: PhysicsBackend, world: ExecutionWorld,
-                     plan: np.ndarray | None, rng: np.random.Generator, steps: int) -> float:
-        """Receding-horizon MPC for at most ``steps`` actions: observe, stop if the goal
-        holds, re-plan with STO over N steps from the observed state, act the first control.
-
-        ``plan`` given (CC): its first control is executed at once, as planned before the
-        first action. ``None`` (OCL's recovery): every action is re-planned, starting from
-        the robot model's default candidate. Returns the wall time spent re-planning.
-        """
-        spent = 0.0
-        for k in range(steps):
-            if k > 0 or plan is None:
-                obs = world.observe()
-                if goal_cost(self.scene, obs, self.config) <= self.config.alpha:
-                    break
-                t = time.perf_counter()
-                # Shift by one step and pad with a stop: the warm start still reaches the
-                # goal where the last plan did, and stays there.
-                warm = (None if plan is None else
-                        np.concatenate([plan[1:], np.zeros_like(plan[-1:])], axis=0))
-                plan = self._mpc_plan(pb, obs, warm, None, rng).controls
-                spent += time.perf_counter() - t
-            world.act(plan[0])
-            self.progress(ActionTaken(world.actions - 1, False))
-        return spent
-
-    def _segment_mpc(self, pb: PhysicsBackend, world: ExecutionWorld, first: PlanResult,
-                     seg: Segment, rng: np.random.Generator) -> float:
-        """OCL's non-robust segment p→q: shrinking-horizon MPC toward the plan's state at q.
-        Returns the wall time spent re-planning."""
-        n = self.scene.task.horizon
-        desired = None if seg.end == n else DesiredState.of(first.nominal[seg.end])
-        plan = first.controls[seg.start:seg.end]
-        spent = 0.0
-        for k in range(seg.start, seg.end):
-            obs = world.observe()
-            t = time.perf_counter()
-            plan = self._mpc_plan(pb, obs, plan, desired, rng).controls
-            spent += time.perf_counter() - t
-            world.act(plan[0])
-            self.progress(ActionTaken(k, False))
-            plan = plan[1:]
-        return spent
 
     # ------------------------------------------------------------------------------ report
 
@@ -281,24 +167,14 @@ class Episode:
                 planning_time: float, replan_time: float, open_loop: int,
                 true_params: WorldParams) -> EpisodeReport:
         scene = self.scene
-        final = world.trajectory[-1]
+        task = self.task
         traj = Observation.stack(world.trajectory)
-        terminal = float(goal_cost(scene, final, self.config))
-        failures = []
-        if not terminal <= self.config.alpha:
-            failures.append("target not in the pre-grasp region")
-        if toppled(scene, traj.quaternions).any():
-            failures.append("object toppled")
-        if dropped(scene, traj.positions).any():
-            failures.append("object dropped")
-        if world.static_contact:
-            failures.append("robot hit a static obstacle")
-        if world.blown_up:
-            failures.append("simulation blew up")
+        terminal = float(task.goal_cost(world.trajectory[-1]))
+        failures = task.failures(traj, world.static_contact, world.blown_up)
         actions = world.actions
         samples = plan.samples.positions.tolist() if plan.samples is not None else None
         return EpisodeReport(
-            scene=scene.name, method=self.method, plan_backend=self.plan_backend_name,
+            scene=scene.name, method=self.method.name, plan_backend=self.plan_backend_name,
             exec_backend=self.exec_backend_name, seed=self.seed, success=not failures,
             failures=tuple(failures), planning_time=planning_time,
             execution_time=actions * scene.task.dt + replan_time,
@@ -313,19 +189,8 @@ class Episode:
             metric_samples=samples,
             executed_joints=traj.joints.tolist(), executed_positions=traj.positions.tolist(),
             executed_quaternions=traj.quaternions.tolist(),
-            true_params=true_params.to_dict(), config=self.config.to_dict())
-
-
-def _distrust_the_end(segments: list[Segment]) -> list[Segment]:
-    """An infeasible plan does not reach the goal, so its last segment is not to be run
-    open-loop however robust it is: make it non-robust (merged with a non-robust segment
-    before it, as GetSegments merges)."""
-    last = segments[-1]
-    if not last.robust:
-        return segments
-    if len(segments) > 1 and not segments[-2].robust:
-        return [*segments[:-2], Segment(segments[-2].start, last.end, False)]
-    return [*segments[:-1], Segment(last.start, last.end, False)]
+            true_params=true_params.to_dict(), config=self.config.to_dict(),
+            task={"type": scene.task.type, "goal": task.goal_description, "alpha": task.alpha})
 
 
 def save_gif(frames: list[np.ndarray], path: str, frame_time: float) -> None:

@@ -1,6 +1,6 @@
 """What an episode reports to its progress display, one frozen dataclass per kind.
 
-(Not to be confused with the physical events of :mod:`ocl.planning.events`, toppling and
+(Not to be confused with the physical events a task reads off observations, toppling and
 dropping.) A display dispatches on the type, so a misspelt kind or field fails loudly.
 """
 

@@ -42,15 +42,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ocl.config import PlannerConfig, resolve_config
+from ocl.config import PlannerConfig
 from ocl.errors import ConfigError
 from ocl.execution.executor import run_episode
 from ocl.experiment.store import STORE, EpisodeOutcome, Key, ResultStore
 from ocl.methods import METHODS
 from ocl.scene import Scene, load, save
 
-RESUME_KEYS = ("plan_backend", "exec_backend", "difficulty", "objects", "config", "methods",
-               "seeds", "scene_set", "scenes")
+RESUME_KEYS = ("plan_backend", "exec_backend", "difficulty", "objects", "task", "config",
+               "methods", "seeds", "scene_set", "scenes")
 """Settings stored with an experiment: a resume continues them, and refuses others."""
 
 LONGEST_FIRST = ("ocl", "rol", "cc", "cp", "ol")
@@ -70,6 +70,9 @@ class EpisodeTask:
     plan_backend: str
     exec_backend: str
     config: PlannerConfig
+    tasks: tuple[tuple[str, str], ...] = ()
+    """Task types registered at run time by import path (:func:`ocl.tasks.register_task`),
+    replayed in the worker that runs the episode."""
 
     @property
     def key(self) -> Key:
@@ -87,6 +90,11 @@ def run_task(task: EpisodeTask) -> EpisodeOutcome:
     """Run one episode; never raises for the episode's own failure (it becomes an error)."""
     started = time.time()
     try:
+        from ocl.tasks import register_task, registrations
+
+        for name, target in task.tasks:
+            if registrations().get(name) != target:
+                register_task(name, target)
         report = run_episode(task.scene, task.method, plan_backend=task.plan_backend,
                              exec_backend=task.exec_backend, seed=task.seed,
                              config=task.config, workers=1)
@@ -277,22 +285,23 @@ def _check_count(name: str, v: Any) -> int:
     return v
 
 
-def _generated(out_dir: Path, seeds: Sequence[int], difficulty: str, objects: int | None,
-               resume: bool) -> list[Scene]:
-    """Generated scenes of ``seeds``, written to ``out_dir/scenes``; re-used from there on
-    resume."""
-    from ocl.scene.generate import generate_scene, scene_name
+def _generated(out_dir: Path, seeds: Sequence[int], task: str, difficulty: str,
+               objects: int | None, resume: bool) -> list[Scene]:
+    """Generated scenes of task type ``task`` for ``seeds``, written to ``out_dir/scenes``;
+    re-used from there on resume."""
+    from ocl.tasks import generate_scene, task_type
 
+    name = task_type(task).scene_name
     folder = out_dir / "scenes"
     folder.mkdir(parents=True, exist_ok=True)
     out = []
     for seed in seeds:
-        path = folder / f"{scene_name(seed, difficulty, objects)}.yaml"
-        if resume and path.is_file():
+        path = folder / f"{name(seed, difficulty, objects)}.yaml" if name else None
+        if resume and path is not None and path.is_file():
             out.append(load(path))
         else:
-            out.append(generate_scene(seed, objects=objects, difficulty=difficulty))
-            save(out[-1], path)
+            out.append(generate_scene(seed, task=task, objects=objects, difficulty=difficulty))
+            save(out[-1], folder / f"{out[-1].name}.yaml")
     return out
 
 
@@ -375,28 +384,31 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
                    retry_errors: bool = False, difficulty: str | None = None,
                    objects: int | None = None, config: PlannerConfig | None = None,
                    progress: Callable[[Tick], None] | None = None,
-                   yes: bool = False) -> ExperimentResult:
+                   yes: bool = False, task: str | None = None) -> ExperimentResult:
     """Run every (scene, method, seed) episode into ``out_dir/results.sqlite``.
 
-    ``scenes``: a count of generated scenes (seeds ``0..scenes-1``, ``difficulty``,
-    ``objects``; see :mod:`ocl.scene.generate`), a scene-set string (:mod:`ocl.scene.sets`:
-    ``"20"``, ``"100:150"``, a file, folder or glob of scene files) or the scenes themselves.
-    ``seeds``: episode seeds ``0..seeds-1``. ``config``: the planner config of every episode
-    (``None``: each scene's ``planner:`` section over the defaults). ``workers``: local
-    processes (default 1), or the most Ray tasks in flight (default: as many as the cluster
-    schedules). See :mod:`ocl.experiment.store` for the store's guarantees.
+    ``scenes``: a count of generated scenes of task type ``task`` (seeds ``0..scenes-1``,
+    ``difficulty``, ``objects``; see :func:`ocl.tasks.generate_scene`), a scene-set string
+    (:mod:`ocl.scene.sets`: ``"20"``, ``"100:150"``, a file, folder or glob of scene files)
+    or the scenes themselves; every scene of an experiment has one task type. ``seeds``:
+    episode seeds ``0..seeds-1``. ``config``: the planner config of every episode, made for
+    that task type (``None``: each scene's ``planner:`` section over the defaults).
+    ``workers``: local processes (default 1), or the most Ray tasks in flight (default: as
+    many as the cluster schedules). See :mod:`ocl.experiment.store` for the store's guarantees.
 
-    Every setting that defines the experiment (scenes, methods, seeds, engines, difficulty,
-    objects, config) is stored. With ``resume``, a setting left ``None`` is the stored one
-    (defaults: 20 scenes, every method, 1 seed, ``mujoco``, the other engine, ``medium``),
+    Every setting that defines the experiment (scenes, task, methods, seeds, engines,
+    difficulty, objects, config) is stored. With ``resume``, a setting left ``None`` is the
+    stored one (defaults: 20 scenes, reach, every method, 1 seed, ``mujoco``, the other
+    engine, ``medium``),
     and one that contradicts the stored one raises :class:`ConfigError`. The physics work
     is estimated first and refused when far too large, unless ``yes``
     (:mod:`ocl.execution.budget`).
     """
     from ocl.backend import backend_class, default_exec_backend
     from ocl.execution.budget import check_budget, episode_steps
-    from ocl.scene.generate import DIFFICULTIES
     from ocl.scene.sets import parse_scene_set
+    from ocl.tasks import available_tasks
+    from ocl.tasks.layout import DIFFICULTIES
 
     if methods is not None:
         methods = tuple(methods)
@@ -417,6 +429,9 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
     if difficulty is not None and difficulty not in DIFFICULTIES:
         raise ConfigError(f"experiment: difficulty must be one of {', '.join(DIFFICULTIES)}, "
                           f"got {difficulty!r}")
+    if task is not None and task not in available_tasks():
+        raise ConfigError(f"experiment: task must be one of {', '.join(available_tasks())}, "
+                          f"got {task!r}")
     for b in (plan_backend, exec_backend):
         if b is not None:
             backend_class(b)
@@ -439,19 +454,26 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
             raise ConfigError(f"{out_dir} was run with --scenes {old['scene_set']}, this "
                               f"run asks for --scenes {spec}; resume without --scenes to "
                               f"continue it, or choose another --out")
+        if task is None and not old.get("task"):
+            # Scene files (or scenes) say their own task type.
+            if scenes is not None and not isinstance(scenes, int | str):
+                task = next((sc.task.type for sc in scenes), None)
+            elif isinstance(scenes, str):
+                task = experiment_task(out_dir, scenes, None)
         s = _resolve(old, {"plan_backend": plan_backend, "exec_backend": exec_backend,
-                           "difficulty": difficulty, "objects": objects,
+                           "difficulty": difficulty, "objects": objects, "task": task,
                            "config": config.to_dict() if config is not None else None,
                            "methods": list(methods) if methods is not None else None,
                            "seeds": seeds},
-                     {"plan_backend": "mujoco", "difficulty": "medium",
+                     {"plan_backend": "mujoco", "difficulty": "medium", "task": "reach",
                       "methods": list(METHODS), "seeds": 1}, out_dir)
         s["exec_backend"] = s["exec_backend"] or default_exec_backend(s["plan_backend"])
         backend_class(s["plan_backend"])
         backend_class(s["exec_backend"])
         methods, seeds = tuple(s["methods"]), int(s["seeds"])
+        kind = str(s["task"])
         if config is None and s["config"] is not None:
-            config = _config_from_dict(s["config"], out_dir)
+            config = _config_from_dict(s["config"], out_dir, kind)
         difficulty = str(s["difficulty"])
         objects = s["objects"]
 
@@ -473,18 +495,27 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
             names = [x.name for x in scene_list]
             if len(set(names)) != len(names):
                 raise ConfigError(f"experiment: scene names must be distinct, got {names}")
+            others = sorted({x.task.type for x in scene_list} - {kind})
+            if others:
+                raise ConfigError(f"experiment: every scene must be a {kind!r} task (--task), "
+                                  f"got {', '.join(map(repr, others))} scenes")
             if old.get("scenes") and sorted(old["scenes"]) != sorted(names):
                 raise ConfigError(f"{out_dir} was run on scenes {', '.join(old['scenes'][:3])}"
                                   f"{', ...' if len(old['scenes']) > 3 else ''}; these are "
                                   f"{', '.join(names[:3])}{', ...' if len(names) > 3 else ''}"
                                   f"; resume with the same scenes, or choose another --out")
 
+        if config is not None and config.task_type != kind:
+            raise ConfigError(f"experiment: the planner config was made for {config.task_type!r}"
+                              f" tasks, the experiment's are {kind!r}")
+
         # Runaway work is refused before anything is generated or written.
         cores = workers or (1 if executor == "local" else (os.cpu_count() or 1))
-        proxy = scene_list or [load("default")]
+        proxy = scene_list or [_proxy_scene(kind)]
         n_scenes = len(scene_list) if scene_list is not None else len(scene_set or ())
-        per_scene = sum(episode_steps(sc, config if config is not None else resolve_config(
-            sc.planner_overrides(), scene_source=sc.name), m) for sc in proxy for m in methods)
+        per_scene = sum(episode_steps(sc, config if config is not None else
+                                      PlannerConfig.for_scene(sc), m)
+                        for sc in proxy for m in methods)
         steps = per_scene * seeds * n_scenes / len(proxy)
         check_budget(steps, workers=cores, yes=yes,
                      what=f"this experiment ({n_scenes} scenes x {len(methods)} methods x "
@@ -495,7 +526,7 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
             lock = _lock(out_dir)
         if scene_list is None:
             assert scene_set is not None
-            scene_list = _generated(out_dir, scene_set.seeds, difficulty, objects, resume)
+            scene_list = _generated(out_dir, scene_set.seeds, kind, difficulty, objects, resume)
         else:
             _write_scenes(out_dir, scene_list)
         names = [x.name for x in scene_list]
@@ -503,9 +534,12 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
             store.set_meta({**s, "created": old.get("created", time.time()),
                             "scene_set": spec or "given", "methods": list(methods),
                             "scenes": names, "seeds": seeds})
+            from ocl.tasks import registrations
+
+            runtime = tuple(sorted(registrations().items()))
             tasks = [EpisodeTask(sc, m, seed, s["plan_backend"], s["exec_backend"],
-                                 config if config is not None else resolve_config(
-                                     sc.planner_overrides(), scene_source=sc.name))
+                                 config if config is not None else PlannerConfig.for_scene(sc),
+                                 runtime)
                      for seed in range(seeds) for sc in scene_list
                      for m in sorted(methods, key=_length_rank)]
             finished = store.keys("ok") if retry_errors else store.keys()
@@ -533,8 +567,37 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
             lock.close()
 
 
-def _config_from_dict(d: Any, out_dir: Path) -> PlannerConfig:
-    """The stored planner config of an experiment."""
+def _config_from_dict(d: Any, out_dir: Path, task: str) -> PlannerConfig:
+    """The stored planner config of an experiment of task type ``task``."""
     if not isinstance(d, dict):
         raise ConfigError(f"{out_dir}/{STORE}: the stored config is not a mapping")
-    return PlannerConfig.from_sources((f"{out_dir}/{STORE}: config", d))
+    return PlannerConfig.from_sources((f"{out_dir}/{STORE}: config", d), task=task)
+
+
+def experiment_task(out_dir: Path, scenes: Any, task: str | None) -> str:
+    """The task type an experiment runs: ``task`` if given, else a stored experiment's,
+    else that of the first scene file of ``scenes`` (a scene-set string), else reach."""
+    from ocl.scene.sets import parse_scene_set
+
+    if task is not None:
+        return task
+    old, _ = _stored_meta(out_dir)
+    if old.get("task"):
+        return str(old["task"])
+    if isinstance(scenes, str):
+        files = parse_scene_set(scenes).files
+        if files:
+            return load(files[0]).task.type
+    return "reach"
+
+
+def _proxy_scene(task: str) -> Scene:
+    """A scene of task type ``task`` that stands in for scenes not generated yet when the
+    work is estimated: the type's first shipped scene, else the default scene."""
+    from ocl.scene.io import shipped_scenes_dir
+
+    for path in sorted(shipped_scenes_dir().glob("*.yaml")):
+        scene = load(path)
+        if scene.task.type == task:
+            return scene
+    return load("default")

@@ -57,6 +57,7 @@ from ocl.meshes.geometry import (
 )
 from ocl.planning.uncertainty import robot_footprint_objects
 from ocl.scene import Mesh, Pose2D, Scene, SceneObject, footprints_overlap, from_dict, save, to_dict
+from ocl.tasks import with_subject
 
 EDGE = 0.01
 """m: how far inside the shelf's edges an imported footprint stays."""
@@ -257,8 +258,9 @@ def import_meshes(scene: Scene, requests: Sequence[MeshImport], staging: str | P
         taken.add(name)
         objects.append(obj)
         out.append(ImportedObject(obj, m))
-    new = scene.replace(objects=tuple(objects),
-                        target=out[0].object.name if target else scene.target)
+    new = scene.replace(objects=tuple(objects))
+    if target:
+        new = with_subject(new, out[0].object.name)
     # The loader's own checks (layout, files, mass properties) on exactly what will be saved.
     from_dict(to_dict(new), source=f"<import into {scene.name}>")
     return new, out
@@ -462,16 +464,16 @@ def fill_shelf_with_meshes(base_scene: Scene, mesh_paths: Sequence[str | Path] |
             taken.add(name)
             placed.append(ImportedObject(obj, m))
         objects = list(others)
-        target_name = base_scene.target
+        subject = None
         if target:
-            deepest = max(placed, key=lambda i: i.object.pose.x).object
-            target_name = deepest.name
-            objects = [dataclasses.replace(o, color=TARGET_COLOR) if o.name == target_name
+            subject = max(placed, key=lambda i: i.object.pose.x).object.name
+            objects = [dataclasses.replace(o, color=TARGET_COLOR) if o.name == subject
                        else o for o in objects]
         scene = base_scene.replace(
             name=f"{base_scene.name}-meshes-{int(seed):04d}", objects=tuple(objects),
-            target=target_name, source=None,
-            uncertainty=dataclasses.replace(base_scene.uncertainty, per_object=()))
+            source=None, uncertainty=dataclasses.replace(base_scene.uncertainty, per_object=()))
+        if subject is not None:
+            scene = with_subject(scene, subject)
         from_dict(to_dict(scene), source=f"<mesh scene from seed {seed}>")
         return place_meshes(scene, out_dir)[0]
 

@@ -28,14 +28,16 @@ differ). Malformed arrays raise :class:`~ocl.errors.MetricsError`, bad options
 from __future__ import annotations
 
 import numbers
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
 
+from ocl.config import MetricStateConfig
 from ocl.errors import ConfigError, MetricsError
 from ocl.planning.risk import WorldCombination, get_combination
+
+DEFAULT_STATE = MetricStateConfig()
 
 __all__ = [
     "EPS",
@@ -246,51 +248,6 @@ def segment_metrics(
     return out
 
 
-@dataclass(frozen=True)
-class MetricStateConfig:
-    """Which observation components the metrics compare; see :func:`metric_states`.
-
-    ``mode``: ``"active"`` (movable objects moving more than ``active_threshold`` metres,
-    default 1 mm) or ``"all"`` (every movable object); ``include_joints`` appends the robot
-    joints; ``orientation_scale`` ``L`` (metres per radian) appends orientations.
-    """
-
-    mode: Literal["active", "all"] = "active"
-    active_threshold: float = 1e-3
-    include_joints: bool = False
-    orientation_scale: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.mode not in ("active", "all"):
-            raise ConfigError(f"mode must be 'active' or 'all'; got {self.mode!r}")
-        if not (_is_number(self.active_threshold) and 0.0 <= self.active_threshold < np.inf):
-            raise ConfigError(
-                f"active_threshold must be >= 0 metres; got {self.active_threshold!r}"
-            )
-        if not isinstance(self.include_joints, bool | np.bool_):
-            raise ConfigError(f"include_joints must be a bool; got {self.include_joints!r}")
-        scale = self.orientation_scale
-        if scale is not None and not (_is_number(scale) and 0.0 < scale < np.inf):
-            raise ConfigError(f"orientation_scale must be None or > 0; got {scale!r}")
-
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, object]) -> MetricStateConfig:
-        """Build from a config mapping; unknown keys are an error naming the valid ones."""
-        if not isinstance(values, Mapping):
-            raise ConfigError(f"metric state config must be a mapping; got {type(values).__name__}")
-        valid = [f.name for f in fields(cls)]
-        unknown = sorted(str(k) for k in values if k not in valid)
-        if unknown:
-            raise ConfigError(
-                f"unknown metric state option(s) {', '.join(unknown)}; valid: {', '.join(valid)}"
-            )
-        return cls(**values)  # type: ignore[arg-type]
-
-    def states(self, object_positions: np.ndarray, **observations: np.ndarray | None) -> Pair:
-        """:func:`metric_states` with these options; the observation arrays pass through."""
-        return metric_states(object_positions, **vars(self), **observations)  # type: ignore[arg-type]
-
-
 def _is_number(x: object) -> bool:
     return isinstance(x, numbers.Real) and not isinstance(x, bool)  # np.bool_ is not Real
 
@@ -319,14 +276,11 @@ def _observation(x: object, name: str, shape: tuple[int | None, ...], layout: st
 
 def metric_states(
     object_positions: np.ndarray,
+    config: MetricStateConfig = DEFAULT_STATE,
     *,
     object_quats: np.ndarray | None = None,
     joints: np.ndarray | None = None,
     movable_mask: np.ndarray | None = None,
-    mode: Literal["active", "all"] = "active",
-    active_threshold: float = 1e-3,
-    include_joints: bool = False,
-    orientation_scale: float | None = None,
 ) -> Pair:
     """Turn the engine-independent observations of one world into metric states ``x_t``.
 
@@ -345,9 +299,11 @@ def metric_states(
     joints : ndarray, shape ``(R, T+1, n_q)``, optional
         Robot joint values, needed with ``include_joints``.
     movable_mask : ndarray of bool, shape ``(K,)``, optional
-        Movable objects (default: all); static ones are never selected.
-    mode, active_threshold, include_joints, orientation_scale
-        See :class:`MetricStateConfig`. ``orientation_scale = L`` adds ``L`` times the rotation
+        Objects that may be selected (default: all; the task's
+        :meth:`~ocl.tasks.base.Task.metric_mask`, the movable ones by default).
+    config : MetricStateConfig
+        ``mode``, ``active_threshold``, ``include_joints``, ``orientation_scale`` (the
+        planner config's own value). ``orientation_scale = L`` adds ``L`` times the rotation
         vector of ``q̄_t^{-1} q_t`` per selected object, i.e. from the *nominal rollout's*
         orientation at the same t (zero for the nominal): the distance is ``L`` times the geodesic
         angle, free of the sign and wrap-around ambiguity of raw quaternions. An object then
@@ -361,7 +317,8 @@ def metric_states(
     selected : ndarray of bool, shape ``(K,)``
         The objects in the state (the active mask in ``"active"`` mode).
     """
-    config = MetricStateConfig(mode, active_threshold, include_joints, orientation_scale)
+    if not isinstance(config, MetricStateConfig):
+        raise ConfigError(f"metric_states needs a MetricStateConfig, got {config!r}")
     pos = _as_float(object_positions, "object_positions")
     if pos.ndim != 4 or pos.shape[-1] != 3 or 0 in pos.shape[:2]:
         raise MetricsError(

@@ -30,16 +30,9 @@ from typing import Any, Literal
 import numpy as np
 
 from ocl.backend import Observation, PhysicsBackend, RolloutBatch, WorldParams, draw_world_params
-from ocl.config import PlannerConfig
+from ocl.config import MetricParams, PlannerConfig
 from ocl.errors import PlanningError
-from ocl.planning.costs import (
-    DesiredState,
-    evaluate,
-    feasible,
-    pregrasp_intrusion,
-    robust_objective,
-    upset,
-)
+from ocl.planning.costs import feasible, robust_objective
 from ocl.planning.graph import Segment, get_segments
 from ocl.planning.metrics import metric_states, segment_metrics
 from ocl.planning.risk import get_combination
@@ -50,14 +43,16 @@ from ocl.planning.search import (
     Progress,
     Search,
     detour_candidates,
+    detour_count,
 )
 from ocl.planning.uncertainty import perturb, rest_in_world
 from ocl.robots import robot_model
-from ocl.robots.planar import straight_candidate as _planar_straight_candidate
+from ocl.tasks import task_of
+from ocl.tasks.base import DesiredState
 
 __all__ = ["KINDS", "METHODS", "Candidate", "Evaluation", "IterationStats", "Method",
            "PlanResult", "Planner", "PlannerKind", "Progress", "Search", "detour_candidates",
-           "straight_candidate"]
+           "plan_rollouts", "rollouts_per_sample"]
 
 Method = Literal["sto", "robust", "cp"]
 
@@ -118,9 +113,9 @@ class PlanResult:
         """GetSegments on ``E^r_e`` with the config's threshold and edge costs."""
         if self.segment_metrics is None:
             raise PlanningError("an STO plan has no divergence metrics to segment")
-        c = self.config
-        return get_segments(self.segment_metrics, threshold=c.threshold, c_ro=c.c_ro,
-                            c_nr=c.c_nr)
+        g = self.config.graph
+        return get_segments(self.segment_metrics, threshold=g.threshold, c_ro=g.c_ro,
+                            c_nr=g.c_nr)
 
     def to_dict(self) -> dict[str, Any]:
         def arr(a: np.ndarray | None) -> Any:
@@ -152,14 +147,38 @@ def _num(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
-def straight_candidate(scene: Any, obs: Observation, horizon: int) -> np.ndarray:
-    """The planar gripper's initial candidate: constant joint velocities that drive it
-    straight to the pre-grasp pose — G on the target's centre, facing it from where the
-    gripper stands — over ``horizon`` control steps, clipped to the velocity bounds. (N, 3).
+def rollouts_per_sample(metrics: MetricParams, randomised: bool) -> int:
+    """Rollouts one RobustSTO sample needs: in each of its worlds (the nominal model, and
+    the ``N_w`` randomised ones when ``randomised``) the nominal start and the ``N_c``
+    perturbed ones, ``(N_w + 1)(1 + N_c)``; with ``world_nominal = shared`` the randomised
+    worlds compare with the nominal model's rollout, ``1 + N_c (N_w + 1)``."""
+    worlds = metrics.n_w + 1 if randomised else 1
+    if metrics.world_nominal == "shared":
+        return 1 + metrics.n_c * worlds
+    return worlds * (1 + metrics.n_c)
 
-    The planner asks the scene's robot model for its candidate
-    (:meth:`ocl.robots.base.RobotModel.initial_candidate`); this is the planar gripper's."""
-    return _planar_straight_candidate(scene, obs, horizon)
+
+def plan_rollouts(config: PlannerConfig, method: Method, n_joints: int, horizon: int,
+                  candidates: int = 1, *, warm: bool = False,
+                  iterations: int | None = None) -> int:
+    """The rollouts of one :meth:`Planner.plan` call that runs every iteration: its first
+    batch (a warm start alone, or the task's ``candidates`` and the first's detours), then
+    ``S`` samples an iteration; for RobustSTO each sample's :func:`rollouts_per_sample`, and
+    before it the STO stage, whose ``s`` best distinct plans (at most) start it.
+    ``iterations``: the main search's count, as :meth:`Planner.plan` takes it."""
+    search = config.search
+    kind = KINDS[method]
+    first = 1 if warm else candidates + (
+        detour_count(horizon, n_joints, search.detours) if search.detours else 0)
+    if not kind.robust:
+        return first + search.sto_samples * (
+            search.sto_iterations if iterations is None else iterations)
+    stage = 0
+    if search.sto_stage:
+        stage = first + search.sto_samples * search.sto_iterations
+        first = search.s
+    per = rollouts_per_sample(config.metrics, kind.randomised)
+    return stage + per * (first + search.s * (search.i_max if iterations is None else iterations))
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,16 +211,18 @@ class Planner:
         self.config = config or PlannerConfig.for_scene(self.scene)
         self.method = method
         self.kind = KINDS[method]
-        self.combine = get_combination(self.config.combine)
+        self.combine = get_combination(self.config.metrics.combine)
+        self.task = task_of(self.scene, self.config)
         robot = self.scene.robot
         self.lower = np.array(robot.velocity_lower)
         self.upper = np.array(robot.velocity_upper)
-        std = self.config.sampling_std
+        search = self.config.search
+        std = search.sampling_std
         if std is not None and len(std) != robot.n_joints:
             raise PlanningError(f"sampling_std has {len(std)} entries, the robot has "
                                 f"{robot.n_joints} joints")
         self.nu = (np.array(std) if std is not None
-                   else self.config.sampling_scale * np.maximum(self.upper, -self.lower))
+                   else search.sampling_scale * np.maximum(self.upper, -self.lower))
         self.model = robot_model(self.scene)
 
     # ----------------------------------------------------------------------------- setup
@@ -209,7 +230,7 @@ class Planner:
     def _worlds(self, rng: np.random.Generator) -> tuple[WorldParams, ...]:
         nominal = self.backend.params
         if self.kind.randomised:
-            return (nominal, *draw_world_params(self.scene, rng, self.config.n_w))
+            return (nominal, *draw_world_params(self.scene, rng, self.config.metrics.n_w))
         return (nominal,)
 
     def _nominal_layout(self, obs0: Observation, world: WorldParams) -> _Layout:
@@ -220,9 +241,9 @@ class Planner:
     def _initial_states(self, obs0: Observation, worlds: tuple[WorldParams, ...],
                         rng: np.random.Generator) -> _Layout:
         """Initial states of every rollout a robust sample needs, and where each one sits."""
-        n_c = self.config.n_c
+        n_c = self.config.metrics.n_c
         perturbed = perturb(self.scene, obs0, rng, n_c)
-        shared = self.config.world_nominal == "shared"
+        shared = self.config.metrics.world_nominal == "shared"
         states: list[np.ndarray] = []
         world_of: list[int] = []
         nominal_rows: list[int] = []
@@ -258,12 +279,14 @@ class Planner:
         rows = np.arange(s_count) * per  # row 0 of each block: nominal model, observed state
         nominal = obs[rows]
         cfg = self.config
-        costs = evaluate(self.scene, nominal, result.static_contact[rows],
-                         result.blown_up[rows], samples, u_prev, cfg, desired)
+        task = self.task
+        costs = task.evaluate(nominal, result.static_contact[rows], result.blown_up[rows],
+                              samples, u_prev, desired)
         total = costs.total
-        if cfg.v_p > 0:
-            total = total + cfg.v_p * pregrasp_intrusion(self.scene, nominal[:, -1])
-        ok = feasible(costs, samples, self.lower, self.upper, cfg)
+        penalty = task.search_penalty(nominal[:, -1])
+        if penalty is not None:
+            total = total + penalty
+        ok = feasible(costs, samples, self.lower, self.upper, task.alpha, task.weights.beta)
         nan = np.full(s_count, np.nan)
         if not robust:
             return Evaluation(samples, total, costs.total, costs.terminal, nan, nan, ok,
@@ -280,29 +303,28 @@ class Planner:
         any_blown = blown.any(axis=1)
         e_e = np.where(any_blown, np.inf, e_e)
         e_m = np.where(any_blown, np.inf, e_m)
-        cost = robust_objective(total, e_e, e_m, cfg)
-        if cfg.v_r > 0:
+        cost = robust_objective(total, e_e, e_m, cfg.robust)
+        if cfg.robust.v_r > 0:
             # Topple risk: the share of the sample's rollouts, in every world and from every
-            # perturbed start, in which an object tips past the planner's limit or drops.
-            risk = upset(self.scene, obs, cfg).reshape(s_count, per).mean(axis=1)
-            cost = cost + cfg.v_r * risk
+            # perturbed start, in which the task counts it failed (an object tipped past the
+            # planner's limit, or dropped).
+            risk = task.upset(obs).reshape(s_count, per).mean(axis=1)
+            cost = cost + cfg.robust.v_r * risk
         return Evaluation(samples, cost, costs.total, costs.terminal, e_e, e_m, ok, nominal,
                           matrices, sample_obs, result.physics_steps, batch.size)
 
     def _metrics(self, sub: Observation, layout: _Layout) -> tuple[np.ndarray, np.ndarray]:
         """``E^r_e`` and ``E^r_m`` matrices (N+1, N+1) of one sample's rollouts ``sub``
         (arrays (per_sample, N+1, ...)), per world, combined over worlds."""
-        c = self.config
-        movable = np.array(self.scene.movable_mask)
+        state = self.config.metric_state
+        mask = self.task.metric_mask()
         per_world_e, per_world_m = [], []
         for j in range(layout.sample_rows.shape[0]):
             part = sub[np.concatenate([[layout.nominal_rows[j]], layout.sample_rows[j]])]
             states, _ = metric_states(
-                part.positions, object_quats=part.quaternions,
-                joints=self.model.metric_entries(part) if c.metric_joints else None,
-                movable_mask=movable, mode=c.metric_mode,  # type: ignore[arg-type]
-                active_threshold=c.active_threshold,
-                include_joints=c.metric_joints, orientation_scale=c.metric_orientation_scale)
+                part.positions, state, object_quats=part.quaternions,
+                joints=self.model.metric_entries(part) if state.include_joints else None,
+                movable_mask=mask)
             pair = [(states[0], states[1:])]
             per_world_e.append(segment_metrics(pair, kind="expected"))
             per_world_m.append(segment_metrics(pair, kind="maximal"))
@@ -318,9 +340,9 @@ class Planner:
              patience: int = 0, progress: Progress | None = None) -> PlanResult:
         """Optimise controls from observation ``obs0``.
 
-        initial: (N, m) candidate, a warm start (default: the robot model's
-        :meth:`~ocl.robots.base.RobotModel.initial_candidate`, joined in the first batch by
-        its :func:`detour_candidates` when ``detours > 0``); horizon: N
+        initial: (N, m) candidate, a warm start (default: the task's
+        :meth:`~ocl.tasks.base.Task.candidates`, the first joined in the first batch by its
+        :func:`detour_candidates` when ``detours > 0``); horizon: N
         (default: the scene's, or the candidate's length); desired: a desired terminal
         state (default: the task's goal cost); rng: the planning call's random stream
         (default: seeded by ``config.seed``); iterations: the iteration count of the
@@ -331,6 +353,7 @@ class Planner:
         """
         t_start = time.perf_counter()
         cfg = self.config
+        search = cfg.search
         rng = rng if rng is not None else np.random.default_rng(cfg.seed)
         if initial is not None:
             initial = np.asarray(initial, dtype=float)
@@ -349,7 +372,9 @@ class Planner:
 
         worlds = self._worlds(rng)
         stats: list[IterationStats] = []
-        sto = Search(cfg, False, self.lower, self.upper, self.nu, cfg.sto_samples)
+        alpha = self.task.alpha
+        sto = Search(search, alpha, False, self.lower, self.upper, self.nu, search.sto_samples,
+                     cfg.graph.threshold)
         nominal_layout = self._nominal_layout(obs0, worlds[0])
 
         def sto_batch(u: np.ndarray) -> Evaluation:
@@ -357,24 +382,25 @@ class Planner:
 
         if not self.kind.robust:
             best, evals = sto.run(sto_batch, starts, rng,
-                                  cfg.sto_iterations if iterations is None else iterations,
+                                  search.sto_iterations if iterations is None else iterations,
                                   "main", stats, progress, patience)
         else:
             layout = self._initial_states(obs0, worlds, rng)
-            if cfg.sto_stage:
+            if search.sto_stage:
                 # Feasibility first, cheaply: STO on the nominal model, then its best
                 # distinct plans start the robust search.
-                _, evals = sto.run(sto_batch, starts, rng, cfg.sto_iterations, "sto", stats,
+                _, evals = sto.run(sto_batch, starts, rng, search.sto_iterations, "sto", stats,
                                    progress)
-                starts = self._seeds(sto, evals, cfg.s)
-            robust = Search(cfg, True, self.lower, self.upper,
-                            self.nu * cfg.robust_sampling_ratio, cfg.s)
+                starts = self._seeds(sto, evals, search.s)
+            robust = Search(search, alpha, True, self.lower, self.upper,
+                            self.nu * search.robust_sampling_ratio, search.s,
+                            cfg.graph.threshold)
 
             def robust_batch(u: np.ndarray) -> Evaluation:
                 return self._evaluate(u, layout, worlds, u_prev, desired, True)
 
             best, evals = robust.run(robust_batch, starts, rng,
-                                     cfg.i_max if iterations is None else iterations,
+                                     search.i_max if iterations is None else iterations,
                                      "main", stats, progress, patience)
 
         mats = best.matrices
@@ -385,29 +411,29 @@ class Planner:
             E_e=best.E_e, E_m=best.E_m, J=best.J,
             J_R=best.cost if self.kind.robust else best.J,
             terminal_cost=best.terminal, feasible=best.feasible,
-            robust=self.kind.robust and bool(best.E_e <= cfg.threshold),
+            robust=self.kind.robust and bool(best.E_e <= cfg.graph.threshold),
             iterations=tuple(stats), planning_time=time.perf_counter() - t_start,
             physics_steps=sum(s.physics_steps for s in stats),
             worlds=worlds, samples=best.samples, config=cfg)
 
     def _starts(self, obs0: Observation, initial: np.ndarray | None,
                 horizon: int) -> np.ndarray:
-        """The first batch: a warm start alone, or the robot model's candidate and its
-        detours. (K, N, m), clipped to the velocity bounds.
+        """The first batch: a warm start alone, or the task's candidates with the first's
+        detours after it. (K, N, m), clipped to the velocity bounds.
 
         Detours explore first plans only. A warm-started re-plan (MPC) that held them would
         execute a detour's swing-out and re-plan before its way back, step after step; and a
         fresh straight candidate beside the warm start would win every re-plan (it arrives at
         the horizon's end, the gentlest plan) and close only a fifth of the gap per step."""
-        cfg = self.config
-        warm = initial is not None
-        if initial is None:
-            initial = self.model.initial_candidate(self.backend, obs0, horizon)
-        first = np.clip(initial, self.lower, self.upper)
-        if cfg.detours == 0 or warm:
-            return first[None]
-        return np.concatenate([first[None], detour_candidates(
-            first, self.lower, self.upper, cfg.detours, cfg.detour_scale)])
+        search = self.config.search
+        if initial is not None:
+            return np.clip(initial, self.lower, self.upper)[None]
+        given = np.clip(self.task.candidates(self.backend, obs0, horizon), self.lower,
+                        self.upper)
+        if search.detours == 0:
+            return given
+        return np.concatenate([given[:1], detour_candidates(
+            given[0], self.lower, self.upper, search.detours, search.detour_scale), given[1:]])
 
     @staticmethod
     def _seeds(search: Search, evals: list[Evaluation], count: int) -> np.ndarray:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ocl.backend import Observation
-from ocl.config import PlannerConfig
+from ocl.config import SearchParams
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,12 @@ class IterationStats:
     """``sto`` for the STO stage of a RobustSTO plan, else ``main``."""
 
 
+def detour_count(horizon: int, joints: int, levels: int) -> int:
+    """How many detours :func:`detour_candidates` makes: ``2 m levels`` (none for a
+    horizon of one step, which has no room to swing out and back)."""
+    return 0 if levels <= 0 or horizon < 2 else 2 * joints * levels
+
+
 def detour_candidates(initial: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                       levels: int, scale: float) -> np.ndarray:
     """Variants of ``initial`` (N, m) that swing out and back along each joint: for every
@@ -42,7 +48,7 @@ def detour_candidates(initial: np.ndarray, lower: np.ndarray, upper: np.ndarray,
     gripper the y joint gives left and right detours around a blocker, the yaw joint
     swinging approaches. ``(2 m levels, N, m)``, clipped to ``[lower, upper]``."""
     n, m = initial.shape
-    if levels <= 0 or n < 2:
+    if detour_count(n, m, levels) == 0:
         return np.zeros((0, n, m))
     bound = np.maximum(upper, -lower)
     wave = np.sin(2 * np.pi * (np.arange(n) + 0.5) / n)  # sums to zero over the horizon
@@ -113,35 +119,38 @@ class Search:
     """The sampling loop shared by STO and RobustSTO: ranking, update rule and stopping.
 
     ``acceptance="cost"`` ranks by the objective alone (the paper); ``"feasible_first"``
-    ranks feasible plans whose goal cost is within ``goal_margin · α`` first, then other
-    feasible plans, then the rest, each tier by the objective. ``optimizer="greedy"``
-    samples around the best plan and keeps a better sample (the paper);
+    ranks feasible plans whose goal cost is within ``goal_margin · α`` (``alpha``, the
+    task's goal level) first, then other feasible plans, then the rest, each tier by the
+    objective; a RobustSTO search stops only at a plan robust by ``threshold``.
+    ``optimizer="greedy"`` samples around the best plan and keeps a better sample (the paper);
     ``"cem"`` samples around a mean that moves toward the ``elites`` best plans seen in the
     iteration (the best plan so far among them), with the noise set to their spread
     (never below ``noise_floor`` of the initial noise). The best plan found is returned.
     """
 
-    def __init__(self, config: PlannerConfig, robust: bool, lower: np.ndarray,
-                 upper: np.ndarray, nu: np.ndarray, samples: int) -> None:
+    def __init__(self, config: SearchParams, alpha: float, robust: bool, lower: np.ndarray,
+                 upper: np.ndarray, nu: np.ndarray, samples: int,
+                 threshold: float = 1.2) -> None:
         self.config = config
+        self.alpha = alpha
         self.robust = robust
         self.lower, self.upper = lower, upper
         self.nu = nu
         self.samples = samples
+        self.threshold = threshold
 
     def key(self, c: Candidate) -> tuple[float, ...]:
         if self.config.acceptance == "cost":
             return (c.cost,)
         tier = 2.0
         if c.feasible:
-            tier = 0.0 if c.terminal <= self.config.goal_margin * self.config.alpha else 1.0
+            tier = 0.0 if c.terminal <= self.config.goal_margin * self.alpha else 1.0
         return (tier, c.cost)
 
     def done(self, c: Candidate) -> bool:
-        cfg = self.config
-        if not c.feasible or c.terminal > cfg.goal_margin * cfg.alpha:
+        if not c.feasible or c.terminal > self.config.goal_margin * self.alpha:
             return False
-        return not self.robust or c.E_e <= cfg.threshold
+        return not self.robust or c.E_e <= self.threshold
 
     def run(self, evaluate_batch: Callable[[np.ndarray], Evaluation], starts: np.ndarray,
             rng: np.random.Generator, iterations: int, stage: str,

@@ -11,8 +11,7 @@ import math
 import numpy as np
 
 from ocl.backend import Observation, WorldParams
-from ocl.geometry import turn_about_z, yaw_of
-from ocl.planning.events import tilt
+from ocl.geometry import tilt, turn_about_z, yaw_of
 from ocl.robots import robot_model
 from ocl.scene import Pose2D, Scene, SceneObject, footprints_overlap
 

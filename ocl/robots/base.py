@@ -7,8 +7,9 @@ joint values directly; they ask the scene's :class:`RobotModel` (:func:`robot_mo
   point behind G from which the goal angle φ is measured, for observations (...,);
 - :meth:`~RobotModel.frame_from_joints`: the same from joint values alone, with no engine
   (analytic for the planar gripper, the URDF's forward kinematics for an arm);
-- :attr:`~RobotModel.goal_axes`: the world components ``r_GO`` is measured in;
-- :meth:`~RobotModel.initial_candidate`: the planner's initial controls (N, m);
+- :attr:`~RobotModel.goal_axes`: the world components a task measures G's distance in;
+- :meth:`~RobotModel.approach_candidate` and :meth:`~RobotModel.waypoint_candidate`: controls
+  (N, m) that bring G to a point, for the candidates a task starts its searches from;
 - :meth:`~RobotModel.footprint`: boxes of the robot in the x-y plane, for start checks and
   for drawing perturbed states that do not overlap the robot;
 - :meth:`~RobotModel.metric_entries`: the robot's entries of a metric state
@@ -45,8 +46,8 @@ class GripperFrame:
     """The gripper's frame as the costs see it, world frame, arrays (..., 3).
 
     point: the gripper point G; axis: the forward unit axis; palm: the point on the forward
-    axis behind G (the palm centre / hand origin) from which the angle φ to the target is
-    measured — measured from G itself it would be undefined when G reaches the target.
+    axis behind G (the palm centre / hand origin) from which a task measures the angle φ to
+    a point — measured from G itself it would be undefined when G reaches the point.
     """
 
     point: np.ndarray
@@ -127,9 +128,8 @@ class RobotModel(ABC):
                             obs.gripper_point - self.palm_offset * obs.gripper_axis)
 
     @property
-    def pregrasp_half_width(self) -> float:
-        """m: half the width of the pre-grasp region between the fingers (the target's
-        place; see :func:`ocl.costs.pregrasp_intrusion`)."""
+    def grasp_half_width(self) -> float:
+        """m: half the width of the space between the fingers, from G's axis."""
         return 0.04
 
     @property
@@ -140,12 +140,50 @@ class RobotModel(ABC):
     # -- planning --------------------------------------------------------------------------
 
     @abstractmethod
-    def initial_candidate(self, backend: PhysicsBackend, obs: Observation,
-                          horizon: int) -> np.ndarray:
-        """The planner's initial controls (horizon, n_q) from observation ``obs``: drive the
-        gripper to the pre-grasp pose (G on the target's centre, facing it) over the
+    def approach_candidate(self, backend: PhysicsBackend, obs: Observation,
+                           point: np.ndarray, horizon: int) -> np.ndarray:
+        """Constant joint velocities (horizon, n_q) that bring G from where it is in ``obs``
+        to ``point`` (3,), the forward axis heading from the gripper toward it, over the
         horizon, within the velocity bounds. ``backend`` is the planning engine, for models
         that need its kinematics."""
+
+    @abstractmethod
+    def pose_joints(self, backend: PhysicsBackend, joints: np.ndarray, point: np.ndarray,
+                    heading: np.ndarray) -> np.ndarray:
+        """Joint values (n_q,) near ``joints`` that put G at ``point`` (3,) with the forward
+        axis along the horizontal direction ``heading`` (3,)."""
+
+    def waypoint_candidate(self, backend: PhysicsBackend, obs: Observation,
+                           waypoints: list[tuple[np.ndarray, np.ndarray]],
+                           horizon: int) -> np.ndarray:
+        """Piecewise-constant joint velocities (horizon, n_q) through ``waypoints``, each a
+        (point, heading) for G (:meth:`pose_joints`), one leg after another, each leg's
+        share of the horizon in proportion to G's straight-line distance, every step within
+        the velocity bounds (a leg too fast for its share is slowed, arriving late)."""
+        q = np.asarray(obs.joints, dtype=float)
+        goals = []
+        for point, heading in waypoints:
+            q = self.pose_joints(backend, q, np.asarray(point, float), np.asarray(heading, float))
+            goals.append(q)
+        g0 = self.gripper_frame(obs).point
+        points = [g0] + [np.asarray(p, dtype=float) for p, _ in waypoints]
+        lengths = np.array([np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:],
+                                                                       strict=True)])
+        share = lengths / lengths.sum() if lengths.sum() > 0 else \
+            np.full(len(lengths), 1.0 / len(lengths))
+        steps = np.maximum(1, np.round(share * horizon)).astype(int)
+        while steps.sum() > horizon and steps.max() > 1:
+            steps[int(np.argmax(steps))] -= 1
+        dt = self.scene.task.dt
+        lo, hi = np.array(self.robot.velocity_lower), np.array(self.robot.velocity_upper)
+        out, q = [], np.asarray(obs.joints, dtype=float)
+        for goal, n in zip(goals, steps, strict=True):
+            u = np.clip((goal - q) / (n * dt), lo, hi)
+            out += [u] * int(n)
+            q = q + u * n * dt
+        while len(out) < horizon:
+            out.append(np.zeros_like(out[-1]))
+        return np.array(out[:horizon])
 
     def metric_entries(self, obs: Observation) -> np.ndarray:
         """(..., d) the robot's part of a metric state (used with ``metric_joints``)."""

@@ -33,10 +33,10 @@ class IKResult:
     converged: bool
 
 
-def rotation_error(rotation: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """(3,) small-angle orientation error that takes ``rotation`` to ``target`` (both
+def rotation_error(rotation: np.ndarray, desired: np.ndarray) -> np.ndarray:
+    """(3,) small-angle orientation error that takes ``rotation`` to ``desired`` (both
     (3, 3), axes as columns): ``½ Σ_i R[:, i] × R*[:, i]``; its norm is sin of the angle."""
-    return 0.5 * np.cross(rotation.T, target.T).sum(axis=0)
+    return 0.5 * np.cross(rotation.T, desired.T).sum(axis=0)
 
 
 def solve(kinematics: Callable[[np.ndarray], GripperKinematics], q0: np.ndarray,
@@ -46,15 +46,15 @@ def solve(kinematics: Callable[[np.ndarray], GripperKinematics], q0: np.ndarray,
     """Joint values (n,) that put the gripper frame at ``point`` (3,) with axes
     ``rotation`` (3, 3), starting from ``q0`` (n,) within ``[lower, upper]`` (n,).
 
-    Never raises for an unreachable target: the result says how close it got.
+    Never raises for an unreachable goal: the result says how close it got.
     """
     q = np.clip(np.asarray(q0, dtype=float), lower, upper)
-    target_r = np.asarray(rotation, dtype=float)
+    goal_r = np.asarray(rotation, dtype=float)
     pos_err = rot_err = np.inf
     for it in range(1, iterations + 1):
         k = kinematics(q)
         e_p = np.asarray(point, dtype=float) - k.point
-        e_r = rotation_error(k.rotation, target_r)
+        e_r = rotation_error(k.rotation, goal_r)
         pos_err, rot_err = float(np.linalg.norm(e_p)), float(np.linalg.norm(e_r))
         if pos_err < tol and rot_err < rot_tol:
             return IKResult(q, pos_err, rot_err, it - 1, True)
@@ -67,5 +67,5 @@ def solve(kinematics: Callable[[np.ndarray], GripperKinematics], q0: np.ndarray,
         q = np.clip(q + dq, lower, upper)
     k = kinematics(q)
     pos_err = float(np.linalg.norm(np.asarray(point) - k.point))
-    rot_err = float(np.linalg.norm(rotation_error(k.rotation, target_r)))
+    rot_err = float(np.linalg.norm(rotation_error(k.rotation, goal_r)))
     return IKResult(q, pos_err, rot_err, iterations, pos_err < tol and rot_err < rot_tol)

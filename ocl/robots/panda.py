@@ -11,9 +11,9 @@ seven arm joints' velocities; the two finger joints are held at half the scene's
   frame's z (the approach direction); φ is measured from the hand origin (:attr:`palm_offset`
   behind G). Observations from the backends carry G and the axis from the engine's own
   kinematics; :meth:`PandaModel.frame_from_joints` is the URDF chain in numpy (no engine).
-- Initial candidate: a joint-space straight line, constant velocities over the horizon, to
-  an inverse-kinematics pre-grasp pose — G on the target's centre, the forward axis heading
-  from G to the target and pitched :data:`PREGRASP_PITCH` below horizontal, the fingers'
+- Approach candidate: a joint-space straight line, constant velocities over the horizon, to
+  an inverse-kinematics pose — G on the given point, the forward
+  axis heading from G to it and pitched :data:`APPROACH_PITCH` below horizontal, the fingers'
   opening axis horizontal (so a standing object fits between them), rolled the way the hand
   already is. The IK is damped least squares on the planning engine's Jacobians
   (:mod:`ocl.robots.ik`). Why the pitch: with a horizontal hand the Panda's wrist (link 6,
@@ -66,7 +66,7 @@ feed-forward (``SERVO_KV``), PyBullet as the target of its velocity motors. Meas
 the URDF's 0.1 kg m² link inertias the wrist's reflected inertia is about 0.4-0.8 kg m², the
 explicit spring is stable at 5 ms steps, and this ratio (33 /s) makes the engines agree best
 when a wrist motor saturates (10-20 gave up to 2x larger differences)."""
-PREGRASP_PITCH = 0.5
+APPROACH_PITCH = 0.5
 """rad the pre-grasp's forward axis points below horizontal (see the module docstring)."""
 # The joint limits are the URDF's (``<limit lower upper velocity>``); tests/test_panda.py
 # checks them against the file. The default initial pose is the Panda's usual "ready" pose.
@@ -127,7 +127,7 @@ class PandaModel(RobotModel):
         return self.robot.finger_opening / 2
 
     @property
-    def pregrasp_half_width(self) -> float:
+    def grasp_half_width(self) -> float:
         return self.robot.finger_opening / 2
 
     @property
@@ -154,35 +154,47 @@ class PandaModel(RobotModel):
 
     # -- planning --------------------------------------------------------------------------
 
-    def pregrasp_rotation(self, point: np.ndarray, target: np.ndarray,
+    def approach_rotation(self, point: np.ndarray, toward: np.ndarray,
                           current: np.ndarray | None = None) -> np.ndarray:
-        """(3, 3) gripper axes at the pre-grasp pose: forward (z) heading from ``point``
-        toward ``target``, :data:`PREGRASP_PITCH` below horizontal; opening axis (y)
-        horizontal, on the side of ``current``'s y (no half turn of the hand)."""
-        heading = math.atan2(target[1] - point[1], target[0] - point[0])
-        c = math.cos(PREGRASP_PITCH)
-        z = np.array([c * math.cos(heading), c * math.sin(heading), -math.sin(PREGRASP_PITCH)])
+        """(3, 3) gripper axes approaching ``toward`` from ``point``: forward (z) heading
+        from ``point`` toward ``toward``, :data:`APPROACH_PITCH` below horizontal; opening
+        axis (y) horizontal, on the side of ``current``'s y (no half turn of the hand)."""
+        heading = math.atan2(toward[1] - point[1], toward[0] - point[0])
+        return self._rotation(heading, current)
+
+    def _rotation(self, heading: float, current: np.ndarray | None) -> np.ndarray:
+        c = math.cos(APPROACH_PITCH)
+        z = np.array([c * math.cos(heading), c * math.sin(heading), -math.sin(APPROACH_PITCH)])
         y = np.array([-math.sin(heading), math.cos(heading), 0.0])
         if current is not None and float(current[:, 1] @ y) < 0:
             y = -y
         return np.column_stack([np.cross(y, z), y, z])
 
-    def pregrasp_joints(self, backend: PhysicsBackend, obs: Observation) -> ik.IKResult:
-        """Inverse kinematics from ``obs``'s joints to the pre-grasp pose (G on the target's
-        centre) on ``backend``'s kinematics."""
+    def approach_joints(self, backend: PhysicsBackend, obs: Observation,
+                        point: np.ndarray) -> ik.IKResult:
+        """Inverse kinematics from ``obs``'s joints to G on ``point`` (3,), approached as
+        :meth:`approach_rotation` says, on ``backend``'s kinematics."""
         q0 = np.asarray(obs.joints, dtype=float)
         here = backend.gripper_kinematics(q0)
-        target = np.asarray(obs.positions[self.scene.target_index], dtype=float)
-        rot = self.pregrasp_rotation(here.point, target, here.rotation)
-        return ik.solve(backend.gripper_kinematics, q0, target, rot, self.lower, self.upper)
+        goal = np.asarray(point, dtype=float)
+        rot = self.approach_rotation(here.point, goal, here.rotation)
+        return ik.solve(backend.gripper_kinematics, q0, goal, rot, self.lower, self.upper)
 
-    def initial_candidate(self, backend: PhysicsBackend, obs: Observation,
-                          horizon: int) -> np.ndarray:
+    def approach_candidate(self, backend: PhysicsBackend, obs: Observation,
+                           point: np.ndarray, horizon: int) -> np.ndarray:
         q0 = np.asarray(obs.joints, dtype=float)
-        goal = self.pregrasp_joints(backend, obs).joints
+        goal = self.approach_joints(backend, obs, point).joints
         u = (goal - q0) / (horizon * self.scene.task.dt)
         u = np.clip(u, self.robot.velocity_lower, self.robot.velocity_upper)
         return np.tile(u, (horizon, 1))
+
+    def pose_joints(self, backend: PhysicsBackend, joints: np.ndarray, point: np.ndarray,
+                    heading: np.ndarray) -> np.ndarray:
+        q0 = np.asarray(joints, dtype=float)
+        here = backend.gripper_kinematics(q0)
+        rot = self._rotation(math.atan2(float(heading[1]), float(heading[0])), here.rotation)
+        return ik.solve(backend.gripper_kinematics, q0, np.asarray(point, dtype=float), rot,
+                        self.lower, self.upper).joints
 
     # -- geometry --------------------------------------------------------------------------
 

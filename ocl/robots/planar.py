@@ -149,12 +149,13 @@ def gripper_footprint(scene: Scene, joints: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-def straight_candidate(scene: Scene, obs: Observation, horizon: int) -> np.ndarray:
-    """Constant joint velocities that drive the gripper straight to the pre-grasp pose —
-    G on the target's centre, facing it from where the gripper stands — over ``horizon``
-    control steps, clipped to the velocity bounds. (N, 3)."""
+def approach_candidate(scene: Scene, obs: Observation, point: np.ndarray,
+                       horizon: int) -> np.ndarray:
+    """Constant joint velocities that drive the gripper straight to G on ``point``, facing
+    it from where the gripper stands, over ``horizon`` control steps, clipped to the
+    velocity bounds. (N, 3)."""
     q0 = np.asarray(obs.joints, dtype=float)
-    o = obs.positions[scene.target_index]
+    o = np.asarray(point, dtype=float)
     heading = math.atan2(o[1] - q0[1], o[0] - q0[0])
     off = gripper_point_offset(scene.robot.gripper)
     goal = np.array([o[0] - off * math.cos(heading), o[1] - off * math.sin(heading), heading])
@@ -198,12 +199,19 @@ class PlanarGripperModel(RobotModel):
         return gripper_point_offset(self.robot.gripper)
 
     @property
-    def pregrasp_half_width(self) -> float:
+    def grasp_half_width(self) -> float:
         return self.robot.gripper.opening / 2
 
-    def initial_candidate(self, backend: PhysicsBackend, obs: Observation,
-                          horizon: int) -> np.ndarray:
-        return straight_candidate(self.scene, obs, horizon)
+    def approach_candidate(self, backend: PhysicsBackend, obs: Observation,
+                           point: np.ndarray, horizon: int) -> np.ndarray:
+        return approach_candidate(self.scene, obs, point, horizon)
+
+    def pose_joints(self, backend: PhysicsBackend, joints: np.ndarray, point: np.ndarray,
+                    heading: np.ndarray) -> np.ndarray:
+        yaw = math.atan2(float(heading[1]), float(heading[0]))
+        yaw = float(joints[2]) + math.remainder(yaw - float(joints[2]), 2 * math.pi)
+        off = gripper_point_offset(self.robot.gripper)
+        return np.array([point[0] - off * math.cos(yaw), point[1] - off * math.sin(yaw), yaw])
 
     def footprint(self, joints: np.ndarray) -> list[SceneObject]:
         return gripper_footprint_objects(self.scene, joints)

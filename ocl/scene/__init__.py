@@ -1,9 +1,10 @@
-"""Scenes: the reaching-in-clutter task as frozen values, loaded from YAML or JSON.
+"""Scenes: a manipulation problem as frozen values, loaded from YAML or JSON.
 
 :mod:`~ocl.scene.model` holds the values, :mod:`~ocl.scene.parse` validates plain data into
-them, :mod:`~ocl.scene.io` reads and writes files (and finds the shipped scenes by name),
-:mod:`~ocl.scene.footprint` tests footprints for overlap, and :mod:`~ocl.scene.generate`
-makes random clutter scenes (it needs an engine, so it is not imported here).
+them (a scene's ``task:`` section through its task type, :mod:`ocl.tasks`),
+:mod:`~ocl.scene.io` reads and writes files (and finds the shipped scenes by name), and
+:mod:`~ocl.scene.footprint` tests footprints for overlap. Random scenes are each task's own
+(:func:`ocl.tasks.generate_scene`).
 """
 
 from __future__ import annotations
@@ -23,14 +24,14 @@ from ocl.scene.model import (
     Shape,
     Shelf,
     StaticBox,
-    Task,
+    TaskSpec,
     Uncertainty,
 )
 from ocl.scene.parse import INERTIA_SLACK, from_dict
 
 __all__ = [
     "INERTIA_SLACK", "Box", "Cylinder", "MassProperties", "Mesh", "Pose2D", "PoseNoise", "Robot",
-    "Scene", "SceneObject", "Shape", "Shelf", "StaticBox", "Task", "Uncertainty", "dumps",
+    "Scene", "SceneObject", "Shape", "Shelf", "StaticBox", "TaskSpec", "Uncertainty", "dumps",
     "footprints_overlap", "from_dict", "load", "read_data_file", "resolve", "save",
     "shipped_scenes_dir", "to_dict",
 ]

@@ -15,6 +15,7 @@ from ocl.robots import robot_type
 from ocl.scene.bounds import FILE_BYTES
 from ocl.scene.model import Box, Cylinder, Scene, Shape
 from ocl.scene.parse import from_dict
+from ocl.tasks import task_type
 
 
 def shipped_scenes_dir() -> Path:
@@ -128,13 +129,14 @@ def to_dict(scene: Scene, base_dir: str | Path | None = None) -> dict[str, Any]:
         "objects": [{"name": o.name, **shape(o.shape), "pose": [o.pose.x, o.pose.y, o.pose.yaw],
                      "mass": o.mass, "friction": o.friction, "color": list(o.color),
                      "movable": o.movable} for o in scene.objects],
-        "target": scene.target,
         "uncertainty": {"pose": plain(scene.uncertainty.pose),
                         "per_object": {k: plain(v) for k, v in scene.uncertainty.per_object},
                         "mass": list(scene.uncertainty.mass),
                         "friction": list(scene.uncertainty.friction),
                         "size_scale": list(scene.uncertainty.size_scale)},
-        "task": plain(scene.task),
+        "task": {"type": scene.task.type, "timestep": scene.task.timestep,
+                 "dt": scene.task.dt, "horizon": scene.task.horizon,
+                 **task_type(scene.task.type).dump_params(scene.task.params)},
         "planner": {k: plain(v) for k, v in scene.planner},
     }
 

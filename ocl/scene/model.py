@@ -1,4 +1,4 @@
-"""The scene model: frozen values for a reaching-in-clutter task.
+"""The scene model: frozen values for a manipulation problem among objects on a shelf.
 
 SI units, z up, angles in radians. Build scenes with :func:`ocl.scene.load` or
 :func:`ocl.scene.from_dict`; frame conventions are in ``docs/design.md`` ("Scenes").
@@ -286,40 +286,51 @@ class Uncertainty:
 
 
 @dataclass(frozen=True)
-class Task:
-    """Timing: physics ``timestep`` (s), control duration ``dt`` (s), horizon ``N`` steps.
+class TaskSpec:
+    """The scene's ``task:`` section: which task (``type``, a name registered in
+    :mod:`ocl.tasks`; ``reach`` when a file gives none), the timing every task shares —
+    physics ``timestep`` (s), control duration ``dt`` (s), horizon ``N`` steps — and
+    ``params``, the task type's own fields (the reach task's target and goal level, the
+    push task's object and region, ...), parsed and validated by the task's module.
 
-    ``goal_alpha`` is the terminal-set level ``alpha`` of the goal cost (cm² + w_φ deg², see
-    :mod:`ocl.planning.costs`); ``topple_angle`` is the tilt (rad) past which an object counts as
-    toppled; ``drop_margin`` is how far (m) below the surface an object must fall, or how
-    far past its edge it must be, to count as dropped.
+    Those fields read as attributes: ``scene.task.goal_alpha`` is
+    ``scene.task.params.goal_alpha``.
     """
 
+    type: str = "reach"
     timestep: float = 0.005
     dt: float = 0.2
     horizon: int = 5
-    goal_alpha: float = 10.0
-    topple_angle: float = math.radians(45.0)
-    drop_margin: float = 0.02
+    params: Any = None
 
     @property
     def substeps(self) -> int:
         """Physics steps per control step."""
         return int(round(self.dt / self.timestep))
 
+    def __getattr__(self, name: str) -> Any:
+        # Only called for names that are not fields: the task type's own fields.
+        if name.startswith("__") or name == "params":
+            raise AttributeError(name)
+        try:
+            return getattr(self.params, name)
+        except AttributeError:
+            raise AttributeError(f"a task of type {self.type!r} has no field {name!r}") from None
+
 
 @dataclass(frozen=True)
 class Scene:
-    """A whole reaching-in-clutter task. Build with :func:`load` or :func:`from_dict`."""
+    """A whole manipulation problem: the robot, the static world, the objects, the state
+    and model uncertainty, and the task (:class:`TaskSpec`; its behaviour is the task
+    type's, :mod:`ocl.tasks`). Build with :func:`load` or :func:`from_dict`."""
 
     name: str
     robot: Robot
     shelf: Shelf
     objects: tuple[SceneObject, ...]
-    target: str
+    task: TaskSpec
     obstacles: tuple[StaticBox, ...] = ()
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
-    task: Task = field(default_factory=Task)
     planner: tuple[tuple[str, Any], ...] = ()
     source: str | None = field(default=None, compare=False)
 
@@ -327,9 +338,13 @@ class Scene:
     def object_names(self) -> tuple[str, ...]:
         return tuple(o.name for o in self.objects)
 
-    @property
-    def target_index(self) -> int:
-        return self.object_names.index(self.target)
+    def index(self, name: str) -> int:
+        """The position of object ``name`` in :attr:`objects` (a scene error if none)."""
+        names = self.object_names
+        if name not in names:
+            raise SceneError(f"scene {self.name!r} has no object {name!r}; objects: "
+                             f"{', '.join(names)}")
+        return names.index(name)
 
     def object(self, name: str) -> SceneObject:
         for o in self.objects:

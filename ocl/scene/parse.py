@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ocl import tasks
 from ocl.errors import SceneError
 from ocl.robots import ROBOT_TYPES, robot_type, robot_types
 from ocl.scene import bounds
@@ -32,7 +33,7 @@ from ocl.scene.model import (
     Shape,
     Shelf,
     StaticBox,
-    Task,
+    TaskSpec,
     Uncertainty,
 )
 
@@ -357,15 +358,19 @@ def _parse_uncertainty(v: Any, f: Field) -> Uncertainty:
     )
 
 
-def _parse_task(v: Any, f: Field) -> Task:
+TIMING_KEYS = ("timestep", "dt", "horizon")
+"""The task section's fields every task type shares (besides ``type``)."""
+
+
+def _parse_timing(d: dict[str, Any], f: Field) -> TaskSpec:
     lo, hi = bounds.HORIZON
-    task = parse_flat(Task, v, f, {
-        "timestep": ranged(bounds.TIMESTEP, "s"), "dt": ranged(bounds.DT, "s"),
-        "horizon": lambda v, f: integer(v, f, minimum=int(lo), maximum=int(hi)),
-        "goal_alpha": ranged(bounds.GOAL_ALPHA), "topple_angle": ranged(bounds.TOPPLE_ANGLE,
-                                                                          "rad"),
-        "drop_margin": ranged(bounds.DROP_MARGIN, "m"),
-    })
+    base = TaskSpec()
+    timestep = (number(d["timestep"], f / "timestep", within=bounds.TIMESTEP, unit="s")
+                if "timestep" in d else base.timestep)
+    dt = number(d["dt"], f / "dt", within=bounds.DT, unit="s") if "dt" in d else base.dt
+    horizon = (integer(d["horizon"], f / "horizon", minimum=int(lo), maximum=int(hi))
+               if "horizon" in d else base.horizon)
+    task = TaskSpec(str(d.get("type", tasks.DEFAULT)), timestep, dt, horizon)
     ratio = task.dt / task.timestep
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise (f / "dt").fail(
@@ -379,13 +384,51 @@ def _parse_task(v: Any, f: Field) -> Task:
     return task
 
 
-_TOP_KEYS = ("name", "robot", "static", "objects", "target", "uncertainty", "task", "planner")
+def _task_section(data: Mapping, f: Field) -> tuple[dict[str, Any], str]:
+    """The task section as a mapping and its type (checked against the registry), with the
+    top-level keys the type takes from files written before the section had a type (the
+    reach task's ``target``) moved into it."""
+    v = data.get("task")
+    ft = f / "task"
+    if v is None:
+        v = {}
+    if not isinstance(v, Mapping):
+        raise ft.fail("a mapping (type, timestep, dt, horizon and the task type's fields)", v)
+    d = dict(v)
+    kind = d.get("type", tasks.DEFAULT)
+    if not isinstance(kind, str) or kind not in tasks.available_tasks():
+        raise (ft / "type").fail(
+            f"a registered task type ({', '.join(tasks.available_tasks())})", kind)
+    task_type = tasks.task_type(kind)
+    own = ("type", *TIMING_KEYS, *task_type.fields)
+    unknown = [k for k in d if k not in own]
+    if unknown:
+        raise (ft / str(unknown[0])).fail(
+            f"unknown field of a {kind!r} task; valid fields here: {', '.join(own)}")
+    for key in (k for k in data if k not in _TOP_KEYS):
+        if key not in task_type.top_level:
+            raise (f / str(key)).fail(f"unknown field; valid fields here: "
+                                      f"{', '.join((*_TOP_KEYS, *task_type.top_level))}")
+        if key in d and d[key] != data[key]:
+            raise (f / str(key)).fail(f"the task's {key} ({d[key]!r}) or none", data[key])
+        d[key] = data[key]
+    return d, kind
+
+
+_TOP_KEYS = ("name", "robot", "static", "objects", "uncertainty", "task", "planner")
+"""Top-level keys, besides those the scene's task type takes there
+(:attr:`ocl.tasks.base.TaskType.top_level`)."""
 
 
 def from_dict(data: Any, source: str = "<scene>", base_dir: Path | None = None) -> Scene:
     """Build and validate a :class:`Scene` from plain data (as read from YAML/JSON)."""
     f = Field(source)
-    d = mapping(data, f, _TOP_KEYS, required=("objects", "target"))
+    if not isinstance(data, Mapping):
+        raise f.fail("a mapping", data)
+    section, kind = _task_section(data, f)
+    d = dict(data)
+    if "objects" not in d:
+        raise (f / "objects").fail("missing required field")
     shelf, obstacles = _parse_static(d.get("static"), f / "static")
     raw_objects = d["objects"]
     if not isinstance(raw_objects, list) or not raw_objects:
@@ -397,9 +440,6 @@ def from_dict(data: Any, source: str = "<scene>", base_dir: Path | None = None) 
     for i, n in enumerate(names):
         if names.index(n) != i:
             raise (f / "objects" / i / "name").fail(f"unique object names ({n!r} repeats)")
-    target = string(d["target"], f / "target")
-    if target not in names:
-        raise (f / "target").fail(f"the name of an object ({', '.join(names)})", target)
     uncertainty = _parse_uncertainty(d.get("uncertainty"), f / "uncertainty")
     for name, _ in uncertainty.per_object:
         if name not in names:
@@ -416,13 +456,15 @@ def from_dict(data: Any, source: str = "<scene>", base_dir: Path | None = None) 
         robot=_parse_robot(d.get("robot"), f / "robot"),
         shelf=shelf,
         objects=objects,
-        target=target,
+        task=_parse_timing(section, f / "task"),
         obstacles=obstacles,
         uncertainty=uncertainty,
-        task=_parse_task(d.get("task"), f / "task"),
         planner=tuple(sorted(planner.items())),
         source=source,
     )
+    own = {k: v for k, v in section.items() if k not in ("type", *TIMING_KEYS)}
+    params = tasks.task_type(kind).parse_params(own, f / "task", scene)
+    scene = scene.replace(task=dataclasses.replace(scene.task, params=params))
     _check_layout(scene, f)
     return scene
 

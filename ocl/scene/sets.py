@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import glob
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,13 +45,14 @@ class SceneSet:
                     f"{self.seeds[-1]})")
         return f"{len(self.files)} scene files from {self.spec}"
 
-    def load(self, difficulty: str = "medium", objects: int | None = None) -> list[Scene]:
-        """The scenes themselves (generating seeds with the given difficulty)."""
+    def load(self, make: Callable[[int], Scene] | None = None) -> list[Scene]:
+        """The scenes themselves: the files', or ``make(seed)`` for every seed of a
+        generated set (a task's generator, :func:`ocl.tasks.generate_scene`)."""
         if not self.generated:
             return [load(p) for p in self.files]
-        from ocl.scene.generate import generate_scene
-
-        return [generate_scene(s, objects=objects, difficulty=difficulty) for s in self.seeds]
+        if make is None:
+            raise ConfigError(f"{self.describe()}: a generated scene set needs a generator")
+        return [make(s) for s in self.seeds]
 
 
 def parse_scene_set(spec: str | int, what: str = "--scenes") -> SceneSet:

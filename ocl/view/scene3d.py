@@ -5,9 +5,11 @@ that knows nothing of any viewer library: the shelf and static obstacles, every 
 its real geometry (boxes, cylinders, imported meshes read from the scene's files) at each
 executed step, the objects' start poses faded, the robot at each executed step (the parts
 its robot model gives, :meth:`~ocl.robots.base.RobotModel.visual_parts`: the planar
-gripper's boxes, the Panda's links), the plan's gripper path coloured by segment (the PNG's
+gripper's boxes, the Panda's links), the task's goal regions (a push's;
+:meth:`~ocl.tasks.base.Task.markers`), the plan's gripper path coloured by segment (the PNG's
 colours), the executed gripper path, the metric computation's sampled object positions and
-the panel text. :mod:`ocl.view.server` shows it with viser; the tests check it directly.
+the panel text. :mod:`ocl.view.server` shows it with viser; the tests
+check it directly.
 
 Frames are the episode's executed steps: frame ``k`` is the state after ``k`` actions, at
 ``k * dt`` seconds of motion. A scene without a report has one frame: the scene at rest.
@@ -23,10 +25,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-# The only imports of other OCL modules in this file (the package is being restructured).
 from ocl.errors import SceneError
 from ocl.robots import robot_model
 from ocl.scene import Box, Cylinder, Mesh, Scene, Shape
+from ocl.tasks import task_of
 from ocl.viz import NON_ROBUST_COLOR, ROBUST_COLOR, STATIC_COLOR
 
 SURFACE_COLOR = "#efe6d8"
@@ -237,7 +239,8 @@ def _fmt(v: float, spec: str = ".3g") -> str:
 
 
 def _panel(scene: Scene, report: Any | None) -> list[tuple[str, str]]:
-    rows = [("scene", f"{scene.name} ({len(scene.objects)} objects, target {scene.target})"),
+    rows = [("scene", f"{scene.name} ({len(scene.objects)} objects)"),
+            ("task", task_of(scene).describe()),
             ("robot", scene.robot.type)]
     if report is None:
         rows.append(("episode", "none: the scene at rest"))
@@ -249,8 +252,7 @@ def _panel(scene: Scene, report: Any | None) -> list[tuple[str, str]]:
         ("method", r.method.upper()),
         ("engines", f"planned in {r.plan_backend}, executed in {r.exec_backend}, seed {r.seed}"),
         ("result", "SUCCESS" if r.success else "FAILURE: " + "; ".join(r.failures)),
-        ("goal cost", f"{_fmt(r.terminal_cost)} (pre-grasp region: <= "
-                      f"{r.config.get('alpha', float('nan')):g})"),
+        ("goal cost", f"{_fmt(r.terminal_cost)} ({r.task['goal']}: <= {r.task['alpha']:g})"),
         ("segments", segs),
         ("actions", f"{r.actions} ({r.open_loop_actions} open-loop, "
                     f"{100 * r.open_loop_fraction:.0f}%)"),
@@ -276,10 +278,29 @@ def _sample_points(samples: np.ndarray) -> list[Points]:
     return out
 
 
+MARKER_OPACITY = 0.35
+
+
+def _markers(scene: Scene) -> list[Body]:
+    """The task's goal regions (:meth:`ocl.tasks.base.Task.markers` of kind ``disc``) as
+    faint discs 1 mm thick on the surface; an object's outline ring (the reach target's)
+    is the PNG's cue and is left out here, where the object's own colour shows it."""
+    out = []
+    for i, m in enumerate(task_of(scene).markers()):
+        if m.kind != "disc":
+            continue
+        x, y, _ = m.center
+        pos, quat = _still((x, y, scene.shelf.surface_z + 0.001), (1.0, 0.0, 0.0, 0.0))
+        out.append(Body(f"task/region_{i}", Geometry("cylinder", radius=m.radius,
+                                                     half_height=0.001),
+                        rgb(m.color[:3]), pos, quat, opacity=MARKER_OPACITY))
+    return out
+
+
 def build_view(scene: Scene, report: Any | None = None) -> View3D:
     """The view of ``scene`` at rest, or of the episode ``report`` (an
     :class:`~ocl.episode.EpisodeReport`) executed in it (see the module docstring)."""
-    bodies = _static_bodies(scene)
+    bodies = _static_bodies(scene) + _markers(scene)
     lines: list[Polyline] = []
     points: list[Points] = []
     legend: list[tuple[str, Rgb]] = []

@@ -1,0 +1,282 @@
+"""The five methods of the paper's comparison (Sec. VII), one object each.
+
+A :class:`Method` carries the planner its first plan comes from (:attr:`Method.planner`),
+how it cuts that plan into segments (:meth:`Method.segments`), how it executes them
+(:meth:`Method.execute`) and how much physics an episode of it needs at most
+(:meth:`Method.work`, from the planner's own batch sizes, :func:`ocl.planning.planner.
+plan_rollouts`), so that the executor never branches on a method's name and the work
+estimate cannot drift from the code:
+
+- ``ol``: STO on ``J``, executed open-loop;
+- ``rol``: RobustSTO on ``J_R``, open-loop;
+- ``cp``: RobustSTO with the nominal-model ("normal") metrics only, open-loop;
+- ``cc``: MPC — before every action, STO on ``J`` from the observed state over a receding
+  horizon of ``N`` steps, warm-started with the last plan shifted by one step, until the
+  goal holds or ``cc_step_budget × N`` actions are spent;
+- ``ocl``: RobustSTO, GetSegments, robust segments open-loop, each non-robust segment
+  ``p→q`` with shrinking-horizon MPC warm-started with the plan and a terminal cost toward
+  the planned state at ``q`` (for the last segment, ``q = N``, the task's own goal cost).
+  Beyond the paper (``ocl_recovery``, on by default): when RobustSTO returns an infeasible
+  plan, its last segment is run with MPC even if robust, and when the plan is spent without
+  the goal holding, OCL continues with CC's MPC within CC's step budget.
+
+MPC re-plans run ``mpc_iterations`` STO iterations each (the first plan of every method runs
+the full ``I_max``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ocl.config import PlannerConfig
+from ocl.execution.progress_events import ActionTaken, PlanIteration, Progress, SegmentStarted
+from ocl.methods import METHODS, PlannerKind
+from ocl.planning.graph import Segment
+from ocl.planning.planner import Planner, PlanResult, plan_rollouts
+from ocl.tasks import task_of
+from ocl.tasks.base import DesiredState, Task
+
+if TYPE_CHECKING:
+    from ocl.backend import Observation, PhysicsBackend
+    from ocl.execution.executor import ExecutionWorld
+    from ocl.scene import Scene
+
+
+@dataclass(eq=False)
+class Run:
+    """What a method executes with: the planning backend ``pb`` (the nominal model), the
+    execution ``world``, the episode's planning stream ``rng``, its ``config`` and ``task``,
+    the first plan and the progress callback."""
+
+    pb: PhysicsBackend
+    world: ExecutionWorld
+    rng: np.random.Generator
+    config: PlannerConfig
+    task: Task
+    first: PlanResult
+    progress: Progress
+
+    @property
+    def horizon(self) -> int:
+        return int(self.first.controls.shape[0])
+
+    @property
+    def budget(self) -> int:
+        """CC's step budget, ``cc_step_budget × N`` actions."""
+        return max(1, math.ceil(self.config.execution.cc_step_budget * self.horizon))
+
+    def mpc_plan(self, obs: Observation, initial: np.ndarray | None,
+                 desired: DesiredState | None) -> PlanResult:
+        """One MPC re-plan: STO from observation ``obs`` with ``mpc_iterations``."""
+        execution = self.config.execution
+        state = self.pb.state_from_observation(obs)
+        with self.pb.preserved_state():
+            self.pb.set_state(state)
+            return Planner(self.pb, self.config, "sto").plan(
+                self.pb.observe(), initial, desired=desired, rng=self.rng,
+                iterations=execution.mpc_iterations, patience=execution.mpc_patience,
+                progress=lambda s: self.progress(PlanIteration("mpc", s)))
+
+    def open_loop(self, seg: Segment) -> int:
+        """Act the first plan's controls of ``seg``; returns the actions taken."""
+        for k in range(seg.start, seg.end):
+            self.world.act(self.first.controls[k])
+            self.progress(ActionTaken(k, True))
+        return seg.end - seg.start
+
+    def closed_loop(self, plan: np.ndarray | None, steps: int) -> float:
+        """Receding-horizon MPC for at most ``steps`` actions: observe, stop if the goal
+        holds, re-plan with STO over N steps from the observed state, act the first control.
+
+        ``plan`` given (CC): its first control is executed at once, as planned before the
+        first action. ``None`` (OCL's recovery): every action is re-planned, the first from
+        the task's candidates. Returns the wall time spent re-planning.
+        """
+        spent = 0.0
+        for k in range(steps):
+            if k > 0 or plan is None:
+                obs = self.world.observe()
+                if bool(self.task.in_goal(obs)):
+                    break
+                t = time.perf_counter()
+                # Shift by one step and pad with a stop: the warm start still reaches the
+                # goal where the last plan did, and stays there.
+                warm = (None if plan is None else
+                        np.concatenate([plan[1:], np.zeros_like(plan[-1:])], axis=0))
+                plan = self.mpc_plan(obs, warm, None).controls
+                spent += time.perf_counter() - t
+            self.world.act(plan[0])
+            self.progress(ActionTaken(self.world.actions - 1, False))
+        return spent
+
+    def segment_mpc(self, seg: Segment) -> float:
+        """OCL's non-robust segment p→q: shrinking-horizon MPC toward the plan's state at q
+        (the task's own goal cost for the last segment). Returns the wall time spent
+        re-planning."""
+        desired = (None if seg.end == self.horizon
+                   else DesiredState.of(self.first.nominal[seg.end]))
+        plan = self.first.controls[seg.start:seg.end]
+        spent = 0.0
+        for k in range(seg.start, seg.end):
+            obs = self.world.observe()
+            t = time.perf_counter()
+            plan = self.mpc_plan(obs, plan, desired).controls
+            spent += time.perf_counter() - t
+            self.world.act(plan[0])
+            self.progress(ActionTaken(k, False))
+            plan = plan[1:]
+        return spent
+
+
+class Method(ABC):
+    """One execution method; see the module docstring."""
+
+    name: str
+    planner: PlannerKind
+    """The planner of the first plan (:data:`ocl.planning.planner.KINDS`)."""
+
+    def segments(self, first: PlanResult, config: PlannerConfig) -> list[Segment]:
+        """How the first plan is executed: the whole horizon open-loop by default."""
+        return [Segment(0, first.horizon, True)]
+
+    @abstractmethod
+    def execute(self, run: Run, segments: list[Segment]) -> tuple[int, float]:
+        """Execute the first plan cut into ``segments``: (open-loop actions, wall time spent
+        re-planning)."""
+
+    def work(self, scene: Scene, config: PlannerConfig) -> int:
+        """The most physics steps an episode of this method simulates (planning and
+        execution), counted from the planner's batch sizes without running anything."""
+        return self._plan_steps(scene, config, self.planner) + self._per_rollout(scene)
+
+    # -- counting -------------------------------------------------------------------------
+
+    @staticmethod
+    def _per_rollout(scene: Scene) -> int:
+        return scene.task.horizon * scene.task.substeps
+
+    def _plan_steps(self, scene: Scene, config: PlannerConfig, kind: PlannerKind, *,
+                    warm: bool = False, iterations: int | None = None,
+                    horizon: int | None = None) -> int:
+        n = scene.task.horizon if horizon is None else horizon
+        candidates = task_of(scene, config).n_candidates
+        rollouts = plan_rollouts(config, kind, scene.robot.n_joints, n, candidates,
+                                 warm=warm, iterations=iterations)
+        return rollouts * n * scene.task.substeps
+
+    def _mpc_steps(self, scene: Scene, config: PlannerConfig, warm: bool = True,
+                   horizon: int | None = None) -> int:
+        return self._plan_steps(scene, config, "sto", warm=warm, horizon=horizon,
+                                iterations=config.execution.mpc_iterations)
+
+    @staticmethod
+    def _budget(scene: Scene, config: PlannerConfig) -> int:
+        return max(1, math.ceil(config.execution.cc_step_budget * scene.task.horizon))
+
+
+class OpenLoop(Method):
+    """``ol``, ``rol``, ``cp``: the first plan, executed open-loop."""
+
+    def __init__(self, name: str, planner: PlannerKind) -> None:
+        self.name = name
+        self.planner = planner
+
+    def execute(self, run: Run, segments: list[Segment]) -> tuple[int, float]:
+        done = 0
+        for seg in segments:
+            run.progress(SegmentStarted(seg))
+            done += run.open_loop(seg)
+        return done, 0.0
+
+
+class ClosedLoop(Method):
+    """``cc``: receding-horizon MPC before every action, within ``cc_step_budget × N``."""
+
+    name = "cc"
+    planner = "sto"
+
+    def segments(self, first: PlanResult, config: PlannerConfig) -> list[Segment]:
+        return [Segment(0, first.horizon, False)]
+
+    def execute(self, run: Run, segments: list[Segment]) -> tuple[int, float]:
+        return 0, run.closed_loop(run.first.controls, run.budget)
+
+    def work(self, scene: Scene, config: PlannerConfig) -> int:
+        steps = self._budget(scene, config)
+        per_action = self._mpc_steps(scene, config) + scene.task.substeps
+        return self._plan_steps(scene, config, "sto") + steps * per_action
+
+
+class Interleaved(Method):
+    """``ocl``: robust segments open-loop, the others with MPC (and the recovery)."""
+
+    name = "ocl"
+    planner = "robust"
+
+    def segments(self, first: PlanResult, config: PlannerConfig) -> list[Segment]:
+        segments = first.segments()
+        if not first.feasible and config.execution.ocl_recovery:
+            segments = _distrust_the_end(segments)
+        return segments
+
+    def execute(self, run: Run, segments: list[Segment]) -> tuple[int, float]:
+        open_loop, replan = 0, 0.0
+        for seg in segments:
+            run.progress(SegmentStarted(seg))
+            if seg.robust:
+                open_loop += run.open_loop(seg)
+            else:
+                replan += run.segment_mpc(seg)
+        if run.config.execution.ocl_recovery and run.world.actions < run.budget:
+            # Beyond the paper: if the plan's end missed the goal, keep going with the
+            # receding-horizon MPC that CC uses, within the same step budget.
+            replan += run.closed_loop(None, run.budget - run.world.actions)
+        return open_loop, replan
+
+    def work(self, scene: Scene, config: PlannerConfig) -> int:
+        n = scene.task.horizon
+        steps = self._plan_steps(scene, config, "robust")
+        # At most every step of the plan is a shrinking-horizon MPC step.
+        steps += sum(self._mpc_steps(scene, config, horizon=n - k) + scene.task.substeps
+                     for k in range(n))
+        if config.execution.ocl_recovery:
+            extra = max(0, self._budget(scene, config) - n)
+            if extra:
+                steps += self._mpc_steps(scene, config, warm=False) + \
+                    (extra - 1) * self._mpc_steps(scene, config) + extra * scene.task.substeps
+        return steps
+
+
+def _distrust_the_end(segments: list[Segment]) -> list[Segment]:
+    """An infeasible plan does not reach the goal, so its last segment is not to be run
+    open-loop however robust it is: make it non-robust (merged with a non-robust segment
+    before it, as GetSegments merges)."""
+    last = segments[-1]
+    if not last.robust:
+        return segments
+    if len(segments) > 1 and not segments[-2].robust:
+        return [*segments[:-2], Segment(segments[-2].start, last.end, False)]
+    return [*segments[:-1], Segment(last.start, last.end, False)]
+
+
+METHOD_OBJECTS: dict[str, Method] = {
+    "ol": OpenLoop("ol", "sto"), "rol": OpenLoop("rol", "robust"),
+    "cp": OpenLoop("cp", "cp"), "cc": ClosedLoop(), "ocl": Interleaved(),
+}
+"""Every method by name, in the paper's order (:data:`ocl.methods.METHODS`)."""
+assert tuple(METHOD_OBJECTS) == METHODS
+
+
+def method(name: str) -> Method:
+    """The method called ``name``."""
+    from ocl.errors import ExecutionError
+
+    if name not in METHOD_OBJECTS:
+        raise ExecutionError(f"unknown method {name!r}; valid: {', '.join(METHODS)}")
+    return METHOD_OBJECTS[name]

@@ -1,0 +1,158 @@
+"""Tasks: plugins, found by name, like physics engines (see :mod:`ocl.tasks.base`).
+
+A task type is a :class:`~ocl.tasks.base.TaskType` (its scene fields, its
+:class:`~ocl.tasks.base.Task` class, its cost weights, its scene generator) exposed by a
+module as ``TASK_TYPE``. Types are found, in this order:
+
+1. OCL's own, :data:`BUILTIN`: ``reach`` (reaching in clutter, the paper's task) and
+   ``push`` (pushing an object into a goal region);
+2. the entry-point group ``ocl.tasks`` of installed packages
+   (``name = "package.module:TASK_TYPE"``);
+3. :func:`register_task` at run time (``register_task("mytask", "my_module:TASK_TYPE")``,
+   or a :class:`~ocl.tasks.base.TaskType` itself). A registration by import path reaches the
+   experiment runner's worker processes too.
+
+This package imports no task module itself (a type's module is imported the first time the
+type is asked for), so that the scene parser, on which the task modules build, can look a
+type up without importing it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+from typing import TYPE_CHECKING, Any
+
+from ocl.errors import SceneError
+
+if TYPE_CHECKING:
+    from ocl.config import PlannerConfig
+    from ocl.scene.model import Scene
+    from ocl.tasks.base import Task, TaskType
+
+ENTRY_POINT_GROUP = "ocl.tasks"
+BUILTIN: dict[str, str] = {
+    "reach": "ocl.tasks.reach:TASK_TYPE",
+    "push": "ocl.tasks.push:TASK_TYPE",
+}
+"""OCL's own task types: name -> ``module:attribute``."""
+DEFAULT = "reach"
+"""The type of a scene whose ``task:`` section names none (every scene file before tasks
+became a seam)."""
+
+_registered: dict[str, Any] = {}
+_loaded: dict[str, TaskType] = {}
+
+
+def _entry_points() -> dict[str, str]:
+    return {ep.name: ep.value for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def _sources() -> dict[str, Any]:
+    """Every known type: name -> ``module:attribute`` or a TaskType (later sources win)."""
+    return {**BUILTIN, **_entry_points(), **_registered}
+
+
+def available_tasks() -> list[str]:
+    """Names of every known task type, OCL's own first."""
+    names = list(_sources())
+    return [n for n in BUILTIN if n in names] + sorted(n for n in names if n not in BUILTIN)
+
+
+def register_task(name: str, target: Any) -> None:
+    """Make task type ``name`` known at run time: ``target`` is ``"module:attribute"`` (a
+    :class:`~ocl.tasks.base.TaskType`) or the TaskType itself."""
+    if not isinstance(name, str) or not name.isidentifier():
+        raise SceneError(f"a task type's name must be an identifier, got {name!r}")
+    _registered[name] = target
+    _loaded.pop(name, None)
+
+
+def registrations() -> dict[str, str]:
+    """The run-time registrations made by import path (what worker processes replay)."""
+    return {n: t for n, t in _registered.items() if isinstance(t, str)}
+
+
+def task_type(name: str) -> TaskType:
+    """The task type called ``name`` (imports its module on first use)."""
+    if name in _loaded:
+        return _loaded[name]
+    sources = _sources()
+    if name not in sources:
+        raise SceneError(f"no task type {name!r}; registered: {', '.join(available_tasks())} "
+                         f"(a task registers under the entry-point group "
+                         f"{ENTRY_POINT_GROUP!r}, or with ocl.tasks.register_task)")
+    target = sources[name]
+    if isinstance(target, str):
+        module, _, attr = target.partition(":")
+        try:
+            value = getattr(importlib.import_module(module), attr or "TASK_TYPE")
+        except (ImportError, AttributeError) as e:
+            raise SceneError(f"task type {name!r} is registered ({target}) but cannot be "
+                             f"loaded: {e}") from None
+    else:
+        value = target
+    # Checked by shape, not by class: the registry imports no task module (see above).
+    if not all(hasattr(value, a) for a in ("parse_params", "dump_params", "task", "fields")):
+        raise SceneError(f"task type {name!r} ({target}) is not an ocl.tasks.base.TaskType")
+    loaded: TaskType = value
+    _loaded[name] = loaded
+    return loaded
+
+
+def module_of(name: str) -> str:
+    """Where task type ``name`` is defined (for ``ocl tasks``)."""
+    target = _sources().get(name)
+    if isinstance(target, str):
+        return target.partition(":")[0]
+    return task_type(name).task.__module__
+
+
+def task_of(scene: Scene, config: PlannerConfig | None = None) -> Task:
+    """The task of ``scene``, with ``config``'s task weights (default: the type's)."""
+    kind = task_type(scene.task.type)
+    weights = None
+    if config is not None:
+        if config.task_type != scene.task.type:
+            raise SceneError(f"scene {scene.name!r} is a {scene.task.type!r} task, but the "
+                             f"planner config was made for {config.task_type!r} (build it "
+                             f"with PlannerConfig.for_scene)")
+        weights = config.task
+    return kind.task(scene, weights)
+
+
+def subject_of(scene: Scene) -> str | None:
+    """The name of the object ``scene``'s task is about (:attr:`TaskType.subject`)."""
+    field = task_type(scene.task.type).subject
+    return None if field is None else getattr(scene.task.params, field)
+
+
+def with_subject(scene: Scene, name: str) -> Scene:
+    """``scene`` with ``name`` as the object its task is about."""
+    import dataclasses
+
+    kind = task_type(scene.task.type)
+    if kind.subject is None:
+        raise SceneError(f"a {scene.task.type!r} task is about no one object")
+    params = dataclasses.replace(scene.task.params, **{kind.subject: name})
+    return scene.replace(task=dataclasses.replace(scene.task, params=params))
+
+
+def generate_scene(seed: int, *, task: str = DEFAULT, objects: int | None = None,
+                   difficulty: str = "medium", base: Scene | None = None) -> Scene:
+    """A random scene of task type ``task`` from ``seed`` (see the type's generator)."""
+    return generate(seed, task=task, objects=objects, difficulty=difficulty, base=base).scene
+
+
+def generate(seed: int, *, task: str = DEFAULT, objects: int | None = None,
+             difficulty: str = "medium", base: Scene | None = None) -> Any:
+    """The task type's generator's result (its ``.scene`` and what its checks found)."""
+    kind = task_type(task)
+    if kind.generate is None:
+        raise SceneError(f"task type {task!r} has no scene generator")
+    return kind.generate(seed, objects=objects, difficulty=difficulty, base=base)
+
+
+__all__ = ["BUILTIN", "DEFAULT", "ENTRY_POINT_GROUP", "available_tasks", "generate",
+           "generate_scene", "module_of", "register_task", "registrations", "subject_of",
+           "task_of", "task_type", "with_subject"]

@@ -29,6 +29,10 @@ from ocl.robots.planar import (
     CARRIAGE_INERTIA,
     CARRIAGE_MASS,
     SLIDE_FORCE_LIMIT,
+    SLIDE_KP,
+    SLIDE_KV,
+    YAW_KP,
+    YAW_KV,
     YAW_TORQUE_LIMIT,
     gripper_boxes,
     gripper_height,
@@ -41,14 +45,6 @@ from . import _mujoco_arm, _mujoco_mesh
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
-SLIDE_KP = 2.0e4
-"""N/m stiffness of the x/y position servo on the integrated velocity command."""
-SLIDE_KV = 300.0
-"""N s/m feed-forward velocity gain of the x/y drives (≈ critical damping for 1.2 kg)."""
-YAW_KP = 40.0
-"""N m/rad stiffness of the yaw servo."""
-YAW_KV = 0.8
-"""N m s/rad yaw feed-forward gain."""
 MODEL_CACHE = 32
 """How many compiled worlds a backend keeps."""
 ROBOTS = ("planar_gripper", "panda")

@@ -65,6 +65,17 @@ SLIDE_FORCE_LIMIT = 200.0
 """N: most force the x and y joint drives may apply (PyBullet's maxForce, MuJoCo's forcerange)."""
 YAW_TORQUE_LIMIT = 50.0
 """N m: most torque the yaw drive may apply."""
+# MuJoCo's drives (PyBullet's velocity motors are hard constraints and need no gains): an
+# integrated-velocity position servo plus a velocity feed-forward per joint, written here
+# once for the MuJoCo backend and the MJCF exporter (docs/design.md, "Velocity control").
+SLIDE_KP = 2.0e4
+"""N/m stiffness of the x/y position servo on the integrated velocity command."""
+SLIDE_KV = 300.0
+"""N s/m feed-forward velocity gain of the x/y drives (≈ critical damping for 1.2 kg)."""
+YAW_KP = 40.0
+"""N m/rad stiffness of the yaw servo."""
+YAW_KV = 0.8
+"""N m s/rad yaw feed-forward gain."""
 
 
 @dataclass(frozen=True)

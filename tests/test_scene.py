@@ -155,6 +155,32 @@ def test_overlap_geometry() -> None:
     assert not S.footprints_overlap(box, beside)
 
 
+@pytest.mark.parametrize("second", [
+    {"shape": "box", "half_extents": [0.03, 0.03, 0.05]},   # box against box (exact test)
+    {"shape": "cylinder", "radius": 0.03, "half_height": 0.05},  # box against a disc
+])
+def test_objects_may_touch_but_not_overlap(second: dict, tmp_path: Path) -> None:
+    """Objects resting against each other load (0.5 mm of penetration, within
+    CONTACT_TOLERANCE = 1 mm); a real overlap (5 mm) is refused, naming both."""
+    from ocl.scene.footprint import CONTACT_TOLERANCE
+
+    assert CONTACT_TOLERANCE == 0.001
+
+    def scene_with_gap(gap: float) -> dict:
+        data = default_data()
+        data["objects"] = [
+            {"name": "a", "shape": "box", "half_extents": [0.03, 0.03, 0.05],
+             "pose": [0.3, 0.0, 0.0]},
+            {"name": "b", **second, "pose": [0.3, 0.06 + gap, 0.0]}]
+        data["target"] = "a"
+        return data
+
+    for gap in (0.0, -0.0005):
+        assert len(S.from_dict(scene_with_gap(gap)).objects) == 2
+    with pytest.raises(SceneError, match=r"objects\[1\]\.pose: objects 'a' and 'b' overlap"):
+        S.from_dict(scene_with_gap(-0.005))
+
+
 objects_strategy = st.lists(
     st.tuples(
         st.sampled_from(["box", "cylinder"]),

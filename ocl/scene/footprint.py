@@ -1,7 +1,9 @@
 """Footprint geometry in the x-y plane: overlap tests of objects (and robot parts).
 
 Boxes are tested exactly (separating axes), every other shape as the disc of its
-``footprint_radius``.
+``footprint_radius``. A positive ``margin`` asks for clearance; a negative one allows that
+much penetration (the scene loader allows :data:`CONTACT_TOLERANCE`, so that objects that
+touch at rest, as they do in real and imported worlds, are accepted).
 """
 
 from __future__ import annotations
@@ -10,6 +12,11 @@ import math
 from typing import Any
 
 from ocl.scene.model import Box, SceneObject
+
+CONTACT_TOLERANCE = 0.001
+"""m: how far two objects' footprints may overlap at their initial poses and still count as
+touching (objects resting against each other; MuJoCo's and PyBullet's contacts push 1 mm
+apart within a step); a deeper overlap is rejected when a scene loads."""
 
 
 def _footprint(o: SceneObject) -> Any:
@@ -23,7 +30,9 @@ def _footprint(o: SceneObject) -> Any:
 
 
 def footprints_overlap(a: SceneObject, b: SceneObject, margin: float = 0.0) -> bool:
-    """Whether two footprints overlap (boxes exactly by separating axes, others as discs)."""
+    """Whether two footprints overlap (boxes exactly by separating axes, others as discs)
+    by more than ``-margin``: ``margin`` > 0 demands that much clearance, < 0 allows that much
+    penetration."""
     d = math.hypot(a.pose.x - b.pose.x, a.pose.y - b.pose.y)
     ra, rb = a.shape.footprint_radius, b.shape.footprint_radius
     if d >= ra + rb + margin:

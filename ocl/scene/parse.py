@@ -18,7 +18,7 @@ from ocl.errors import SceneError
 from ocl.robots import ROBOT_TYPES, robot_type, robot_types
 from ocl.scene import bounds
 from ocl.scene.bounds import Range
-from ocl.scene.footprint import footprints_overlap
+from ocl.scene.footprint import CONTACT_TOLERANCE, footprints_overlap
 from ocl.scene.model import (
     Box,
     Cylinder,
@@ -428,7 +428,8 @@ def from_dict(data: Any, source: str = "<scene>", base_dir: Path | None = None) 
 
 
 def _check_layout(scene: Scene, f: Field) -> None:
-    """Reject scenes that cannot be simulated: objects off the shelf or overlapping."""
+    """Reject scenes that cannot be simulated: objects off the shelf or overlapping by more
+    than :data:`~ocl.scene.footprint.CONTACT_TOLERANCE` (objects that touch are fine)."""
     sh = scene.shelf
     for i, o in enumerate(scene.objects):
         inside = (sh.x_min <= o.pose.x <= sh.x_max and sh.y_min <= o.pose.y <= sh.y_max)
@@ -438,8 +439,9 @@ def _check_layout(scene: Scene, f: Field) -> None:
                 f"y in [{sh.y_min}, {sh.y_max}]), got ({o.pose.x}, {o.pose.y})")
         for j in range(i):
             p = scene.objects[j]
-            if footprints_overlap(o, p):
+            if footprints_overlap(o, p, -CONTACT_TOLERANCE):
                 raise (f / "objects" / i / "pose").fail(
-                    f"objects {p.name!r} and {o.name!r} overlap at their initial poses")
+                    f"objects {p.name!r} and {o.name!r} overlap at their initial poses (by "
+                    f"more than the {1000 * CONTACT_TOLERANCE:g} mm allowed for contact)")
 
 

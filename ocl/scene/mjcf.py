@@ -1,0 +1,517 @@
+"""MuJoCo worlds to OCL scenes: ``ocl scene import-mjcf WORLD.xml --out SCENE.yaml``.
+
+:func:`import_mjcf_file` reads an MJCF world with MuJoCo's own parser and compiler (includes,
+defaults, ``childclass``, every orientation form, ``compiler angle``, ``meshdir``: whatever
+MuJoCo makes of the file is what is read, from the compiled model and ``mj_forward``) and
+writes the OCL scene it describes; :func:`import_mjcf` builds it in memory. The mapping:
+
+- every top-level body with a free joint is an object (:mod:`ocl.scene.mjcf_objects`: box,
+  upright cylinder or mesh, its pose, its mass as MuJoCo compiled it, given or from density,
+  its friction against the surface under MuJoCo's combination rule, its colour);
+- the static geoms are the shelf's surface, its walls and obstacles
+  (:mod:`ocl.scene.mjcf_static`), the world turned about z if its shelf is not open at -x;
+- every top-level subtree with hinge or slide joints is the world's robot: it is left out,
+  with its actuators, tendons, equalities and contact pairs, and replaced by the scene's
+  robot (``--robot``, ``--base``, ``--initial``; by default the planar gripper in front of
+  the shelf's open side, facing the target);
+- anything else OCL cannot represent (flex, ball joints, tendons or equality constraints
+  that touch objects, spheres, capsules, tilted bodies, ...) is one error naming the element;
+  with ``approximate`` each such body becomes its bounding box or cylinder and the rest is
+  left out, each change listed in :attr:`MjcfImport.approximated`.
+
+A world written by :mod:`ocl.scene.mjcf_export` carries its target and the sections MJCF has
+no place for in ``<custom>`` texts; they are used when present (flags override them), so
+export then import gives back the same scene. Every error is one :class:`SceneError` line
+naming the world file and the element; nothing is written unless everything succeeded.
+
+MJCF is MuJoCo's own format, so this module imports ``mujoco``, inside its functions: the
+scene layer imports no engine at import time (``docs/design.md``, "Layers").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import re
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ocl.errors import SceneError
+from ocl.scene import bounds
+from ocl.scene.mjcf_bodies import classify, elements, free_joint_notes, inertia_notes
+from ocl.scene.mjcf_export import TEXT_SCENE, TEXT_TARGET
+from ocl.scene.mjcf_objects import (
+    Fit,
+    Unrepresentable,
+    bound,
+    colour,
+    describe,
+    fit_mesh,
+    fit_primitive,
+    friction_against,
+    lowest_geom,
+)
+from ocl.scene.mjcf_static import (
+    REST_TOLERANCE,
+    Support,
+    choose_turn,
+    obstacles,
+    shelf_surface,
+    supports,
+    walls,
+)
+from ocl.scene.mjcf_world import Geom, World, clean, count, twist_yaw
+from ocl.scene.model import Scene
+
+BASE_SCENES = {"planar_gripper": "default", "panda": "panda_shelf"}
+"""The shipped scene whose robot, task and planner settings an imported world gets."""
+START_GAP = 0.01
+"""m: least clearance between the default robot start's footprint and any object."""
+BACK_OFF = (0.01, 0.5)
+"""m: step and most distance the default start moves back (-x) to reach that clearance."""
+
+
+@dataclass(frozen=True)
+class MjcfImport:
+    """An imported world: the ``scene``, ``notes`` on what was left out or changed by the
+    mapping itself, and ``approximated``, what ``approximate`` bounded or dropped."""
+
+    scene: Scene
+    notes: tuple[str, ...]
+    approximated: tuple[str, ...]
+
+
+# ------------------------------------------------------------------------------ reading
+
+
+def _first_line(e: Exception) -> str:
+    """MuJoCo's error text as one line: its first line, and the element and line it
+    names when it does."""
+    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+    if not lines:
+        return type(e).__name__
+    msg = re.sub(r"^(XML )?Error: ", "", lines[0]).rstrip(":")
+    if len(lines) > 1 and lines[1].startswith(("Element", "Error=", "Object")):
+        msg += f" ({lines[1]})"
+    return msg
+
+
+def load_world(path: Path) -> World:
+    """Parse and compile ``path`` with MuJoCo (``mj_forward`` done); one-line errors."""
+    import mujoco
+
+    if not path.exists():
+        raise SceneError(f"{path}: MJCF world not found")
+    if not path.is_file():
+        raise SceneError(f"{path}: not a file")
+    if path.stat().st_size > bounds.FILE_BYTES:
+        raise SceneError(f"{path}: larger than {bounds.FILE_BYTES // 2**20} MiB; not read")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as e:
+        raise SceneError(f"{path}: not an XML file ({e})") from None
+    except (OSError, RecursionError, ValueError) as e:
+        raise SceneError(f"{path}: cannot read the file ({e})") from None
+    if root.tag != "mujoco":
+        kind = " (a URDF robot)" if root.tag == "robot" else ""
+        raise SceneError(f"{path}: not an MJCF world: its root element is <{root.tag}>"
+                         f"{kind}, not <mujoco>")
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+        model = spec.compile()
+    except Exception as e:  # MuJoCo's parser and compiler report ValueError
+        raise SceneError(f"{path}: MuJoCo cannot load the world: {_first_line(e)}") from None
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return World(path, model, data, spec)
+
+
+def _recorded(world: World) -> tuple[str | None, dict[str, Any] | None]:
+    """The target and the scene sections an OCL export recorded, if any."""
+    texts = {t.name: t.data for t in world.spec.texts}
+    record = None
+    if TEXT_SCENE in texts:
+        try:
+            record = json.loads(texts[TEXT_SCENE])
+        except ValueError:
+            raise SceneError(f"{world.path}: custom text {TEXT_SCENE!r} is not the JSON an OCL "
+                             f"export writes") from None
+        if not isinstance(record, dict):
+            raise SceneError(f"{world.path}: custom text {TEXT_SCENE!r} is not a JSON object")
+    return texts.get(TEXT_TARGET), record
+
+
+# ------------------------------------------------------------------------------ mapping
+
+
+class _Import:
+    """One import's state: the world, what it noted and approximated."""
+
+    def __init__(self, path: Path, approximate: bool, staging: Path) -> None:
+        self.path, self.approximate, self.staging = path, approximate, staging
+        self.notes: list[str] = []
+        self.approximated: list[str] = []
+        self._friction_notes: list[str] = []
+
+    def unsupported(self, element: str, why: str, action: str, done: str) -> None:
+        """Refuse ``element`` (one line), or with ``approximate`` record what was done."""
+        if not self.approximate:
+            raise SceneError(f"{self.path}: {element}: {why}; OCL cannot represent it "
+                             f"(--approximate {action})")
+        self.approximated.append(f"{element} ({why}): {done}")
+
+    # -- the surface ---------------------------------------------------------------------
+
+    def surface(self, world: World, static: list[Geom],
+                objects: dict[str, list[Geom]]) -> Support:
+        """The one static geom every object rests on (see :mod:`ocl.scene.mjcf_static`)."""
+        found: dict[str, list[Support]] = {}
+        for name, geoms in objects.items():
+            bottom, _ = lowest_geom(world, geoms)
+            lo, hi = world.aabb(geoms)
+            found[name] = supports(world, static, bottom, (lo[:2] + hi[:2]) / 2)
+            if not found[name]:
+                why = self._why_floating(world, name, objects)
+                raise SceneError(f"{self.path}: body {name!r}: {why}")
+        common = set.intersection(*({s.geom.id for s in ss} for ss in found.values()))
+        if not common:
+            by: dict[str, list[str]] = {}
+            for name, ss in found.items():
+                by.setdefault(ss[0].geom.name, []).append(name)
+            listed = "; ".join(f"{', '.join(map(repr, ns[:3]))}{' ...' if len(ns) > 3 else ''} "
+                               f"on {g!r}" for g, ns in by.items())
+            raise SceneError(f"{self.path}: the objects rest on different static geoms ({listed}):"
+                             f" OCL's shelf has one surface")
+        options = [s for s in next(iter(found.values())) if s.geom.id in common]
+
+        def area(s: Support) -> float:
+            return -1.0 if s.half is None else float(s.half[0] * s.half[1])
+
+        return max(options, key=area)
+
+    def _why_floating(self, world: World, name: str, objects: dict[str, list[Geom]]) -> str:
+        up = np.array([0.0, 0.0, 1.0])
+        bottom, _ = lowest_geom(world, objects[name])
+        lo, hi = world.aabb(objects[name])
+        for other, geoms in objects.items():
+            olo, ohi = world.aabb(geoms)
+            if other != name and abs(max(world.interval(g, up)[1] for g in geoms) - bottom) \
+                    <= REST_TOLERANCE and np.all(lo[:2] < ohi[:2]) and np.all(hi[:2] > olo[:2]):
+                return (f"rests on body {other!r}; OCL stands every object on the shelf's "
+                        f"surface")
+        return (f"does not rest on a static box or plane: no static top is within "
+                f"{1000 * REST_TOLERANCE:g} mm of its lowest point (z = {bottom:.4g} m) under "
+                f"its centre")
+
+    # -- objects -------------------------------------------------------------------------
+
+    def fit(self, world: World, root: int, bodies: list[int], why: str | None) -> Fit | None:
+        """The object of top-level body ``root`` (its welded ``bodies``); ``why``: it is
+        already known to be unrepresentable (joints inside it), so only a bound will do."""
+        name = world.body_name(root)
+        geoms = [g for g in world.geoms if g.body in bodies]
+        collide = [g for g in geoms if g.collides]
+        if not collide:
+            self.notes.append(f"body {name!r} has no colliding geom: left out")
+            return None
+        try:
+            if why is not None:
+                raise Unrepresentable(why)
+            fit = fit_primitive(world, collide)
+            if fit is None:
+                fit, notes = fit_mesh(world, bodies, collide, [g for g in geoms if not
+                                                               g.collides],
+                                      self.staging / re.sub(r"[^A-Za-z0-9_-]+", "_", name))
+                self.notes += [f"body {name!r}: {n}" for n in notes]
+            return fit
+        except Unrepresentable as e:
+            yaw = twist_yaw(world.body_quat(root))
+            shape, centre = bound(world, collide, yaw)
+            self.unsupported(f"body {name!r}", str(e), "bounds it with a box or cylinder",
+                             f"bounded by a {describe(shape)}")
+            bottom, low = lowest_geom(world, collide)
+            x, y = float(centre[0]), float(centre[1])
+            return Fit(shape, (clean(x), clean(y), clean(yaw)), bottom, low, describe(shape))
+
+    def object_entry(self, world: World, root: int, bodies: list[int], fit: Fit,
+                     surface: Support, movable: bool) -> dict[str, Any]:
+        m = world.model
+        name = world.body_name(root)
+        geoms = [g for g in world.geoms if g.body in bodies]
+        drawn = [g for g in geoms if not g.collides] or [g for g in geoms if g.collides]
+        mass = float(sum(m.body_mass[b] for b in bodies))
+        friction = friction_against(world, fit.contact, surface.geom)
+        if friction != float(m.geom_friction[fit.contact.id][0]):
+            self._friction_notes.append(name)
+        return {"name": name, **fit.shape, "pose": list(fit.pose), "mass": clean(mass),
+                "friction": clean(friction), "color": colour(world, drawn),
+                "movable": movable}
+
+
+# -------------------------------------------------------------------------- the robot
+
+
+def _settings(rtype: str, record: dict[str, Any] | None) -> tuple[dict[str, Any], bool]:
+    """The robot, uncertainty, task and planner sections: an OCL export's own when it
+    recorded this robot type, else the shipped scene's for the type
+    (:data:`BASE_SCENES`); and whether the robot section is the recorded one."""
+    from ocl.scene.io import load, to_dict
+
+    base = to_dict(load(BASE_SCENES[rtype]))
+    own = record is not None and isinstance(record.get("robot"), dict) \
+        and record["robot"].get("type") == rtype
+    src = record if own and record is not None else base
+    out = {k: src.get(k, base[k]) for k in ("robot", "task", "planner")}
+    out["uncertainty"] = (record or {}).get("uncertainty", base["uncertainty"])
+    return out, own
+
+
+def _clear_start(data: dict[str, Any], source: str, shift: str) -> tuple[dict[str, Any], float]:
+    """Move the default start back along -x (``robot.initial[0]`` or ``robot.base[0]``) in
+    steps of :data:`BACK_OFF` until its footprint clears every object by :data:`START_GAP`
+    and passes the executor's start check (which counts every static box's footprint,
+    whatever its height: a shelf board above the objects too); the data and how far it
+    moved."""
+    from ocl.robots import robot_model
+    from ocl.scene.footprint import footprints_overlap
+    from ocl.scene.parse import from_dict
+
+    step, most = BACK_OFF
+    moved = 0.0
+    while True:
+        scene = from_dict(data, source=source)
+        model = robot_model(scene)
+        parts = model.footprint(np.asarray(scene.robot.initial, dtype=float))
+        clear = not any(footprints_overlap(p, o, START_GAP) for p in parts
+                        for o in scene.objects) and not model.start_overlaps()
+        if clear or moved >= most - 1e-9:
+            return data, moved
+        robot = dict(data["robot"])
+        robot[shift] = [clean(robot[shift][0] - step), *robot[shift][1:]]
+        data = {**data, "robot": robot}
+        moved += step
+
+
+def _annotate(e: SceneError, entries: list[dict[str, Any]], obstacles: list[dict[str, Any]]
+              ) -> SceneError:
+    """A scene-layer error, with the body or geom its ``objects[i]`` / ``obstacles[j]`` is."""
+    text = str(e)
+    text = re.sub(r"objects\[(\d+)\]", lambda mt: f"{mt.group(0)} (body "
+                  f"{entries[int(mt.group(1))]['name']!r})" if int(mt.group(1)) < len(entries)
+                  else mt.group(0), text, count=1)
+    text = re.sub(r"obstacles\[(\d+)\]", lambda mt: f"{mt.group(0)} (geom "
+                  f"{obstacles[int(mt.group(1))]['name']!r})" if int(mt.group(1)) <
+                  len(obstacles) else mt.group(0), text, count=1)
+    return SceneError(text)
+
+
+# ---------------------------------------------------------------------------- the import
+
+
+def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | None = None,
+                base: tuple[float, float, float, float] | None = None,
+                initial: tuple[float, ...] | None = None, approximate: bool = False,
+                staging: str | Path | None = None, name: str | None = None) -> MjcfImport:
+    """The scene of the MJCF world ``path`` (see the module docstring).
+
+    ``target``: the target's body name (default: what an OCL export recorded); ``robot``:
+    ``planar_gripper`` or ``panda`` (default: the recorded one, else the planar gripper);
+    ``base`` (the Panda's x, y, z, yaw) and ``initial`` (joint values) override the default
+    start in front of the shelf's open side; ``approximate``: bound what OCL cannot
+    represent instead of refusing it; ``staging``: where mesh objects' files are written
+    (default: a new temporary folder); ``name``: the scene's name (default: the file's
+    stem). Raises :class:`~ocl.errors.SceneError` (one line) for every bad input.
+    """
+    from ocl.robots import ROBOT_TYPES
+    from ocl.scene.parse import from_dict
+
+    path = Path(path)
+    if robot is not None and robot not in BASE_SCENES:
+        raise SceneError(f"{path}: robot {robot!r}: expected one of "
+                         f"{', '.join(map(repr, BASE_SCENES))}")
+    world0 = load_world(path)
+    recorded_target, record = _recorded(world0)
+    fixed = {str(n) for n in (record or {}).get("fixed", []) if isinstance(n, str)}
+    bodies = classify(world0, fixed)
+    folder = Path(staging) if staging is not None else Path(tempfile.mkdtemp(prefix="ocl-mjcf-"))
+    imp = _Import(path, approximate, folder)
+    roots: dict[int, tuple[list[int], bool, str | None]] = {
+        t: (group, movable, None) for t, (group, movable) in bodies.objects.items()}
+    for element, why, subtree in bodies.unsupported:
+        if element.startswith("flex"):
+            imp.unsupported(element, why, "leaves it out", "left out")
+            continue
+        roots[subtree[0]] = (subtree, True, why)
+    names = {world0.body_name(t): t for t in roots}
+    if not names:
+        raise SceneError(f"{path}: no free bodies (a body with a free joint is an object): "
+                         f"nothing to put on the shelf")
+    chosen = target if target is not None else recorded_target
+    if chosen is None:
+        raise SceneError(f"{path}: no target: pass --target BODY (free bodies: "
+                         f"{', '.join(sorted(names))})")
+    if chosen not in names:
+        known = {world0.body_name(b) for b in range(world0.model.nbody)}
+        what = "is not a free body" if chosen in known else "names no body in the world"
+        raise SceneError(f"{path}: --target {chosen!r} {what} (free bodies: "
+                         f"{', '.join(sorted(names))})")
+    object_bodies = {b for group, _, _ in roots.values() for b in group}
+    for element, why in elements(world0, bodies.robot_bodies, object_bodies):
+        imp.unsupported(element, why, "leaves it out", "left out")
+    imp.notes += bodies.left_out
+
+    # The surface, found in the world as it is, decides the turn; then everything again.
+    static0 = [world0.boxed(g) for g in world0.geoms if g.body in bodies.static and g.collides]
+    colliding = {world0.body_name(t): [g for g in world0.geoms if g.body in group and g.collides]
+                 for t, (group, _, _) in roots.items()}
+    colliding = {n: gs for n, gs in colliding.items() if gs}
+    if chosen not in colliding:
+        raise SceneError(f"{path}: target body {chosen!r} has no colliding geom")
+    s0 = imp.surface(world0, static0, colliding)
+    robot_xy = world0.body_pos(bodies.robots[0])[:2] if bodies.robots else None
+    turn, side = choose_turn(world0, static0, s0, robot_xy, keep_sides=record is not None)
+    world = World(path, world0.model, world0.data, world0.spec, turn) if turn else world0
+    if turn:
+        why = ("the world's robot stood at its " if robot_xy is not None
+               else "the open side was ") + side
+        imp.notes.append(f"turned the world by {math.degrees(turn):.4g}° about z so that the "
+                         f"shelf is axis-aligned and open at -x ({why}), as OCL reaches in "
+                         f"along +x")
+    static = [world.boxed(world.geoms[g.id]) for g in static0]
+    surface_geom = next(g for g in static if g.id == s0.geom.id)
+    up = world.upright_box(surface_geom) if s0.centre is not None else None
+    surface = Support(surface_geom, s0.z, *(up or (None, None, 0.0)))
+
+    fits: list[tuple[int, list[int], Fit, bool]] = []
+    for t, (group, movable, bad) in roots.items():
+        fit = imp.fit(world, t, group, bad)
+        if fit is not None:
+            fits.append((t, group, fit, movable))
+    off = [abs(f.bottom - surface.z) for _, _, f, _ in fits]
+    for (t, _, _, _), d in zip(fits, off, strict=True):
+        if d > REST_TOLERANCE:
+            raise SceneError(f"{path}: body {world.body_name(t)!r}: its lowest point is "
+                             f"{1000 * d:.3g} mm from the surface (z = {surface.z:.4g} m); OCL "
+                             f"stands every object on it")
+    if max(off, default=0.0) > 1e-6:
+        k = int(sum(d > 1e-6 for d in off))
+        imp.notes.append(f"{count(k, 'object')} started up to {1000 * max(off):.2g} mm above or "
+                         f"below the surface: put on it")
+    entries = [imp.object_entry(world, t, group, f, surface, movable)
+               for t, group, f, movable in fits]
+    if imp._friction_notes:
+        shown = ", ".join(map(repr, imp._friction_notes[:4]))
+        k = len(imp._friction_notes)
+        imp.notes.append(f"{count(k, 'object')} got the surface's friction, as MuJoCo "
+                         f"combines them (the geom of higher priority, else the larger): "
+                         f"{shown}{' ...' if k > 4 else ''}")
+    imp.notes += free_joint_notes(world, [t for t, _, _, m in fits if m])
+    imp.notes += inertia_notes(world, [(t, g, e) for (t, g, _, _), e in
+                                        zip(fits, entries, strict=True)])
+
+    # The static world.
+    xy = np.array([[e["pose"][0], e["pose"][1]] for e in entries])
+    radii = np.array([float(np.hypot(*e["half_extents"][:2])) if e["shape"] == "box"
+                      else e.get("radius", e.get("footprint_radius", 0.0)) for e in entries])
+    shelf = shelf_surface(world, surface, xy, radii)
+    wall_fields, wall_ids = (walls(world, static, shelf, surface.geom)
+                             if surface.centre is not None else ({"walls": []}, set()))
+    shelf.update(wall_fields)
+    boxes, notes = obstacles(imp.unsupported, world, static, surface.geom, wall_ids,
+                             shelf["surface_z"] - shelf["thickness"])
+    imp.notes += notes
+
+    # The robot and the sections MJCF has no place for.
+    rtype = robot or ((record or {}).get("robot") or {}).get("type") or "planar_gripper"
+    if rtype not in ROBOT_TYPES or rtype not in BASE_SCENES:
+        raise SceneError(f"{path}: recorded robot type {rtype!r} is not one of "
+                         f"{', '.join(map(repr, BASE_SCENES))}")
+    sections, own = _settings(rtype, record)
+    if bodies.robots:
+        n = len(bodies.robot_bodies)
+        imp.notes.append(f"left out the world's robot ({n} bodies from "
+                         f"{', '.join(repr(world.body_name(r)) for r in bodies.robots)}, with "
+                         f"its actuators and constraints): the scene's robot is the {rtype}")
+    robot_section = dict(sections["robot"])
+    if base is not None:
+        if rtype != "panda":
+            raise SceneError(f"{path}: --base is the Panda's base pose; the planar gripper "
+                             f"starts at --initial X,Y,YAW")
+        robot_section["base"] = [float(v) for v in base]
+    if initial is not None:
+        robot_section["initial"] = [float(v) for v in initial]
+    target_entry = next(e for e in entries if e["name"] == chosen) \
+        if any(e["name"] == chosen for e in entries) else None
+    if target_entry is None:
+        raise SceneError(f"{path}: target body {chosen!r} was left out")
+    default_start = not own and base is None and initial is None
+    if default_start:  # in front of the open side, facing the target
+        ty = min(max(target_entry["pose"][1], shelf["y_center"] - shelf["width"] / 2),
+                 shelf["y_center"] + shelf["width"] / 2)
+        if rtype == "planar_gripper":
+            robot_section["initial"] = [clean(shelf["x_min"] - 0.06), clean(ty), 0.0]
+        else:
+            robot_section["base"] = [clean(shelf["x_min"] - 0.5), clean(ty),
+                                     clean(shelf["surface_z"] - 0.5), 0.0]
+    per = sections["uncertainty"].get("per_object", {}) \
+        if isinstance(sections["uncertainty"], dict) else {}
+    uncertainty = sections["uncertainty"]
+    if isinstance(per, dict):
+        uncertainty = {**uncertainty, "per_object": {k: v for k, v in per.items()
+                                                     if any(e["name"] == k for e in entries)}}
+    data = {"name": name or (record or {}).get("name") or path.stem, "robot": robot_section,
+            "static": {"shelf": shelf, "obstacles": boxes}, "objects": entries,
+            "target": chosen, "uncertainty": uncertainty, "task": sections["task"],
+            "planner": sections["planner"]}
+    try:
+        if default_start:
+            data, moved = _clear_start(data, str(path),
+                                       "initial" if rtype == "planar_gripper" else "base")
+            if moved:
+                imp.notes.append(f"the {rtype}'s start moved back {100 * moved:.0f} cm to "
+                                 f"clear the objects and obstacles")
+        scene = from_dict(data, source=str(path))
+    except SceneError as e:
+        raise _annotate(e, entries, boxes) from None
+    if record is None and abs(float(world.model.opt.timestep) - scene.task.timestep) > 1e-12:
+        imp.notes.append(f"the world's timestep {float(world.model.opt.timestep):g} s is not "
+                         f"kept: the scene steps at {scene.task.timestep:g} s (task.timestep), "
+                         f"as OCL's {BASE_SCENES[rtype]} scene")
+    g = np.asarray(world.model.opt.gravity, dtype=float)
+    if not np.allclose(g, [0.0, 0.0, -9.81], atol=1e-6):
+        imp.notes.append(f"the world's gravity {g.tolist()} is not kept: OCL's is 9.81 m/s² "
+                         f"down")
+    return MjcfImport(scene, tuple(imp.notes), tuple(imp.approximated))
+
+
+def import_mjcf_file(world: str | Path, out: str | Path, **kwargs: Any) -> MjcfImport:
+    """:func:`import_mjcf`, then write the scene to ``out`` (YAML, or JSON for ``.json``)
+    with mesh objects' files in ``meshes/`` beside it, all at once at the end (nothing is
+    written on any error). Returns the import with the scene as saved."""
+    from ocl.meshes.importer import save_scene
+    from ocl.scene.io import load
+
+    out = Path(out)
+    if out.suffix not in (".yaml", ".yml", ".json"):
+        raise SceneError(f"{out}: the scene file must end in .yaml, .yml or .json")
+    if out.is_dir():
+        raise SceneError(f"{out}: is a folder")
+    with tempfile.TemporaryDirectory(prefix="ocl-mjcf-") as staging:
+        result = import_mjcf(world, staging=staging, name=kwargs.pop("name", None) or out.stem,
+                             **kwargs)
+        scene = result.scene.replace(source=str(out))
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            save_scene(scene, out)
+        except OSError as e:
+            raise SceneError(f"{out}: cannot write the scene ({e.strerror or e})") from None
+    return dataclasses.replace(result, scene=load(out))
+
+
+__all__ = ["MjcfImport", "import_mjcf", "import_mjcf_file", "load_world"]

@@ -483,6 +483,9 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
         imp.notes.append(f"the world's timestep {float(world.model.opt.timestep):g} s is not "
                          f"kept: the scene steps at {scene.task.timestep:g} s (task.timestep), "
                          f"as OCL's {BASE_SCENES[rtype]} scene")
+    if world.model.nkey:
+        imp.notes.append(f"{count(int(world.model.nkey), 'keyframe')} not read: the objects are "
+                         f"where the world's bodies are defined")
     g = np.asarray(world.model.opt.gravity, dtype=float)
     if not np.allclose(g, [0.0, 0.0, -9.81], atol=1e-6):
         imp.notes.append(f"the world's gravity {g.tolist()} is not kept: OCL's is 9.81 m/s² "

@@ -28,14 +28,16 @@ BOX_MESH_TOLERANCE = 1e-5
 """Share of its size within which every vertex of a mesh must lie on a corner of its
 bounding box for the mesh to count as a box (MuJoCo stores vertices as float32)."""
 DIGITS = 12
-"""Significant digits of every number read back: removes the round-off of MuJoCo's compile
-and of the box arithmetic (a shelf's x_min is a centre minus a half depth), changes a value
-by at most 5e-13 of itself, and gives back exactly what an OCL export wrote."""
+"""Significant digits of every pose and size read back: removes the round-off of MuJoCo's
+compile, of a turn of the world and of the box arithmetic (a shelf's x_min is a centre minus
+a half depth), changes a value by at most 5e-13 of itself (values below 1e-12 m or rad are
+0), and gives back exactly what an OCL export wrote."""
 
 
 def clean(v: float) -> float:
-    """``v`` to :data:`DIGITS` significant digits (and -0 as 0)."""
-    return float(f"{float(v):.{DIGITS}g}") + 0.0
+    """``v`` to :data:`DIGITS` significant digits, below 1e-12 as 0 (and -0 as 0)."""
+    v = float(v)
+    return 0.0 if abs(v) < 1e-12 else float(f"{v:.{DIGITS}g}") + 0.0
 
 
 def count(k: int, noun: str) -> str:

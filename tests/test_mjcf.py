@@ -303,6 +303,13 @@ def test_the_imported_benchmark_runs_in_both_engines(benchmark, robot: str,
     assert np.abs(after.positions - start.positions).max() < 5e-3
 
 
+def test_scene_show_draws_an_imported_world(benchmark, tmp_path: Path, capsys) -> None:
+    scene, _ = benchmark["panda"]
+    png = tmp_path / "bench.png"
+    code, out, _ = _run(["scene", "show", str(scene.source), "--out", str(png)], capsys)
+    assert code == 0 and "goal" in out and png.read_bytes()[:4] == b"\x89PNG"
+
+
 def test_base_and_initial_override_the_default_start(tmp_path: Path, capsys) -> None:
     out = tmp_path / "s.yaml"
     code, _, _ = _run(["scene", "import-mjcf", str(BENCHMARK), "--out", str(out), "--target",
@@ -425,6 +432,8 @@ BAD = {
                          "body 'b': rests on body 'a'"),
     "overlapping objects": (BOX.format(n="a", x=0.2, y=0) + BOX.format(n="b", x=0.2, y=0.055),
                             "(body 'b').pose: objects 'a' and 'b' overlap"),
+    "a floating object": (BOX.format(n="a", x=0.2, y=0).replace("0.05\">", "0.2\">", 1),
+                          "body 'a': does not rest on a static box or plane"),
     "a sphere": ('<body name="ball" pos="0.2 0 0.03"><freejoint/><geom type="sphere" '
                  'size="0.03"/></body>' + BOX.format(n="a", x=0.3, y=0),
                  "body 'ball': a sphere geom"),
@@ -455,6 +464,14 @@ def test_a_bad_world_is_one_line_exit_2_nothing_written(case: str, tmp_path: Pat
     assert err.count("\n") == 1 and err.startswith("ocl: error: ") and "Traceback" not in err
     assert str(world) in err and expected in err, err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_hovering_object_is_put_on_the_surface(tmp_path: Path) -> None:
+    """Worlds often start objects above their support and let them drop: up to 10 cm."""
+    world = _world(tmp_path, BOX.format(n="a", x=0.2, y=0).replace('0.05">', '0.13">', 1))
+    result = import_mjcf(world, target="a")
+    assert result.scene.resting_z(result.scene.object("a")) == 0.05
+    assert "1 object started up to 80 mm above or below the surface: put on it" in result.notes
 
 
 def test_a_missing_world_and_a_bad_export_target(tmp_path: Path, capsys) -> None:

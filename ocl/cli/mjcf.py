@@ -34,6 +34,7 @@ def _numbers(count: int | None, what: str) -> Any:
 
 def cmd_import_mjcf(args: argparse.Namespace) -> int:
     from ocl.scene.mjcf import import_mjcf_file
+    from ocl.scene.mjcf_world import count
 
     result = import_mjcf_file(args.world, args.out, target=args.target, robot=args.robot,
                               base=args.base, initial=args.initial,
@@ -44,8 +45,9 @@ def cmd_import_mjcf(args: argparse.Namespace) -> int:
     for o in scene.objects:
         kinds[o.shape.kind] = kinds.get(o.shape.kind, 0) + 1
     shown = ", ".join(f"{n} {k}{'es' if k == 'box' and n > 1 else 's' if n > 1 else ''}"
-                      for k, n in kinds.items())
-    print(f"{args.world}: {len(scene.objects)} objects ({shown}), target {scene.target!r}")
+                      for k, n in kinds.items())  # 1 box, 3 boxes, 2 cylinders, 1 mesh
+    print(f"{args.world}: {count(len(scene.objects), 'object')} ({shown}), target "
+          f"{scene.target!r}")
     print(f"  shelf    {sh.depth:g} x {sh.width:g} m at x {sh.x_min:g}, surface z "
           f"{sh.surface_z:g} m, walls {', '.join(sh.walls) or 'none'}; "
           f"{len(scene.obstacles)} obstacles")

@@ -58,6 +58,7 @@ from ocl.scene.mjcf_objects import (
     lowest_geom,
 )
 from ocl.scene.mjcf_static import (
+    DROP_HEIGHT,
     REST_TOLERANCE,
     Support,
     choose_turn,
@@ -171,43 +172,37 @@ class _Import:
     def surface(self, world: World, static: list[Geom],
                 objects: dict[str, list[Geom]]) -> Support:
         """The one static geom every object rests on (see :mod:`ocl.scene.mjcf_static`)."""
-        found: dict[str, list[Support]] = {}
+        up = np.array([0.0, 0.0, 1.0])
+        spans = {n: world.aabb(gs) for n, gs in objects.items()}
+        found: dict[str, Support] = {}
         for name, geoms in objects.items():
             bottom, _ = lowest_geom(world, geoms)
-            lo, hi = world.aabb(geoms)
-            found[name] = supports(world, static, bottom, (lo[:2] + hi[:2]) / 2)
-            if not found[name]:
-                why = self._why_floating(world, name, objects)
-                raise SceneError(f"{self.path}: body {name!r}: {why}")
-        common = set.intersection(*({s.geom.id for s in ss} for ss in found.values()))
-        if not common:
+            lo, hi = spans[name]
+            options = supports(world, static, bottom, (lo[:2] + hi[:2]) / 2)
+            floor = options[0].z if options else -math.inf
+            for other, ogeoms in objects.items():  # another object between it and the floor
+                olo, ohi = spans[other]
+                top = max(world.interval(g, up)[1] for g in ogeoms)
+                if other != name and floor + REST_TOLERANCE < top <= bottom + REST_TOLERANCE \
+                        and np.all(lo[:2] < ohi[:2]) and np.all(hi[:2] > olo[:2]):
+                    raise SceneError(f"{self.path}: body {name!r}: rests on body {other!r}; "
+                                     f"OCL stands every object on the shelf's surface")
+            if not options:
+                raise SceneError(
+                    f"{self.path}: body {name!r}: does not rest on a static box or plane: no "
+                    f"static top under its centre is within {1000 * REST_TOLERANCE:g} mm above "
+                    f"or {100 * DROP_HEIGHT:g} cm below its lowest point (z = {bottom:.4g} m)")
+            found[name] = options[0]
+        ids = {s.geom.id for s in found.values()}
+        if len(ids) > 1:
             by: dict[str, list[str]] = {}
-            for name, ss in found.items():
-                by.setdefault(ss[0].geom.name, []).append(name)
+            for name, sp in found.items():
+                by.setdefault(sp.geom.name, []).append(name)
             listed = "; ".join(f"{', '.join(map(repr, ns[:3]))}{' ...' if len(ns) > 3 else ''} "
                                f"on {g!r}" for g, ns in by.items())
             raise SceneError(f"{self.path}: the objects rest on different static geoms ({listed}):"
                              f" OCL's shelf has one surface")
-        options = [s for s in next(iter(found.values())) if s.geom.id in common]
-
-        def area(s: Support) -> float:
-            return -1.0 if s.half is None else float(s.half[0] * s.half[1])
-
-        return max(options, key=area)
-
-    def _why_floating(self, world: World, name: str, objects: dict[str, list[Geom]]) -> str:
-        up = np.array([0.0, 0.0, 1.0])
-        bottom, _ = lowest_geom(world, objects[name])
-        lo, hi = world.aabb(objects[name])
-        for other, geoms in objects.items():
-            olo, ohi = world.aabb(geoms)
-            if other != name and abs(max(world.interval(g, up)[1] for g in geoms) - bottom) \
-                    <= REST_TOLERANCE and np.all(lo[:2] < ohi[:2]) and np.all(hi[:2] > olo[:2]):
-                return (f"rests on body {other!r}; OCL stands every object on the shelf's "
-                        f"surface")
-        return (f"does not rest on a static box or plane: no static top is within "
-                f"{1000 * REST_TOLERANCE:g} mm of its lowest point (z = {bottom:.4g} m) under "
-                f"its centre")
+        return next(iter(found.values()))
 
     # -- objects -------------------------------------------------------------------------
 
@@ -362,7 +357,8 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
         raise SceneError(f"{path}: --target {chosen!r} {what} (free bodies: "
                          f"{', '.join(sorted(names))})")
     object_bodies = {b for group, _, _ in roots.values() for b in group}
-    for element, why in elements(world0, bodies.robot_bodies, object_bodies):
+    for element, why in elements(world0, bodies.robot_bodies | bodies.mocap | {0},
+                                 object_bodies):
         imp.unsupported(element, why, "leaves it out", "left out")
     imp.notes += bodies.left_out
 
@@ -393,16 +389,16 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
         fit = imp.fit(world, t, group, bad)
         if fit is not None:
             fits.append((t, group, fit, movable))
-    off = [abs(f.bottom - surface.z) for _, _, f, _ in fits]
+    off = [f.bottom - surface.z for _, _, f, _ in fits]
     for (t, _, _, _), d in zip(fits, off, strict=True):
-        if d > REST_TOLERANCE:
+        if not -REST_TOLERANCE <= d <= DROP_HEIGHT:  # a bounded body may reach lower
             raise SceneError(f"{path}: body {world.body_name(t)!r}: its lowest point is "
                              f"{1000 * d:.3g} mm from the surface (z = {surface.z:.4g} m); OCL "
                              f"stands every object on it")
-    if max(off, default=0.0) > 1e-6:
-        k = int(sum(d > 1e-6 for d in off))
-        imp.notes.append(f"{count(k, 'object')} started up to {1000 * max(off):.2g} mm above or "
-                         f"below the surface: put on it")
+    moved = [abs(d) for d in off if abs(d) > 1e-6]
+    if moved:
+        imp.notes.append(f"{count(len(moved), 'object')} started up to {1000 * max(moved):.2g} "
+                         f"mm above or below the surface: put on it")
     entries = [imp.object_entry(world, t, group, f, surface, movable)
                for t, group, f, movable in fits]
     if imp._friction_notes:
@@ -424,7 +420,7 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
                              if surface.centre is not None else ({"walls": []}, set()))
     shelf.update(wall_fields)
     boxes, notes = obstacles(imp.unsupported, world, static, surface.geom, wall_ids,
-                             shelf["surface_z"] - shelf["thickness"])
+                             shelf["surface_z"])
     imp.notes += notes
 
     # The robot and the sections MJCF has no place for.

@@ -5,8 +5,9 @@ subtree: a free joint at the top makes an object (with its welded descendants, w
 moves as one rigid body), hinge or slide joints make the world's robot (left out whole),
 ball joints or joints inside a free body are not representable, a mocap body is left out,
 and a body without joints is part of the static world. Tendons, equality constraints and
-actuators are the robot's when everything they refer to is, and then leave with it; contact
-pairs and excludes matter only when they touch an object. What is left is reported.
+actuators are the robot's when everything they refer to is the robot's, a mocap body's (one
+that drives the robot's hand, say) or the world's, and then leave with it; contact pairs and
+excludes matter only when they touch an object. What is left is reported.
 """
 
 from __future__ import annotations
@@ -26,8 +27,8 @@ FREE, BALL, SLIDE, HINGE = 0, 1, 2, 3
 class Bodies:
     """Every top-level body by role: ``objects`` (root -> its welded bodies and whether it
     moves), the robot's ``robots`` (roots) and ``robot_bodies``, the ``static`` bodies
-    (the world body included), the ``unsupported`` (element, why, bodies), and notes of what
-    was ``left_out``."""
+    (the world body included), the ``unsupported`` (element, why, bodies), notes of what
+    was ``left_out``, and the ``mocap`` bodies (left out too)."""
 
     objects: dict[int, tuple[list[int], bool]]
     robots: list[int]
@@ -35,6 +36,7 @@ class Bodies:
     static: set[int]
     unsupported: list[tuple[str, str, list[int]]]  # element, why, its bodies
     left_out: list[str]
+    mocap: set[int]
 
 
 def classify(world: World, fixed: set[str]) -> Bodies:
@@ -49,7 +51,7 @@ def classify(world: World, fixed: set[str]) -> Bodies:
         for b in m.flex_vertbodyid[a:a + n]:
             if b > 0:
                 flex_roots[int(root[b])] = m.flex(f).name or f"flex{f}"
-    out = Bodies({}, [], set(), {0}, [], [])
+    out = Bodies({}, [], set(), {0}, [], [], set())
     for t in range(1, m.nbody):
         if root[t] != t:
             continue
@@ -72,8 +74,9 @@ def classify(world: World, fixed: set[str]) -> Bodies:
         elif BALL in types:
             out.unsupported.append((f"body {name!r}", "ball joints (OCL's objects are free "
                                     "rigid bodies)", subtree))
-        elif m.body_mocapid[t] >= 0:
+        elif m.body_mocapid[t] >= 0:  # a mocap body drives something (a robot's hand)
             out.left_out.append(f"mocap body {name!r} left out")
+            out.mocap.update(subtree)
         elif name in fixed:
             out.objects[t] = (subtree, False)
         else:

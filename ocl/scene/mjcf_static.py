@@ -1,7 +1,8 @@
 """The static world of a MuJoCo world as OCL's shelf and obstacles (:mod:`ocl.scene.mjcf`).
 
-- **Surface.** The static box (or plane) every object rests on: its top within
-  :data:`REST_TOLERANCE` of each object's lowest point and the object's centre over it.
+- **Surface.** The static box (or plane) every object rests on: the highest top under its
+  centre, at most :data:`REST_TOLERANCE` above its lowest point or :data:`DROP_HEIGHT` below
+  (an object that hovers is put on it).
   Its top face is the shelf's surface, its footprint the shelf's extent, its height the
   shelf's thickness; a plane's extent is its own size or the objects' plus
   :data:`PLANE_MARGIN`.
@@ -12,7 +13,7 @@
   that surface (within :data:`WALL_TOLERANCE`, one height and thickness) are the shelf's
   walls; a real shelf's panels rarely are, and then they are obstacles, which are exact too.
 - **Obstacles.** Every other static box standing on a face is an obstacle. A static plane
-  or non-box geom wholly below the surface slab cannot touch an object on it and is left
+  or non-box geom wholly below the surface's top cannot touch an object on it and is left
   out (noted); one above it is not representable (with ``--approximate``: its bounding box).
 """
 
@@ -29,8 +30,11 @@ from ocl.scene import bounds
 from ocl.scene.mjcf_world import Geom, World, clean, count, rot_z, twist_yaw
 
 REST_TOLERANCE = 0.005
-"""m: an object whose lowest point is this close to a static top (above or below) rests on
-it; published worlds often start objects a few millimetres above their support."""
+"""m: an object whose lowest point is this far into a static top, or less, rests on it."""
+DROP_HEIGHT = 0.1
+"""m: an object whose lowest point is up to this far above a static top under its centre
+falls onto it (is put on it): published worlds often start objects hovering and let them
+drop, or place them at run time."""
 WALL_TOLERANCE = 1e-6
 """m: how exactly a static box must match OCL's wall layout to be a shelf wall."""
 PLANE_MARGIN = 0.2
@@ -54,7 +58,7 @@ class Support:
 
 def supports(world: World, static: list[Geom], bottom: float, xy: np.ndarray) -> list[Support]:
     """The static boxes and planes an object with lowest point ``bottom`` and centre ``xy``
-    may rest on."""
+    may rest on, the one it rests on (the highest top) first."""
     out = []
     for g in static:
         if g.kind == "box":
@@ -64,16 +68,16 @@ def supports(world: World, static: list[Geom], bottom: float, xy: np.ndarray) ->
             c, half, yaw = up
             top = float(c[2] + half[2])
             local = rot_z(yaw)[:2, :2].T @ (xy - c[:2])
-            if abs(top - bottom) <= REST_TOLERANCE and abs(local[0]) <= half[0] + 1e-9 \
-                    and abs(local[1]) <= half[1] + 1e-9:
+            if -REST_TOLERANCE <= bottom - top <= DROP_HEIGHT \
+                    and abs(local[0]) <= half[0] + 1e-9 and abs(local[1]) <= half[1] + 1e-9:
                 out.append(Support(g, top, c, half, yaw))
         elif g.kind == "plane" and abs(g.rot[2, 2]) > 1 - 1e-9:
             local = g.rot[:2, :2].T @ (xy - g.pos[:2])
             finite = g.size[0] > 0 and g.size[1] > 0
-            if abs(float(g.pos[2]) - bottom) <= REST_TOLERANCE and (
+            if -REST_TOLERANCE <= bottom - float(g.pos[2]) <= DROP_HEIGHT and (
                     not finite or (abs(local[0]) <= g.size[0] and abs(local[1]) <= g.size[1])):
                 out.append(Support(g, float(g.pos[2])))
-    return out
+    return sorted(out, key=lambda sp: -sp.z)
 
 
 def _side_walled(world: World, static: list[Geom], s: Support, side: str) -> bool:
@@ -208,11 +212,12 @@ def walls(world: World, static: list[Geom], shelf: dict[str, Any],
 
 
 def obstacles(unsupported: Callable[[str, str, str, str], None], world: World,
-              static: list[Geom], surface: Geom, walls_ids: set[int], slab_bottom: float
+              static: list[Geom], surface: Geom, walls_ids: set[int], surface_z: float
               ) -> tuple[list[dict[str, Any]], list[str]]:
-    """Every static geom that is not the surface or a wall as an obstacle box, or left out
-    below the surface slab, or handed to ``unsupported(element, why, action, done)`` (which
-    refuses it, or records its bounding box); and the notes of what was left out."""
+    """Every static geom that is not the surface or a wall as an obstacle box; a plane or
+    non-box wholly below the surface's top (which no object on it can touch) left out; the
+    rest handed to ``unsupported(element, why, action, done)`` (which refuses it, or records
+    that it was bounded, or a plane left out); and the notes of what was left out."""
     up = np.array([0.0, 0.0, 1.0])
     out: list[dict[str, Any]] = []
     below: list[str] = []
@@ -220,36 +225,42 @@ def obstacles(unsupported: Callable[[str, str, str, str], None], world: World,
     for g in static:
         if g.id == surface.id or g.id in walls_ids:
             continue
-        top = world.interval(g, up)[1] if g.kind != "plane" else float(g.pos[2])
+        if g.kind == "plane":
+            if float(g.pos[2]) <= surface_z + 1e-9 and abs(g.rot[2, 2]) > 1 - 1e-9:
+                below.append(g.name)  # a floor under the shelf
+            else:
+                unsupported(f"geom {g.name!r}", "a static plane above the surface or tilted",
+                            "leaves it out", "left out")
+            continue
+        top = world.interval(g, up)[1]
         box = world.upright_box(g) if g.kind == "box" else None
         if box is not None:
             c, half, yaw = box
-            if top <= slab_bottom + 1e-9 and float(max(half)) > bounds.OBSTACLE_SIZE[1]:
+            if top <= surface_z + 1e-9 and float(max(half)) > bounds.OBSTACLE_SIZE[1]:
                 below.append(g.name)  # a floor slab too large for an obstacle
                 continue
             out.append({"name": g.name, "pos": [clean(v) for v in c],
                         "half_extents": [clean(h) for h in half], "yaw": clean(yaw)})
             continue
-        if top <= slab_bottom + 1e-9:
+        if top <= surface_z + 1e-9:
             below.append(g.name)
             continue
         why = (f"a static box tilted {world.tilt(g):.1f}° from standing on a face"
                if g.kind == "box" else f"a static {g.kind} (OCL's obstacles are boxes)")
-        q = g.quat
-        yaw = twist_yaw(q) if g.kind != "box" and abs(g.rot[2, 2]) > 0.999 else 0.0
+        yaw = twist_yaw(g.quat) if g.kind != "box" and abs(g.rot[2, 2]) > 0.999 else 0.0
         lo, hi = world.aabb([g], yaw)
         centre = rot_z(yaw) @ ((lo + hi) / 2)
         half = (hi - lo) / 2
         unsupported(f"geom {g.name!r}", why, "bounds it with a box",
-                        f"bounded by a box {' x '.join(f'{200 * h:.3g}' for h in half)} cm")
+                    f"bounded by a box {' x '.join(f'{200 * h:.3g}' for h in half)} cm")
         out.append({"name": g.name, "pos": [clean(v) for v in centre],
                     "half_extents": [clean(h) for h in half], "yaw": clean(yaw)})
     if below:
         shown = ", ".join(map(repr, below[:4])) + (" ..." if len(below) > 4 else "")
         notes.append(f"left out {count(len(below), 'static geom')} below the surface, which no "
-                     f"object on it can touch: {shown}")
+                     f"object on it can touch (nor the robot in OCL): {shown}")
     return out, notes
 
 
-__all__ = ["PLANE_MARGIN", "REST_TOLERANCE", "SIDES", "WALL_TOLERANCE", "Support",
+__all__ = ["DROP_HEIGHT", "PLANE_MARGIN", "REST_TOLERANCE", "SIDES", "WALL_TOLERANCE", "Support",
            "aligned_box", "choose_turn", "obstacles", "shelf_surface", "supports", "walls"]

@@ -467,10 +467,10 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
             "planner": sections["planner"]}
     try:
         if default_start:
-            data, moved = _clear_start(data, str(path),
-                                       "initial" if rtype == "planar_gripper" else "base")
-            if moved:
-                imp.notes.append(f"the {rtype}'s start moved back {100 * moved:.0f} cm to "
+            data, back = _clear_start(data, str(path),
+                                      "initial" if rtype == "planar_gripper" else "base")
+            if back:
+                imp.notes.append(f"the {rtype}'s start moved back {100 * back:.0f} cm to "
                                  f"clear the objects and obstacles")
         scene = from_dict(data, source=str(path))
     except SceneError as e:

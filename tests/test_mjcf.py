@@ -268,7 +268,8 @@ def test_the_benchmark_world_maps_onto_a_scene(benchmark) -> None:
     d = math.hypot(o["can_1"].pose.x - o["can_2"].pose.x, o["can_1"].pose.y - o["can_2"].pose.y)
     assert d == pytest.approx(0.0595, abs=1e-12)
     assert "1 object started up to 2 mm above or below the surface" in printed
-    assert "left out the world's robot (11 bodies from 'link0'" in printed
+    assert "left out the world's robot (11 bodies from 'link0', its base at -0.1,0,0.3,0 " \
+        in printed
     assert "'floor', 'pedestal'" in printed and "timestep 0.002 s is not kept" in printed
     assert "damping" not in printed  # free joints without damping: nothing to say
 
@@ -340,6 +341,21 @@ def test_a_shelf_open_to_the_side_is_turned_to_face_the_robot(tmp_path: Path) ->
     assert result.scene.obstacles == ()
     assert (a.pose.x, a.pose.y) == (0.4, -0.1) and a.pose.yaw == pytest.approx(-math.pi / 2)
     assert any("turned the world by -90° about z" in n for n in result.notes)
+
+
+def test_a_robot_mounted_on_the_table_leaves_the_table_behind(tmp_path: Path) -> None:
+    """The arm's base hangs from the table body: the base and the arm go, the table stays."""
+    world = _world(tmp_path, static=(
+        '<body name="table"><geom name="top" type="box" pos="0.25 0 -0.02" size="0.25 0.4 0.02"/>'
+        '<body name="base" pos="-0.2 0 0"><geom type="cylinder" size="0.06 0.05"/>'
+        '<body name="link1" pos="0 0 0.1"><joint type="hinge" axis="0 0 1"/>'
+        '<geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.03"/></body></body></body>'),
+        objects=BOX.format(n="a", x=0.2, y=0.1))
+    result = import_mjcf(world, target="a")
+    assert (result.scene.shelf.x_min, result.scene.shelf.surface_z) == (0.0, 0.0)
+    assert result.scene.obstacles == ()  # the base's cylinder went with the arm
+    assert any("left out the world's robot (2 bodies from 'base', its base at -0.2,0,0,0"
+               in n for n in result.notes), result.notes
 
 
 APPROX = (

@@ -371,7 +371,10 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
         raise SceneError(f"{path}: target body {chosen!r} has no colliding geom")
     s0 = imp.surface(world0, static0, colliding)
     robot_xy = world0.body_pos(bodies.robots[0])[:2] if bodies.robots else None
-    turn, side = choose_turn(world0, static0, s0, robot_xy, keep_sides=record is not None)
+    spans = [world0.aabb(gs) for gs in colliding.values()]
+    middle = np.mean([(lo[:2] + hi[:2]) / 2 for lo, hi in spans], axis=0)
+    turn, side = choose_turn(world0, static0, s0, robot_xy, keep_sides=record is not None,
+                             middle=middle)
     world = World(path, world0.model, world0.data, world0.spec, turn) if turn else world0
     if turn:
         why = ("the world's robot stood at its " if robot_xy is not None
@@ -430,10 +433,13 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
                          f"{', '.join(map(repr, BASE_SCENES))}")
     sections, own = _settings(rtype, record)
     if bodies.robots:
-        n = len(bodies.robot_bodies)
-        imp.notes.append(f"left out the world's robot ({n} bodies from "
-                         f"{', '.join(repr(world.body_name(r)) for r in bodies.robots)}, with "
-                         f"its actuators and constraints): the scene's robot is the {rtype}")
+        r0 = bodies.robots[0]
+        where = ",".join(f"{clean(v):.4g}" for v in (*world.body_pos(r0),
+                                                     twist_yaw(world.body_quat(r0))))
+        imp.notes.append(f"left out the world's robot ({count(len(bodies.robot_bodies), 'body')}"
+                         f" from {', '.join(repr(world.body_name(r)) for r in bodies.robots)}, "
+                         f"its base at {where} in the scene's frame, with its actuators and "
+                         f"constraints): the scene's robot is the {rtype}")
     robot_section = dict(sections["robot"])
     if base is not None:
         if rtype != "panda":

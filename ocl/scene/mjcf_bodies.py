@@ -2,12 +2,14 @@
 
 Top-level bodies (children of the world body) are classified by the joints in their
 subtree: a free joint at the top makes an object (with its welded descendants, which MuJoCo
-moves as one rigid body), hinge or slide joints make the world's robot (left out whole),
-ball joints or joints inside a free body are not representable, a mocap body is left out,
-and a body without joints is part of the static world. Tendons, equality constraints and
-actuators are the robot's when everything they refer to is the robot's, a mocap body's (one
-that drives the robot's hand, say) or the world's, and then leave with it; contact pairs and
-excludes matter only when they touch an object. What is left is reported.
+moves as one rigid body); hinge or slide joints make the world's robot: every body with
+one, everything below it and the base link the topmost hangs from (left out; a table the
+base is mounted on stays); ball joints or joints inside a free body are not representable,
+a mocap body is left out, and a body without joints is part of the static world. Tendons,
+equality constraints and actuators are the robot's when everything they refer to is the
+robot's, a mocap body's (one that drives the robot's hand, say) or the world's, and then
+leave with it; contact pairs and excludes matter only when they touch an object. What is
+left is reported.
 """
 
 from __future__ import annotations
@@ -69,8 +71,10 @@ def classify(world: World, fixed: set[str]) -> Bodies:
             else:
                 out.objects[t] = ([b for b in subtree if weld[b] == t], True)
         elif types & {HINGE, SLIDE}:
-            out.robots.append(t)
-            out.robot_bodies.update(subtree)
+            robot = _robot(world, subtree)
+            out.robots += [b for b in robot if m.body_parentid[b] not in robot]
+            out.robot_bodies.update(robot)
+            out.static.update(b for b in subtree if b not in robot)
         elif BALL in types:
             out.unsupported.append((f"body {name!r}", "ball joints (OCL's objects are free "
                                     "rigid bodies)", subtree))
@@ -82,6 +86,27 @@ def classify(world: World, fixed: set[str]) -> Bodies:
         else:
             out.static.update(subtree)
     return out
+
+
+def _robot(world: World, subtree: list[int]) -> set[int]:
+    """The robot in a static top-level subtree: every body with a hinge or slide joint,
+    everything below it, and the base link each topmost one hangs from (its parent, unless
+    that is the world): a table the robot is mounted on stays static."""
+    m = world.model
+    parent = m.body_parentid
+    jointed = {int(m.jnt_bodyid[j]) for j in range(m.njnt)
+               if m.jnt_type[j] in (SLIDE, HINGE) and int(m.jnt_bodyid[j]) in set(subtree)}
+
+    def below(b: int) -> bool:  # b is a jointed body or hangs from one
+        while b > 0:
+            if b in jointed:
+                return True
+            b = int(parent[b])
+        return False
+
+    robot = {b for b in subtree if below(b)}
+    robot |= {int(parent[b]) for b in robot if int(parent[b]) > 0 and int(parent[b]) not in robot}
+    return robot
 
 
 def _owner_bodies(world: World, objtype: int, objid: int) -> list[int]:

@@ -107,22 +107,28 @@ def _side_walled(world: World, static: list[Geom], s: Support, side: str) -> boo
 
 
 def choose_turn(world: World, static: list[Geom], s: Support, robot_xy: np.ndarray | None,
-                keep_sides: bool) -> tuple[float, str]:
+                keep_sides: bool, middle: np.ndarray) -> tuple[float, str]:
     """The turn about z (rad) that aligns the surface and brings its open side to -x, and
     which side that was (``-x``, ``+x``, ...): the world robot's side, else the first open
-    one. ``keep_sides``: only align (a world OCL wrote is already in OCL's frame)."""
-    if s.centre is None:  # a plane: no edges to align
-        return 0.0, "-x"
-    align = -math.remainder(s.yaw, math.pi / 2)
-    if abs(align) < 1e-12:
-        align = 0.0
+    one. ``keep_sides``: only align (a world OCL wrote is already in OCL's frame);
+    ``middle``: the objects' centre (the middle of a plane surface)."""
+    if s.centre is None:  # a plane: no edges to align, only the robot's side to face
+        if keep_sides or robot_xy is None:
+            return 0.0, "-x"
+        align, centre = 0.0, middle
+    else:
+        align = -math.remainder(s.yaw, math.pi / 2)
+        if abs(align) < 1e-12:
+            align = 0.0
+        centre = s.centre[:2]
     if keep_sides:
         return align, "-x"
     if robot_xy is not None:
-        d = rot_z(align)[:2, :2] @ (robot_xy - s.centre[:2])
+        d = rot_z(align)[:2, :2] @ (robot_xy - centre)
         side = ("-x" if d[0] < 0 else "+x") if abs(d[0]) >= abs(d[1]) else \
             ("-y" if d[1] < 0 else "+y")
     else:
+        assert s.centre is not None
         aligned = World(world.path, world.model, world.data, world.spec, world.turn + align)
         geom = aligned.boxed(aligned.geoms[s.geom.id])
         up = aligned.upright_box(geom)

@@ -41,8 +41,10 @@ def clean(v: float) -> float:
 
 
 def count(k: int, noun: str) -> str:
-    """``1 object``, ``3 objects`` (for messages)."""
-    return f"{int(k)} {noun}{'' if int(k) == 1 else 's'}"
+    """``1 object``, ``3 objects``, ``2 bodies`` (for messages)."""
+    if int(k) == 1:
+        return f"1 {noun}"
+    return f"{int(k)} {noun[:-1] + 'ies' if noun.endswith('dy') else noun + 's'}"
 
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:

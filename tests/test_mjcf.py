@@ -304,6 +304,22 @@ def test_the_imported_benchmark_runs_in_both_engines(benchmark, robot: str,
     assert np.abs(after.positions - start.positions).max() < 5e-3
 
 
+@pytest.mark.parametrize("robot", ["planar_gripper", "panda"])
+def test_an_imported_world_exports_and_comes_back(benchmark, robot: str,
+                                                  tmp_path: Path) -> None:
+    """The imported benchmark (obstacles, no walls, a Panda at another base) exported,
+    simulated in MuJoCo and imported again: the same scene."""
+    scene, _ = benchmark[robot]
+    world = export_mjcf(scene, tmp_path / "again.xml")
+    m = mujoco.MjModel.from_xml_path(str(world))
+    d = mujoco.MjData(m)
+    for _ in range(200):
+        mujoco.mj_step(m, d)
+    assert np.all(np.isfinite(d.qpos))
+    back = import_mjcf_file(world, tmp_path / "again.yaml").scene
+    assert back.replace(name=scene.name, source=None) == scene.replace(source=None)
+
+
 def test_scene_show_draws_an_imported_world(benchmark, tmp_path: Path, capsys) -> None:
     scene, _ = benchmark["panda"]
     png = tmp_path / "bench.png"
@@ -488,6 +504,22 @@ def test_a_hovering_object_is_put_on_the_surface(tmp_path: Path) -> None:
     result = import_mjcf(world, target="a")
     assert result.scene.resting_z(result.scene.object("a")) == 0.05
     assert "1 object started up to 80 mm above or below the surface: put on it" in result.notes
+
+
+def test_damped_free_joints_and_tiny_tilts(tmp_path: Path) -> None:
+    """As published worlds write them: a free joint with damping (not kept, reported) and a
+    quaternion to six digits with a 2e-6 tilt (read as upright, its yaw kept)."""
+    world = _world(tmp_path, '<body name="a" pos="0.2 0 0.05" quat="0.865007 -0.000001 '
+                             '0.000001 0.501760"><joint type="free" damping="0.5" '
+                             'armature="0.1"/><geom type="cylinder" size="0.03 0.05" '
+                             'friction="0.3 0.3 0.3"/></body>')
+    result = import_mjcf(world, target="a")
+    a = result.scene.object("a")
+    q = np.array([0.865007, -0.000001, 0.000001, 0.501760])
+    assert a.pose.yaw == pytest.approx(2 * math.atan2(q[3], q[0]), abs=1e-11)
+    assert a.friction == 1.0  # MuJoCo's default 1 on the table wins over the can's 0.3
+    assert any("1 free joint has damping" in n for n in result.notes)
+    assert any("got the surface's friction" in n for n in result.notes)
 
 
 def test_a_missing_world_and_a_bad_export_target(tmp_path: Path, capsys) -> None:

@@ -200,6 +200,17 @@ def test_an_exported_mesh_world_simulates(mesh_scene: S.Scene, tmp_path: Path) -
     assert moved.max() < 2e-3, moved.max()
 
 
+def test_a_fixed_object_comes_back_fixed(tmp_path: Path) -> None:
+    scene = S.load("default")
+    objects = list(scene.objects)
+    objects[1] = dataclasses.replace(objects[1], movable=False)
+    scene = scene.replace(objects=tuple(objects))
+    world = export_mjcf(scene, tmp_path / "world.xml")
+    assert "free_box_front" not in world.read_text()  # no free joint: a static body
+    back = import_mjcf(world, name=scene.name).scene
+    assert back == scene.replace(source=None)
+
+
 def test_the_recorded_target_and_an_override(tmp_path: Path) -> None:
     world = export_mjcf(S.load("default"), tmp_path / "world.xml")
     assert import_mjcf(world).scene.target == "target"

@@ -3,7 +3,9 @@
 :mod:`~ocl.scene.model` holds the values, :mod:`~ocl.scene.parse` validates plain data into
 them, :mod:`~ocl.scene.io` reads and writes files (and finds the shipped scenes by name),
 :mod:`~ocl.scene.footprint` tests footprints for overlap, and :mod:`~ocl.scene.generate`
-makes random clutter scenes (it needs an engine, so it is not imported here).
+makes random clutter scenes (it needs an engine, so it is not imported here), as
+:mod:`~ocl.scene.mjcf` and :mod:`~ocl.scene.mjcf_export` read and write MuJoCo's MJCF worlds
+(they need MuJoCo).
 """
 
 from __future__ import annotations

@@ -174,15 +174,16 @@ class _Import:
         """The one static geom every object rests on (see :mod:`ocl.scene.mjcf_static`)."""
         up = np.array([0.0, 0.0, 1.0])
         spans = {n: world.aabb(gs) for n, gs in objects.items()}
+        tops = {n: max(world.interval(g, up)[1] for g in gs) for n, gs in objects.items()}
         found: dict[str, Support] = {}
         for name, geoms in objects.items():
             bottom, _ = lowest_geom(world, geoms)
             lo, hi = spans[name]
             options = supports(world, static, bottom, (lo[:2] + hi[:2]) / 2)
             floor = options[0].z if options else -math.inf
-            for other, ogeoms in objects.items():  # another object between it and the floor
+            for other in objects:  # another object between it and the floor
                 olo, ohi = spans[other]
-                top = max(world.interval(g, up)[1] for g in ogeoms)
+                top = tops[other]
                 if other != name and floor + REST_TOLERANCE < top <= bottom + REST_TOLERANCE \
                         and np.all(lo[:2] < ohi[:2]) and np.all(hi[:2] > olo[:2]):
                     raise SceneError(f"{self.path}: body {name!r}: rests on body {other!r}; "
@@ -332,7 +333,8 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
                          f"{', '.join(map(repr, BASE_SCENES))}")
     world0 = load_world(path)
     recorded_target, record = _recorded(world0)
-    fixed = {str(n) for n in (record or {}).get("fixed", []) if isinstance(n, str)}
+    listed = (record or {}).get("fixed")  # immovable objects an export recorded
+    fixed = {n for n in listed if isinstance(n, str)} if isinstance(listed, list) else set()
     bodies = classify(world0, fixed)
     folder = Path(staging) if staging is not None else Path(tempfile.mkdtemp(prefix="ocl-mjcf-"))
     imp = _Import(path, approximate, folder)
@@ -461,12 +463,12 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
         else:
             robot_section["base"] = [clean(shelf["x_min"] - 0.5), clean(ty),
                                      clean(shelf["surface_z"] - 0.5), 0.0]
-    per = sections["uncertainty"].get("per_object", {}) \
-        if isinstance(sections["uncertainty"], dict) else {}
-    uncertainty = sections["uncertainty"]
-    if isinstance(per, dict):
+    uncertainty = sections["uncertainty"]  # (a recorded one is validated by from_dict)
+    per = uncertainty.get("per_object") if isinstance(uncertainty, dict) else None
+    if isinstance(per, dict):  # an object edited out of the world takes its noise along
+        kept = {e["name"] for e in entries}
         uncertainty = {**uncertainty, "per_object": {k: v for k, v in per.items()
-                                                     if any(e["name"] == k for e in entries)}}
+                                                     if k in kept}}
     data = {"name": name or (record or {}).get("name") or path.stem, "robot": robot_section,
             "static": {"shelf": shelf, "obstacles": boxes}, "objects": entries,
             "target": chosen, "uncertainty": uncertainty, "task": sections["task"],

@@ -54,10 +54,10 @@ def classify(world: World, fixed: set[str]) -> Bodies:
             if b > 0:
                 flex_roots[int(root[b])] = m.flex(f).name or f"flex{f}"
     out = Bodies({}, [], set(), {0}, [], [], set())
-    for t in range(1, m.nbody):
-        if root[t] != t:
-            continue
-        subtree = [b for b in range(m.nbody) if root[b] == t]
+    trees: dict[int, list[int]] = {}
+    for b in range(1, m.nbody):
+        trees.setdefault(int(root[b]), []).append(b)
+    for t, subtree in trees.items():
         types = kinds.get(t, set())
         first = int(m.body_jntadr[t])
         name = world.body_name(t)

@@ -17,7 +17,6 @@ the reading (its own are float32): a round trip through MJCF then writes the sam
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -320,4 +319,4 @@ def friction_against(world: World, geom: Geom, surface: Geom | None) -> float:
 
 
 __all__ = ["Fit", "Unrepresentable", "bound", "colour", "describe", "fit_mesh",
-           "fit_primitive", "friction_against", "lowest_geom", "math"]
+           "fit_primitive", "friction_against", "lowest_geom"]

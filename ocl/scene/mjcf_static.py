@@ -162,15 +162,6 @@ def shelf_surface(world: World, s: Support, objects_xy: np.ndarray,
             "width": clean(2 * hy), "surface_z": clean(cz + hz), "thickness": clean(2 * hz)}
 
 
-def aligned_box(world: World, g: Geom) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """An upright box geom as ``(centre, half extents in x, y, z of the world, yaw)``."""
-    up = world.upright_box(g)
-    if up is None:
-        return None
-    c, half, yaw = up
-    return c, half, yaw
-
-
 def _wall(shelf: dict[str, Any], c: np.ndarray, half: np.ndarray,
           yaw: float) -> tuple[str, float, float] | None:
     """Which wall of OCL's layout this box is, with its height and thickness, if any."""
@@ -201,7 +192,7 @@ def walls(world: World, static: list[Geom], shelf: dict[str, Any],
     for g in static:
         if g.id == surface.id or g.kind != "box":
             continue
-        up = aligned_box(world, g)
+        up = world.upright_box(g)
         w = _wall(shelf, *up) if up is not None else None
         if w is not None:
             side, h, t = w
@@ -269,4 +260,4 @@ def obstacles(unsupported: Callable[[str, str, str, str], None], world: World,
 
 
 __all__ = ["DROP_HEIGHT", "PLANE_MARGIN", "REST_TOLERANCE", "SIDES", "WALL_TOLERANCE", "Support",
-           "aligned_box", "choose_turn", "obstacles", "shelf_surface", "supports", "walls"]
+           "choose_turn", "obstacles", "shelf_surface", "supports", "walls"]

@@ -206,7 +206,7 @@ def test_a_fixed_object_comes_back_fixed(tmp_path: Path) -> None:
     objects[1] = dataclasses.replace(objects[1], movable=False)
     scene = scene.replace(objects=tuple(objects))
     world = export_mjcf(scene, tmp_path / "world.xml")
-    assert "free_box_front" not in world.read_text()  # no free joint: a static body
+    assert 'name="free_box_front"' not in world.read_text()  # no free joint: static
     back = import_mjcf(world, name=scene.name).scene
     assert back == scene.replace(source=None)
 

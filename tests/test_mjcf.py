@@ -278,6 +278,10 @@ def test_the_benchmark_world_maps_onto_a_scene(benchmark) -> None:
     # touching objects are kept where they are: can_2 is 0.5 mm into can_1
     d = math.hypot(o["can_1"].pose.x - o["can_2"].pose.x, o["can_1"].pose.y - o["can_2"].pose.y)
     assert d == pytest.approx(0.0595, abs=1e-12)
+    # randomised worlds draw around the world's own values (0.17-0.5 kg, friction 0.4-0.8),
+    # spread as the default scene's Table I bounds spread its 0.65 kg and 0.3
+    assert scene.uncertainty.mass == (0.13, 0.615)
+    assert scene.uncertainty.friction == (0.267, 1.07)
     assert "1 object started up to 2 mm above or below the surface" in printed
     assert "left out the world's robot (11 bodies from 'link0', its base at -0.1,0,0.3,0 " \
         in printed

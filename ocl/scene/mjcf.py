@@ -294,6 +294,30 @@ def _clear_start(data: dict[str, Any], source: str, shift: str) -> tuple[dict[st
         moved += step
 
 
+MASS_SPREAD = (0.5 / 0.65, 0.8 / 0.65)
+"""Factors from an imported world's lightest and heaviest object to the uncertainty's mass
+bounds: how OCL's shipped scenes spread their 0.65 kg (Table I: 0.5-0.8 kg)."""
+FRICTION_SPREAD = (0.2 / 0.3, 0.4 / 0.3)
+"""The same for friction (their 0.3 within Table I's 0.2-0.4)."""
+
+
+def _model_bounds(uncertainty: dict[str, Any], entries: list[dict[str, Any]]
+                  ) -> dict[str, Any]:
+    """The uncertainty section with mass and friction bounds around the imported objects'
+    values: randomised worlds draw each object's parameters within them (absolute bounds,
+    see :func:`ocl.backend.draw_world_params`), so the shipped scene's 0.5-0.8 kg would
+    replace a world's 1 kg cans."""
+
+    def spread(values: list[float], factors: tuple[float, float], within: Any) -> list[float]:
+        lo, hi = min(values) * factors[0], max(values) * factors[1]
+        return [max(within[0], float(f"{lo:.3g}")), min(within[1], float(f"{hi:.3g}"))]
+
+    return {**uncertainty,
+            "mass": spread([e["mass"] for e in entries], MASS_SPREAD, bounds.MASS),
+            "friction": spread([e["friction"] for e in entries], FRICTION_SPREAD,
+                               bounds.FRICTION)}
+
+
 def _annotate(e: SceneError, entries: list[dict[str, Any]], obstacles: list[dict[str, Any]]
               ) -> SceneError:
     """A scene-layer error, with the body or geom its ``objects[i]`` / ``obstacles[j]`` is."""
@@ -464,6 +488,12 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
             robot_section["base"] = [clean(shelf["x_min"] - 0.5), clean(ty),
                                      clean(shelf["surface_z"] - 0.5), 0.0]
     uncertainty = sections["uncertainty"]  # (a recorded one is validated by from_dict)
+    if record is None:
+        uncertainty = _model_bounds(uncertainty, entries)
+        u = uncertainty
+        imp.notes.append(f"randomised worlds draw masses in {u['mass']} kg and frictions in "
+                         f"{u['friction']}: the world's objects' values, spread as OCL's "
+                         f"{BASE_SCENES[rtype]} scene spreads its own")
     per = uncertainty.get("per_object") if isinstance(uncertainty, dict) else None
     if isinstance(per, dict):  # an object edited out of the world takes its noise along
         kept = {e["name"] for e in entries}

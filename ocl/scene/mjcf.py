@@ -233,7 +233,7 @@ class _Import:
                              f"bounded by a {describe(shape)}")
             bottom, low = lowest_geom(world, collide)
             x, y = float(centre[0]), float(centre[1])
-            return Fit(shape, (clean(x), clean(y), clean(yaw)), bottom, low, describe(shape))
+            return Fit(shape, (clean(x), clean(y), clean(yaw)), bottom, low)
 
     def object_entry(self, world: World, root: int, bodies: list[int], fit: Fit,
                      surface: Support, movable: bool) -> dict[str, Any]:

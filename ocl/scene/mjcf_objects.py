@@ -34,17 +34,16 @@ class Unrepresentable(Exception):
 @dataclass(frozen=True)
 class Fit:
     """An object's shape fields as a scene file writes them, its pose ``(x, y, yaw)``, the
-    world height of its lowest point, the colliding geom that holds it up, and, when
-    bounded, what was approximated."""
+    world height of its lowest point, and the colliding geom that holds it up."""
 
     shape: dict[str, Any]
     pose: tuple[float, float, float]
     bottom: float
     contact: Geom
-    approximated: str | None = None
 
 
-def _lowest(world: World, geoms: list[Geom]) -> tuple[float, Geom]:
+def lowest_geom(world: World, geoms: list[Geom]) -> tuple[float, Geom]:
+    """The lowest point (world z) of ``geoms`` and the geom it belongs to."""
     up = np.array([0.0, 0.0, 1.0])
     lows = [(world.interval(g, up)[0], g) for g in geoms]
     return min(lows, key=lambda t: t[0])
@@ -60,7 +59,7 @@ def fit_primitive(world: World, geoms: list[Geom]) -> Fit | None:
         raise Unrepresentable(f"{len(geoms)} colliding geoms ({', '.join(kinds)}): OCL makes "
                               f"one object of several geoms only from boxes and meshes")
     g = geoms[0]
-    bottom, _ = _lowest(world, geoms)
+    bottom, _ = lowest_geom(world, geoms)
     if g.kind == "box":
         up = world.upright_box(g)
         if up is None:
@@ -282,14 +281,9 @@ def fit_mesh(world: World, bodies: list[int], collide: list[Geom], visual: list[
              "half_height": -lowest, "footprint_radius": radius, "parts": files,
              "mass_properties": {"inertia": inertia, "com": [0.0, 0.0, 0.0], "frame": quat,
                                  "volume": abs(volume)}}
-    contact = _lowest(world, collide)[1]
+    contact = lowest_geom(world, collide)[1]
     return Fit(shape, (clean(com[0]), clean(com[1]), clean(yaw)), com[2] + lowest,
                contact), notes
-
-
-def lowest_geom(world: World, geoms: list[Geom]) -> tuple[float, Geom]:
-    """The lowest point (world z) of ``geoms`` and the geom it belongs to."""
-    return _lowest(world, geoms)
 
 
 def colour(world: World, geoms: list[Geom]) -> list[float]:

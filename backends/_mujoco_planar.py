@@ -5,8 +5,9 @@ force limits): bodies ``robot_x`` (slide x, at the gripper's height), ``robot_y`
 y) and ``gripper`` (hinge about z: the palm and the two fingers as boxes, the site of G
 ``grasp_depth`` in front of the palm, its z axis the gripper's forward x). Control, as for
 every robot in this adapter (:mod:`ocl.backends._mujoco_robots`): an ``intvelocity`` servo
-(:data:`SLIDE_KP`, :data:`YAW_KP`) plus a ``velocity`` feed-forward (:data:`SLIDE_KV`,
-:data:`YAW_KV`) per joint, within the joint's force limit.
+(``SLIDE_KP``, ``YAW_KP``) plus a ``velocity`` feed-forward (``SLIDE_KV``, ``YAW_KV``) per
+joint, within the joint's force limit; the gains are :mod:`ocl.robots.planar`'s, which the
+MJCF exporter writes too.
 """
 
 from __future__ import annotations
@@ -18,6 +19,10 @@ from ocl.robots.planar import (
     CARRIAGE_INERTIA,
     CARRIAGE_MASS,
     SLIDE_FORCE_LIMIT,
+    SLIDE_KP,
+    SLIDE_KV,
+    YAW_KP,
+    YAW_KV,
     YAW_TORQUE_LIMIT,
     gripper_boxes,
     gripper_height,
@@ -26,14 +31,6 @@ from ocl.robots.planar import (
 )
 from ocl.scene import Scene
 
-SLIDE_KP = 2.0e4
-"""N/m stiffness of the x/y position servo on the integrated velocity command."""
-SLIDE_KV = 300.0
-"""N s/m feed-forward velocity gain of the x/y drives (≈ critical damping for 1.2 kg)."""
-YAW_KP = 40.0
-"""N m/rad stiffness of the yaw servo."""
-YAW_KV = 0.8
-"""N m s/rad yaw feed-forward gain."""
 ROOT_BODY = "robot_x"
 """The first carriage: its subtree is the whole robot."""
 

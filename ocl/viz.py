@@ -142,7 +142,7 @@ def draw_markers(ax: Axes, scene: Scene, kinds: tuple[str, ...] = ("disc", "ring
 
 def scene_figure(scene: Scene, path: str | Path) -> Path:
     """A top-down PNG of ``scene``: shelf, walls, objects, robot and the task's markers (the
-    reach target's dashed ring, a push's goal region)."""
+    outlines and goal regions)."""
     fig, ax = plt.subplots(figsize=(6, 7))
     draw_static(ax, scene)
     draw_markers(ax, scene)

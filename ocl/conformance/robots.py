@@ -143,7 +143,7 @@ def robot_case(robot: str) -> RobotCase:
 
 
 def _reach(be: PhysicsBackend, point: np.ndarray, steps: int) -> np.ndarray:
-    """(steps, m) constant joint velocities toward the pre-grasp of ``point`` (an arm's
+    """(steps, m) constant joint velocities that bring G to ``point`` (an arm's
     inverse kinematics on ``be``), within the velocity bounds."""
     scene = be.scene
     model: Any = robot_model(scene)

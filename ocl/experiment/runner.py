@@ -92,9 +92,9 @@ def run_task(task: EpisodeTask) -> EpisodeOutcome:
     try:
         from ocl.tasks import register_task, registrations
 
-        for name, target in task.tasks:
-            if registrations().get(name) != target:
-                register_task(name, target)
+        for name, source in task.tasks:
+            if registrations().get(name) != source:
+                register_task(name, source)
         report = run_episode(task.scene, task.method, plan_backend=task.plan_backend,
                              exec_backend=task.exec_backend, seed=task.seed,
                              config=task.config, workers=1)

@@ -15,7 +15,7 @@ candidate, greedily: ``S`` Gaussian samples around the current plan, the cheapes
 if it lowers the cost, stop at the first feasible (and robust) plan or after ``I_max``
 iterations. The default preset adds, each a config parameter (see ``docs/design.md``,
 "Search"): detour candidates in the first batch, feasibility-first ranking with a goal
-margin, a penalty on non-target objects in the gripper's pre-grasp region, a larger STO
+margin, the task's search penalty (objects in the gripper's way, for reaching), a larger STO
 budget and, for RobustSTO, a cheap STO stage whose best plans seed the robust stage. An
 elite (CEM) update is available as ``optimizer: cem``.
 """

@@ -67,7 +67,7 @@ the URDF's 0.1 kg m² link inertias the wrist's reflected inertia is about 0.4-0
 explicit spring is stable at 5 ms steps, and this ratio (33 /s) makes the engines agree best
 when a wrist motor saturates (10-20 gave up to 2x larger differences)."""
 APPROACH_PITCH = 0.5
-"""rad the pre-grasp's forward axis points below horizontal (see the module docstring)."""
+"""rad the approach's forward axis points below horizontal (see the module docstring)."""
 # The joint limits are the URDF's (``<limit lower upper velocity>``); tests/test_panda.py
 # checks them against the file. The default initial pose is the Panda's usual "ready" pose.
 READY = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)

@@ -290,8 +290,8 @@ class TaskSpec:
     """The scene's ``task:`` section: which task (``type``, a name registered in
     :mod:`ocl.tasks`; ``reach`` when a file gives none), the timing every task shares —
     physics ``timestep`` (s), control duration ``dt`` (s), horizon ``N`` steps — and
-    ``params``, the task type's own fields (the reach task's target and goal level, the
-    push task's object and region, ...), parsed and validated by the task's module.
+    ``params``, the task type's own fields (the object it is about, its goal, ...), parsed
+    and validated by the task's module.
 
     Those fields read as attributes: ``scene.task.goal_alpha`` is
     ``scene.task.params.goal_alpha``.

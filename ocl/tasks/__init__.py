@@ -59,12 +59,12 @@ def available_tasks() -> list[str]:
     return [n for n in BUILTIN if n in names] + sorted(n for n in names if n not in BUILTIN)
 
 
-def register_task(name: str, target: Any) -> None:
-    """Make task type ``name`` known at run time: ``target`` is ``"module:attribute"`` (a
+def register_task(name: str, source: Any) -> None:
+    """Make task type ``name`` known at run time: ``source`` is ``"module:attribute"`` (a
     :class:`~ocl.tasks.base.TaskType`) or the TaskType itself."""
     if not isinstance(name, str) or not name.isidentifier():
         raise SceneError(f"a task type's name must be an identifier, got {name!r}")
-    _registered[name] = target
+    _registered[name] = source
     _loaded.pop(name, None)
 
 
@@ -82,19 +82,19 @@ def task_type(name: str) -> TaskType:
         raise SceneError(f"no task type {name!r}; registered: {', '.join(available_tasks())} "
                          f"(a task registers under the entry-point group "
                          f"{ENTRY_POINT_GROUP!r}, or with ocl.tasks.register_task)")
-    target = sources[name]
-    if isinstance(target, str):
-        module, _, attr = target.partition(":")
+    source = sources[name]
+    if isinstance(source, str):
+        module, _, attr = source.partition(":")
         try:
             value = getattr(importlib.import_module(module), attr or "TASK_TYPE")
         except (ImportError, AttributeError) as e:
-            raise SceneError(f"task type {name!r} is registered ({target}) but cannot be "
+            raise SceneError(f"task type {name!r} is registered ({source}) but cannot be "
                              f"loaded: {e}") from None
     else:
-        value = target
+        value = source
     # Checked by shape, not by class: the registry imports no task module (see above).
     if not all(hasattr(value, a) for a in ("parse_params", "dump_params", "task", "fields")):
-        raise SceneError(f"task type {name!r} ({target}) is not an ocl.tasks.base.TaskType")
+        raise SceneError(f"task type {name!r} ({source}) is not an ocl.tasks.base.TaskType")
     loaded: TaskType = value
     _loaded[name] = loaded
     return loaded
@@ -102,9 +102,9 @@ def task_type(name: str) -> TaskType:
 
 def module_of(name: str) -> str:
     """Where task type ``name`` is defined (for ``ocl tasks``)."""
-    target = _sources().get(name)
-    if isinstance(target, str):
-        return target.partition(":")[0]
+    source = _sources().get(name)
+    if isinstance(source, str):
+        return source.partition(":")[0]
     return task_type(name).task.__module__
 
 

@@ -2,14 +2,15 @@
 levels and the physics checks a generated scene must pass.
 
 A task's generator (:func:`ocl.tasks.reach.generate`, :func:`ocl.tasks.push.generate`)
-places its own objects (the reach target, the pushed object and its region) and the clutter
+places its own objects (what it manipulates, and a push's region) and the clutter
 that makes the task hard, with a :class:`Layout`: no two footprints closer than the
 difficulty's ``gap`` (never closer than :data:`MIN_GAP`), none within
 :data:`ROBOT_CLEARANCE` of the robot's start footprint, every footprint :data:`EDGE` inside
 the shelf. Then, in MuJoCo, every object must rest where it was put
 (:func:`settle_displacements`) and the task's own check must hold (for reaching: the straight
-reach moves a non-target object more than 5 mm). A layout that fails is redrawn from the same
-generator, so the whole process stays a function of the seed, up to :data:`ATTEMPTS` times.
+reach moves another object than the one reached for more than 5 mm). A layout that fails is
+redrawn from the same generator, so the whole process stays a function of the seed, up to
+:data:`ATTEMPTS` times.
 
 Difficulty (``objects`` counts the clutter besides the task's own objects; sizes, kinds and
 yaws are drawn the same way at every level):
@@ -53,7 +54,7 @@ class Difficulty:
     objects: int
     gap: float
     blockers: tuple[int, int]
-    near_target: float
+    near_goal: float
 
 
 DIFFICULTIES: dict[str, Difficulty] = {
@@ -71,7 +72,7 @@ EDGE = 0.01
 BLOCKER_LATERAL = 0.05
 """m: most sideways offset of a blocker's centre from the straight path; the planar
 gripper's palm is 0.14 m wide, so it sweeps through every blocker."""
-NEAR_TARGET = 0.15
+NEAR_GOAL = 0.15
 """m: radius of the disc around the goal where "near" clutter is drawn."""
 REST_TOLERANCE = 0.003
 """m: most an object may move while the scene settles (it must rest where it was put)."""
@@ -90,7 +91,7 @@ PALETTE: tuple[tuple[float, float, float, float], ...] = (
     (0.25, 0.25, 0.45, 1.0),
 )
 GOAL_COLOR = (0.1, 0.75, 0.2, 1.0)
-"""The task's own object (the reach target, the pushed object): green."""
+"""The task's own object (what it reaches for or pushes): green."""
 
 
 @dataclass(frozen=True)
@@ -177,7 +178,7 @@ def place_clutter(layout: Layout, level: Difficulty, objects: int, rng: np.rando
                   near: tuple[float, float]) -> list[str] | None:
     """Place ``objects`` clutter objects: the first 1-3 (the level's ``blockers``) on the
     straight path ``start -> end`` (their centres at most :data:`BLOCKER_LATERAL` to its
-    side), a level-given share of the rest within :data:`NEAR_TARGET` of ``near``, the
+    side), a level-given share of the rest within :data:`NEAR_GOAL` of ``near``, the
     others anywhere. Returns the blockers' names, or ``None`` if a placement failed."""
     sh = layout.base.shelf
     u = layout.base.uncertainty
@@ -202,9 +203,9 @@ def place_clutter(layout: Layout, level: Difficulty, objects: int, rng: np.rando
                 s = rng.uniform(min(shape.footprint_radius, length), length)
                 lat = rng.uniform(-BLOCKER_LATERAL, BLOCKER_LATERAL)
                 return sx + s * ux - lat * uy, sy + s * uy + lat * ux
-        elif rng.uniform() < level.near_target:
+        elif rng.uniform() < level.near_goal:
             def draw() -> tuple[float, float]:  # type: ignore[misc]
-                r, a = NEAR_TARGET * math.sqrt(rng.uniform()), rng.uniform(-math.pi, math.pi)
+                r, a = NEAR_GOAL * math.sqrt(rng.uniform()), rng.uniform(-math.pi, math.pi)
                 return near[0] + r * math.cos(a), near[1] + r * math.sin(a)
         else:
             def draw() -> tuple[float, float]:  # type: ignore[misc]

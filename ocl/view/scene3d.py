@@ -283,8 +283,8 @@ MARKER_OPACITY = 0.35
 
 def _markers(scene: Scene) -> list[Body]:
     """The task's goal regions (:meth:`ocl.tasks.base.Task.markers` of kind ``disc``) as
-    faint discs 1 mm thick on the surface; an object's outline ring (the reach target's)
-    is the PNG's cue and is left out here, where the object's own colour shows it."""
+    faint discs 1 mm thick on the surface; an object's outline ring is the PNG's cue and is
+    left out here, where the object's own colour shows it."""
     out = []
     for i, m in enumerate(task_of(scene).markers()):
         if m.kind != "disc":

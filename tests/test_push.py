@@ -129,11 +129,11 @@ def test_generated_push_scenes() -> None:
     assert generate_scene(3, task="push") == s
     task = task_of(s)
     assert not bool(task.in_goal(_rest(s)))  # it does not start in the region
-    assert g.check.startswith("straight push ") and ("obstructed" in g.check
-                                                     or "drifts" in g.check)
+    assert g.check.startswith("straight push ") and ("fails (" in g.check
+                                                     or "drifts (fails in" in g.check)
     o = s.object(task.object)
     d = math.dist((o.pose.x, o.pose.y), task.region.center)
-    assert 0.15 <= d <= 0.25
+    assert 0.18 <= d <= 0.28 and 0.03 <= task.region.radius <= 0.04
 
 
 def _rest(scene) -> Observation:

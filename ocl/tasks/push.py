@@ -19,10 +19,11 @@ object must also end turned to that heading, within ``yaw_tolerance``.
   line until the object's centre reaches the region's; and the same without the staging
   pose. The planner adds its detours around the first.
 - Generated scenes (:func:`generate`, ``ocl scene generate --task push``): the object, a
-  region 0.15-0.25 m from it, blockers on the straight push's path and clutter, kept only if
-  the straight push (the first candidate), rolled out in MuJoCo from the settled state,
-  moves another object more than 5 mm (obstructed) or leaves the object outside the region
-  in one of four randomised worlds (open-loop pushing drifts).
+  region of 3-4 cm radius 0.18-0.28 m from it, blockers on the straight push's path and
+  clutter, kept only if the straight push (the first candidate), rolled out in MuJoCo from
+  the settled state, fails in the nominal model (obstructed: the object misses the region,
+  or something topples or drops) or in one of four randomised worlds (open-loop pushing
+  drifts).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ocl.backend import WorldParams, create_backend, draw_world_params
+from ocl.backend import Observation, WorldParams, create_backend, draw_world_params
 from ocl.errors import SceneError
 from ocl.geometry import yaw_of
 from ocl.scene import Box, Cylinder, Pose2D, Scene, SceneObject, bounds, load
@@ -52,7 +53,7 @@ from ocl.tasks.clutter import (
 )
 
 if TYPE_CHECKING:
-    from ocl.backend import Observation, PhysicsBackend
+    from ocl.backend import PhysicsBackend
 
 STAGING = 0.1
 """m from the object's edge back to G at the staging pose (room to turn the gripper)."""
@@ -218,8 +219,13 @@ def _dump_params(params: PushParams) -> dict[str, Any]:
 BASE = "push_default"
 """The shipped scene whose shelf, robot, bounds, timing and planner section generated push
 scenes keep."""
-REGION_DISTANCE = (0.15, 0.25)
+REGION_DISTANCE = (0.18, 0.28)
 """m: how far the region's centre is drawn from the object's."""
+REGION_RADIUS_DRAWN = (0.03, 0.04)
+"""m: the radius of a generated region."""
+WALL_CLEARANCE = 0.06
+"""m between a generated region's edge and the shelf's edges (the fingers reach past the
+pushed object)."""
 DRIFT_WORLDS = 4
 """Randomised worlds the straight push is rolled out in for the drift check."""
 
@@ -251,8 +257,9 @@ def _draw(base: Scene, level: layout.Difficulty, objects: int, rng: np.random.Ge
     if not ok:
         return None
     ox, oy = place.objects[0].pose.x, place.objects[0].pose.y
-    radius = r(rng.uniform(0.04, 0.05))
-    margin = radius + layout.EDGE + 0.02
+    radius = r(rng.uniform(*REGION_RADIUS_DRAWN))
+    # The fingers reach past the pushed object: keep the region that far from the walls.
+    margin = radius + layout.EDGE + WALL_CLEARANCE
     for _ in range(layout.PLACEMENT_TRIES):
         dist, angle = rng.uniform(*REGION_DISTANCE), rng.uniform(-math.pi, math.pi)
         cx, cy = r(ox + dist * math.cos(angle)), r(oy + dist * math.sin(angle))
@@ -274,31 +281,32 @@ def _draw(base: Scene, level: layout.Difficulty, objects: int, rng: np.random.Ge
     return place.objects, names, region
 
 
-def _straight_push_checks(scene: Scene, rng: np.random.Generator) -> tuple[float, int,
-                                                                          dict[str, float]]:
-    """The straight push rolled out in MuJoCo from the settled scene: the largest
-    displacement of another object (m), in how many of :data:`DRIFT_WORLDS` randomised
-    worlds the object ends outside the region, and every other object's displacement."""
+def _straight_push_checks(scene: Scene, rng: np.random.Generator
+                          ) -> tuple[tuple[str, ...], int, dict[str, float]]:
+    """The straight push rolled out in MuJoCo from the settled scene: why it fails in the
+    nominal model (no reason: it succeeds), in how many of :data:`DRIFT_WORLDS` randomised
+    worlds it fails, and every other object's largest displacement (m)."""
     task = PushTask(scene)
-    moved = layout.rollout_displacements(
-        scene, lambda be, obs: task.candidates(be, obs, scene.task.horizon)[0])
-    others = {k: v for k, v in moved.items() if k != task.object}
-    misses = 0
-    worlds = draw_world_params(scene, rng, DRIFT_WORLDS)
-    for w in worlds:
-        if _ends_outside(scene, w):
-            misses += 1
-    return max(others.values(), default=0.0), misses, others
+    nominal, moved = _straight_push(scene, WorldParams.nominal(scene), task)
+    misses = sum(bool(_straight_push(scene, w, task)[0])
+                 for w in draw_world_params(scene, rng, DRIFT_WORLDS))
+    return nominal, misses, {k: v for k, v in moved.items() if k != task.object}
 
 
-def _ends_outside(scene: Scene, world: WorldParams) -> bool:
-    task = PushTask(scene)
+def _straight_push(scene: Scene, world: WorldParams, task: PushTask
+                   ) -> tuple[tuple[str, ...], dict[str, float]]:
+    """The straight push in ``world``: its failures and each object's displacement (m)."""
     with create_backend("mujoco", scene, world, workers=1) as be:
         be.settle()
         obs = be.observe()
+        traj, contact = [obs], False
         for u in task.candidates(be, obs, scene.task.horizon)[0]:
-            be.step(u)
-        return not bool(task.in_goal(be.observe()))
+            contact |= be.step(u).static_contact
+            traj.append(be.observe())
+        stacked = Observation.stack(traj)
+        moved = np.linalg.norm(stacked.positions - obs.positions, axis=-1).max(axis=0)
+        return (task.failures(stacked, contact, False),
+                dict(zip(scene.object_names, map(float, moved), strict=True)))
 
 
 def generate(seed: int, *, objects: int | None = None, difficulty: str = "medium",
@@ -330,17 +338,13 @@ def generate(seed: int, *, objects: int | None = None, difficulty: str = "medium
         if still:
             reason = f"objects did not rest: {', '.join(still)}"
             continue
-        pushed, misses, moved = _straight_push_checks(scene, rng)
-        if pushed > layout.BLOCKED_DISPLACEMENT or misses > 0:
-            why = []
-            if pushed > layout.BLOCKED_DISPLACEMENT:
-                why.append(f"obstructed (moves another object {1000 * pushed:.0f} mm)")
-            if misses:
-                why.append(f"drifts (misses the region in {misses} of {DRIFT_WORLDS} "
-                           f"randomised worlds)")
+        failed, misses, moved = _straight_push_checks(scene, rng)
+        if failed or misses > 0:
+            why = (f"fails ({'; '.join(failed)})" if failed else
+                   f"drifts (fails in {misses} of {DRIFT_WORLDS} randomised worlds)")
             return layout.GeneratedScene(scene, tuple(blockers), moved, attempt,
-                                         "straight push " + " and ".join(why))
-        reason = "the straight push neither moved another object nor missed the region"
+                                         f"straight push {why}")
+        reason = "the straight push succeeds in the nominal model and every randomised world"
     raise SceneError(f"push scene generator: no {difficulty} scene with {n} objects from "
                      f"seed {seed} after {layout.ATTEMPTS} layouts (last: {reason})")
 

@@ -182,6 +182,17 @@ Tick = Callable[[str], None]
 """A progress callback: one line of text per finished measurement."""
 
 
+def _call(plan: PlanResult, wall: float) -> dict[str, Any]:
+    """One planning call's figures: wall time, iterations, rollouts, physics steps and the
+    share of them spent on samples the search rejected (not the plans it accepted)."""
+    kept = sum(s.kept_steps for s in plan.iterations)
+    return {"wall_s": round(wall, 3), "iterations": len(plan.iterations) - 1,
+            "rollouts": sum(s.rollouts for s in plan.iterations),
+            "physics_steps": plan.physics_steps,
+            "rejected_share": round(1 - kept / plan.physics_steps, 3)
+            if plan.physics_steps else 0.0}
+
+
 def bench_planner(name: str, scene_name: str = "default", repeats: int = 1,
                   scaling: bool = False, progress: Tick | None = None) -> dict[str, Any]:
     """Planner efficiency against the engine's own batched limit, method times, memory;
@@ -198,25 +209,25 @@ def bench_planner(name: str, scene_name: str = "default", repeats: int = 1,
     # (b) a full RobustSTO call; the stop rule is off (threshold 0) so that it runs all
     # I_max iterations and measures a steady state. The STO stage is off here and in the
     # scaling table: they measure RobustSTO's own batches ((N_w + 1)(1 + N_c) rollouts per
-    # sample); the default planning times below include the stage.
+    # sample); the default planning times below include the stage. Racing (the default)
+    # and, for the saving, without it: the same plan, and how much of each call's physics
+    # went to samples the search rejected.
     full = base.replace(threshold=1e-9, sto_stage=False)
     plan, wall, memory, engine = _robust_plan(name, scene, full, None, replay=True)
     effective = plan.physics_steps / wall
     limit = plan.physics_steps / engine
-    # Iteration 0 evaluates the first batch (the candidate and its detours), every later
-    # iteration S samples; each sample needs (N_w + 1)(1 + N_c) rollouts.
-    per_iter = plan.iterations[-1].rollouts
     tick(f"{name}: RobustSTO {len(plan.iterations) - 1} iterations in {wall:.2f} s, "
          f"efficiency {effective / limit:.3f}")
+    unraced, wall_unraced, _, _ = _robust_plan(name, scene, full.replace(racing=False), None)
+    tick(f"{name}: RobustSTO without racing in {wall_unraced:.2f} s")
     out: dict[str, Any] = {
         "engine": backend_class(name).engine_version(),
         "batched_limit_steps_per_s": round(limit),
         "planner_effective_steps_per_s": round(effective),
         "efficiency": round(effective / limit, 3),
-        "robust_sto": {"wall_s": round(wall, 3), "iterations": len(plan.iterations) - 1,
-                       "first_batch_rollouts": plan.iterations[0].rollouts,
-                       "rollouts_per_iteration": per_iter,
-                       "physics_steps": plan.physics_steps},
+        "robust_sto": _call(plan, wall),
+        "robust_sto_without_racing": _call(unraced, wall_unraced),
+        "racing_same_plan": bool(np.array_equal(plan.controls, unraced.controls)),
         "planning_time_s": {},
     }
     # (d) ol vs rol vs cp at the defaults (their own stop rules), best of ``repeats``.
@@ -302,11 +313,17 @@ def format_result(result: dict[str, Any]) -> str:
              f"({result['cpu_count']} cores)"]
     if result["benchmark"] == "planner":
         for name, r in result["backends"].items():
+            raced, unraced = r["robust_sto"], r["robust_sto_without_racing"]
             lines.append(f"  {name:<9} batched limit {r['batched_limit_steps_per_s']:>8} "
                          f"steps/s, RobustSTO {r['planner_effective_steps_per_s']:>8} steps/s, "
                          f"efficiency {r['efficiency']:.2f}; planning time "
                          + ", ".join(f"{k} {v:.2f} s" for k, v in r["planning_time_s"].items())
                          + f"; peak {r['peak_memory_mib']} MiB")
+            lines.append(f"            RobustSTO, every iteration: {raced['physics_steps']} "
+                         f"physics steps ({100 * raced['rejected_share']:.0f}% on rejected "
+                         f"samples) in {raced['wall_s']:.2f} s; without racing "
+                         f"{unraced['physics_steps']} ({100 * unraced['rejected_share']:.0f}%) "
+                         f"in {unraced['wall_s']:.2f} s; same plan: {r['racing_same_plan']}")
             for row in r.get("scaling", []):
                 lines.append(f"    workers {row['workers']}  N_c {row['n_c']}  N_w {row['n_w']}  "
                              f"{row['rollouts_per_iteration']:>4} rollouts  "

@@ -26,6 +26,7 @@ Units (``docs/design.md``): the reach task's goal cost is ``||r_GO||²`` in **cm
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import importlib
 import math
@@ -235,9 +236,13 @@ class SearchParams(Params):
     never below ``noise_floor`` of ν); ``noise_decay`` (greedy: ν shrinks by this factor per
     iteration); ``detours`` and ``detour_scale`` (the first batch adds, per joint and sign,
     ``detours`` swings out and back of up to ``detour_scale`` × the velocity bound);
-    ``robust_sampling_ratio`` (RobustSTO's ν as a share of STO's); ``sampling_scale`` sets
-    the sampling standard deviation ν of every joint to this fraction of its velocity bound
-    (``sampling_std``, if given, sets ν per joint instead)."""
+    ``robust_sampling_ratio`` (RobustSTO's ν as a share of STO's); ``racing`` (a RobustSTO
+    iteration rolls out each sample's nominal first, then its nominal model's perturbed
+    starts, then the other worlds, and stops with a sample as soon as a lower bound of its
+    ``J_R`` shows it cannot beat the plan it competes with: the same plans for a fraction
+    of the physics; greedy search only); ``sampling_scale`` sets the sampling standard
+    deviation ν of every joint to this fraction of its velocity bound (``sampling_std``, if
+    given, sets ν per joint instead)."""
 
     s: int = count(4, 1, 4096)
     i_max: int = count(10, 0, 10_000)
@@ -256,6 +261,7 @@ class SearchParams(Params):
     detours: int = count(1, 0, 64)
     detour_scale: float = number(0.5, positive=True, hi=10.0)
     robust_sampling_ratio: float = number(0.5, positive=True, hi=1.0)
+    racing: bool = flag(True)
 
     @property
     def sto_samples(self) -> int:
@@ -472,7 +478,7 @@ PRESETS: dict[str, dict[str, Any]] = {
               "acceptance": "cost", "goal_margin": 1.0, "optimizer": "greedy", "elites": 1,
               "noise_decay": 1.0, "detours": 0,
               "robust_sampling_ratio": 1.0, "v_p": 0.0, "topple_margin": 1.0, "v_r": 0.0,
-              "mpc_patience": 0},
+              "mpc_patience": 0, "racing": False},
 }
 """Named bases for a config: ``default`` (the declared defaults) and ``paper``."""
 
@@ -533,7 +539,11 @@ def _parse(key: Any, raw: Any, source: str, weights: type[TaskWeights]) -> Any:
     f = fields[key]
     kind = f.metadata.get("kind")
     if isinstance(raw, str) and kind not in ("choice", "combine"):
-        raw = _yaml_value(key, raw, source)
+        text, raw = raw, _yaml_value(key, raw, source)
+        if kind == "number" and isinstance(raw, str):
+            # YAML 1.1 reads "1e-9" (no dot) as a string: a number is meant.
+            with contextlib.suppress(ValueError):
+                raw = float(text)
     if kind == "std" and isinstance(raw, list):
         raw = tuple(raw)
     if kind == "number" and isinstance(raw, int) and not isinstance(raw, bool) \

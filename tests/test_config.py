@@ -76,6 +76,14 @@ def test_config_file_errors(tmp_path: Path) -> None:
         load_config_file(bad)
 
 
+def test_numbers_in_exponent_notation_without_a_dot() -> None:
+    # YAML 1.1 reads "1e-9" as a string; on the command line it is the number.
+    assert resolve_config({}, None, ["threshold=1e-9", "v_d=2E3"]).threshold == 1e-9
+    assert resolve_config({}, None, ["v_d=2E3"]).v_d == 2000.0
+    with pytest.raises(ConfigError, match="threshold: expected a finite number, got 'x'"):
+        resolve_config({}, None, ["threshold=x"])
+
+
 def test_parse_assignments() -> None:
     assert parse_assignments(["a=1", " b = x=y "]) == {"a": "1", "b": "x=y"}
 

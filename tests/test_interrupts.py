@@ -88,15 +88,20 @@ def _check(code, lines, left, sig) -> None:
 @pytest.mark.parametrize("sig", SIGNALS, ids=["SIGINT", "SIGTERM"])
 def test_main_job(tmp_path, sig) -> None:
     out = tmp_path / "episode"
+    # A long plan (racing makes the default one quick), so that the signal lands mid-run.
     code, lines, left = interrupt(["--plan-backend", "mujoco", "--exec-backend", "pybullet",
-                                   "--json", "--out", str(out)], sig, lambda: True, tmp_path)
+                                   "--json", "--out", str(out), "--set", "i_max=400", "--set",
+                                   "threshold=1e-9"], sig,
+                                  lambda: True, tmp_path)
     _check(code, lines, left, sig)
     assert not out.exists() or not [p for p in out.iterdir() if p.suffix == ".tmp"]
 
 
 @pytest.mark.parametrize("sig", SIGNALS, ids=["SIGINT", "SIGTERM"])
 def test_plan_with_the_pybullet_worker_pool(tmp_path, sig) -> None:
-    code, lines, left = interrupt(["plan", "--backend", "pybullet", "--json"], sig,
+    # Never robust enough to stop (threshold 1e-9): the plan runs its 400 iterations.
+    code, lines, left = interrupt(["plan", "--backend", "pybullet", "--json", "--set",
+                                   "i_max=400", "--set", "threshold=1e-9"], sig,
                                   lambda: True, tmp_path, min_children=2)
     _check(code, lines, left, sig)
 

@@ -114,3 +114,15 @@ def test_strategies_are_frozen() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         CVaR(0.5).alpha = 0.1  # type: ignore[misc]
     assert math.isclose(CVaR(np.float32(0.5)).combine(VALUES), 3.5)
+
+
+@given(arrays(float, st.integers(1, 9), elements=st.floats(0, 1e3)), st.data(),
+       st.sampled_from(["worst", "mean", "cvar:0.25", "cvar:0.6", "cvar:1"]))
+def test_the_lower_bound_from_some_worlds_never_exceeds_the_combination(values, data, name):
+    """What racing relies on: from any subset of the worlds (the others unknown but >= 0),
+    the bound is at most the combination of all of them, and equals it with all known."""
+    strategy = get_combination(name)
+    m = data.draw(st.integers(0, len(values)))
+    known = values[:m]
+    assert strategy.lower_bound(known, len(values)) <= strategy.combine(values) + 1e-9
+    assert strategy.lower_bound(values, len(values)) == pytest.approx(strategy.combine(values))

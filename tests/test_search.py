@@ -174,7 +174,7 @@ def _scripted(costs_per_call: list[list[float]]):
     goal cost beyond every margin, so no search is ever done by its goal)."""
     calls = iter(costs_per_call)
 
-    def evaluate_batch(u: np.ndarray):
+    def evaluate_batch(u: np.ndarray, search=None, incumbent=None):
         from ocl.planning.search import Evaluation
 
         cost = np.array(next(calls), dtype=float)

@@ -170,7 +170,7 @@ def test_a_plan_that_runs_every_iteration_simulates_the_estimated_steps(changes,
     a plan simulates exactly what it says."""
     base = PlannerConfig.from_preset(changes.pop("preset", "default"))
     cfg = base.replace(n_c=2, n_w=1, s=2, i_max=2, sto_s=3, sto_i_max=2, threshold=1e-9,
-                       goal_margin=1e-9, seed=4, **changes)
+                       goal_margin=1e-9, seed=4, racing=False, **changes)
     scene = reach_scene()
     from ocl.execution.budget import plan_steps
 
@@ -188,3 +188,36 @@ def test_methods_carry_their_planner_and_execution() -> None:
     steps = {m: o.work(scene, cfg) for m, o in METHOD_OBJECTS.items()}
     assert steps["ol"] < steps["cp"] < steps["rol"] < steps["ocl"] and steps["ol"] < steps["cc"]
     assert task_of(scene).n_candidates == 1 and task_of(load("push_default")).n_candidates == 2
+
+
+@pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
+@pytest.mark.parametrize("method", ["rol", "cp"])
+def test_racing_takes_the_same_plans_for_less_physics(engine, method) -> None:
+    """Racing stops with a sample once a lower bound of its J_R shows it cannot be accepted:
+    the search accepts exactly the same samples, so the plan is the same, and it rolls out
+    fewer (within the estimate, which counts every rollout)."""
+    from ocl.execution.budget import plan_steps
+
+    scene = reach_scene()
+    cfg = PlannerConfig.for_scene(scene).replace(n_c=3, n_w=2, i_max=6, seed=5)
+    with create_backend(engine, scene) as be:
+        be.settle()
+        obs = be.observe()
+        full, raced = (Planner(be, cfg.replace(racing=r), METHOD_OBJECTS[method].planner)
+                       .plan(obs) for r in (False, True))
+    np.testing.assert_array_equal(raced.controls, full.controls)
+    assert (raced.J_R, raced.E_e, raced.E_m, raced.feasible) == \
+        (full.J_R, full.E_e, full.E_m, full.feasible)
+    assert [s.accepted for s in raced.iterations] == [s.accepted for s in full.iterations]
+    assert raced.physics_steps <= full.physics_steps <= plan_steps(scene, cfg, method)
+
+
+def test_racing_saves_most_of_a_robust_plan_s_physics() -> None:
+    scene = load("default")
+    cfg = PlannerConfig.for_scene(scene).replace(i_max=4)
+    with create_backend("mujoco", scene) as be:
+        be.settle()
+        full, raced = (Planner(be, cfg.replace(racing=r), "robust").plan(be.observe())
+                       for r in (False, True))
+    np.testing.assert_array_equal(raced.controls, full.controls)
+    assert raced.physics_steps < 0.5 * full.physics_steps

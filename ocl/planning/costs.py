@@ -15,8 +15,8 @@ from ocl.config import RobustParams
 from ocl.tasks.base import Costs
 
 
-def robust_objective(j: np.ndarray, e_e: np.ndarray, e_m: np.ndarray,
-                     weights: RobustParams) -> np.ndarray:
+def robust_objective(j: np.ndarray | np.floating, e_e: np.ndarray | np.floating,
+                     e_m: np.ndarray | np.floating, weights: RobustParams) -> np.ndarray:
     """``J_R = v_e (E^r_e)² + v_m (E^r_m)² + v_j J``."""
     return weights.v_e * np.square(e_e) + weights.v_m * np.square(e_m) + weights.v_j * j
 

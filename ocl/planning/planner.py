@@ -29,7 +29,14 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ocl.backend import Observation, PhysicsBackend, RolloutBatch, WorldParams, draw_world_params
+from ocl.backend import (
+    Observation,
+    PhysicsBackend,
+    RolloutBatch,
+    RolloutResult,
+    WorldParams,
+    draw_world_params,
+)
 from ocl.config import MetricParams, PlannerConfig
 from ocl.errors import PlanningError
 from ocl.planning.costs import feasible, robust_objective
@@ -137,7 +144,8 @@ class PlanResult:
 
 
 def _iteration_dict(s: IterationStats) -> dict[str, Any]:
-    d = {k: _num(v) if isinstance(v, float) else v for k, v in s.__dict__.items()}
+    d = {k: _num(v) if isinstance(v, float) else v for k, v in s.__dict__.items()
+         if k != "kept_steps"}
     if s.stage == "main":  # reports of single-stage plans keep their historical shape
         del d["stage"]
     return d
@@ -179,6 +187,18 @@ def plan_rollouts(config: PlannerConfig, method: Method, n_joints: int, horizon:
         first = search.s
     per = rollouts_per_sample(config.metrics, kind.randomised)
     return stage + per * (first + search.s * (search.i_max if iterations is None else iterations))
+
+
+def _in_layout_order(parts: list[tuple[np.ndarray, Observation, np.ndarray]]
+                     ) -> tuple[Observation, np.ndarray]:
+    """A sample's rollouts gathered in stages, ``(layout rows, observations, blown)`` each,
+    back in layout-row order: (rows, N+1, ...) and (rows,)."""
+    rows = np.concatenate([r for r, _, _ in parts])
+    order = np.argsort(rows, kind="stable")
+    fields = parts[0][1].fields()
+    obs = Observation(**{f: np.concatenate([o.fields()[f] for _, o, _ in parts])[order]
+                         for f in fields})
+    return obs, np.concatenate([b for _, _, b in parts])[order]
 
 
 @dataclass(frozen=True, eq=False)
@@ -263,24 +283,36 @@ class Planner:
 
     # ---------------------------------------------------------------------------- scoring
 
+    def _roll(self, samples: np.ndarray, layout: _Layout, rows: np.ndarray,
+              worlds: tuple[WorldParams, ...]) -> RolloutResult:
+        """One batch: every sample (S, N, m) from each of the layout's ``rows``, sample-major
+        (row ``k * len(rows) + i`` is sample ``k`` from layout row ``rows[i]``)."""
+        s_count = samples.shape[0]
+        states = np.tile(layout.states[rows], (s_count, 1))
+        world_index = np.tile(layout.world_of[rows], s_count)
+        controls = np.repeat(samples, len(rows), axis=0)
+        return self.backend.rollout(RolloutBatch(worlds, world_index, states, controls))
+
     def _evaluate(self, samples: np.ndarray, layout: _Layout, worlds: tuple[WorldParams, ...],
-                  u_prev: np.ndarray, desired: DesiredState | None,
-                  robust: bool) -> Evaluation:
-        """Roll out ``samples`` (S, N, m) with every rollout they need in one batch and
-        score every sample (by ``J``, or by ``J_R`` when ``robust``)."""
+                  u_prev: np.ndarray, desired: DesiredState | None, robust: bool,
+                  search: Search | None = None,
+                  incumbent: tuple[float, ...] | None = None) -> Evaluation:
+        """Roll out ``samples`` (S, N, m) with the rollouts they need and score every sample
+        (by ``J``, or by ``J_R`` when ``robust``). With ``racing`` and an ``incumbent``
+        key, robust samples are raced against it (:meth:`_race`); otherwise every rollout
+        goes to the engine in one batch."""
         s_count, n, _ = samples.shape
         per = layout.per_sample
-        states = np.tile(layout.states, (s_count, 1))
-        world_index = np.tile(layout.world_of, s_count)
-        controls = np.repeat(samples, per, axis=0)
-        batch = RolloutBatch(worlds, world_index, states, controls)
-        result = self.backend.rollout(batch)
+        raced = robust and search is not None and self.config.search.racing and (
+            incumbent is not None or s_count > 1)
+        rows = np.arange(1 if raced else per)
+        result = self._roll(samples, layout, rows, worlds)
+        steps, count = result.physics_steps, int(samples.shape[0] * len(rows))
         obs = result.observations
-        rows = np.arange(s_count) * per  # row 0 of each block: nominal model, observed state
-        nominal = obs[rows]
-        cfg = self.config
+        first = np.arange(s_count) * len(rows)  # layout row 0: nominal model, observed state
+        nominal = obs[first]
         task = self.task
-        costs = task.evaluate(nominal, result.static_contact[rows], result.blown_up[rows],
+        costs = task.evaluate(nominal, result.static_contact[first], result.blown_up[first],
                               samples, u_prev, desired)
         total = costs.total
         penalty = task.search_penalty(nominal[:, -1])
@@ -290,46 +322,140 @@ class Planner:
         nan = np.full(s_count, np.nan)
         if not robust:
             return Evaluation(samples, total, costs.total, costs.terminal, nan, nan, ok,
-                              nominal, [None] * s_count, [None] * s_count,
-                              result.physics_steps, batch.size)
-        blown = result.blown_up.reshape(s_count, per)
-        pairs = [self._metrics(obs[r:r + per], layout) for r in rows]
-        sample_obs: list[Observation | None] = [obs[r:r + per][layout.sample_rows]
-                                                for r in rows]  # each (W, N_c, N+1)
-        e_e = np.array([e[0, n] for e, _ in pairs])
-        e_m = np.array([m[0, n] for _, m in pairs])
-        matrices: list[tuple[np.ndarray, np.ndarray] | None] = list(pairs)
+                              nominal, [None] * s_count, [None] * s_count, steps, count)
+        per_rollout = n * self.scene.task.substeps
+        if raced:
+            assert search is not None
+            parts, extra_steps, extra_count, rolled = self._race(
+                samples, layout, worlds, result, total, ok, costs.terminal, search, incumbent)
+            steps, count = steps + extra_steps, count + extra_count
+        else:
+            parts = {k: (obs[k * per:(k + 1) * per], result.blown_up[k * per:(k + 1) * per])
+                     for k in range(s_count)}
+        cost = np.full(s_count, np.inf)
+        e_e, e_m = nan.copy(), nan.copy()
+        matrices: list[tuple[np.ndarray, np.ndarray] | None] = [None] * s_count
+        sample_obs: list[Observation | None] = [None] * s_count
+        for k, (sub, blown) in parts.items():
+            cost[k], e_e[k], e_m[k], matrices[k] = self._score(sub, blown, float(total[k]),
+                                                              layout)
+            sample_obs[k] = sub[layout.sample_rows]  # (W, N_c, N+1)
+        sample_steps = (np.array([rolled[k] * per_rollout for k in range(s_count)]) if raced
+                        else np.full(s_count, per * per_rollout))
+        return Evaluation(samples, cost, costs.total, costs.terminal, e_e, e_m, ok, nominal,
+                          matrices, sample_obs, steps, count, sample_steps)
+
+    def _score(self, sub: Observation, blown: np.ndarray, total: float, layout: _Layout
+               ) -> tuple[float, float, float, tuple[np.ndarray, np.ndarray]]:
+        """A robust sample's ``J_R``, ``E^r_e``, ``E^r_m`` and metric matrices from all its
+        rollouts ``sub`` (per_sample, N+1, ...) in layout order; ``total`` its ranked ``J``."""
+        v = self.config.robust
+        pair = self._metrics(sub, layout)
         # A blown-up metric rollout makes the sample's robustness unknowable: infeasible.
-        any_blown = blown.any(axis=1)
-        e_e = np.where(any_blown, np.inf, e_e)
-        e_m = np.where(any_blown, np.inf, e_m)
-        cost = robust_objective(total, e_e, e_m, cfg.robust)
-        if cfg.robust.v_r > 0:
+        e_e = np.inf if blown.any() else float(pair[0][0, -1])
+        e_m = np.inf if blown.any() else float(pair[1][0, -1])
+        cost = float(robust_objective(np.float64(total), np.float64(e_e), np.float64(e_m), v))
+        if v.v_r > 0:
             # Topple risk: the share of the sample's rollouts, in every world and from every
             # perturbed start, in which the task counts it failed (an object tipped past the
             # planner's limit, or dropped).
-            risk = task.upset(obs).reshape(s_count, per).mean(axis=1)
-            cost = cost + cfg.robust.v_r * risk
-        return Evaluation(samples, cost, costs.total, costs.terminal, e_e, e_m, ok, nominal,
-                          matrices, sample_obs, result.physics_steps, batch.size)
+            cost += v.v_r * float(np.mean(self.task.upset(sub)))
+        return cost, e_e, e_m, pair
+
+    def _race(self, samples: np.ndarray, layout: _Layout, worlds: tuple[WorldParams, ...],
+              nominal: RolloutResult, total: np.ndarray, ok: np.ndarray, terminal: np.ndarray,
+              search: Search, incumbent: tuple[float, ...] | None
+              ) -> tuple[dict[int, tuple[Observation, np.ndarray]], int, int, dict[int, int]]:
+        """Race robust samples against the ``incumbent`` key (none, for a search's first
+        batch: its most promising sample by the bound below is rolled out in full first and
+        the others race against it): after their nominal rollouts
+        (``nominal``: layout row 0 of each sample), roll out the nominal model's perturbed
+        starts of those whose ``J_R`` may still beat it, then every other rollout of those
+        that still may. The bound: ``J_R >= v_e lb(E_e)² + v_m lb(E_m)² + v_j J + v_r u``,
+        with ``lb`` the world combination's lower bound from the worlds seen (0 before any)
+        and ``u`` the upset rollouts seen over all the sample needs; a sample whose bound
+        cannot rank below the incumbent could not be accepted, so the search takes the same
+        plans. Returns the fully rolled-out samples' rollouts (per_sample, N+1, ...) in
+        layout order with their blow-up flags, the extra physics steps and rollouts, and how
+        many rollouts each sample got."""
+        v = self.config.robust
+        per, worlds_n = layout.per_sample, layout.sample_rows.shape[0]
+        upsets = self.task.upset(nominal.observations).astype(float)  # (S,)
+
+        def alive(lb: np.ndarray, keep: np.ndarray, against: tuple[float, ...]) -> np.ndarray:
+            return keep & np.array([search.key_of(bool(ok[k]), float(terminal[k]), float(lb[k]))
+                                    < against for k in range(len(lb))])
+
+        got: dict[int, list[tuple[np.ndarray, Observation, np.ndarray]]] = {
+            k: [(np.array([0]), nominal.observations[k:k + 1], nominal.blown_up[k:k + 1])]
+            for k in range(len(total))}
+        steps = count = 0
+        done: dict[int, tuple[Observation, np.ndarray]] = {}
+        bound = v.v_j * total + v.v_r * upsets / per
+        if incumbent is None:
+            first = min(range(len(total)), key=lambda k: (search.key_of(
+                bool(ok[k]), float(terminal[k]), float(bound[k])), k))
+            others = np.setdiff1d(np.arange(per), [0])
+            result = self._roll(samples[first:first + 1], layout, others, worlds)
+            steps, count = steps + result.physics_steps, count + len(others)
+            got[first].append((others, result.observations, result.blown_up))
+            done[first] = _in_layout_order(got[first])
+            cost = self._score(*done[first], float(total[first]), layout)[0]
+            incumbent = search.key_of(bool(ok[first]), float(terminal[first]), cost)
+            bound[first] = np.inf  # done: not raced again
+        keep = alive(bound, np.ones(len(total), dtype=bool), incumbent)
+        world0 = np.concatenate([[layout.nominal_rows[0]], layout.sample_rows[0]])
+        stage_b = np.array([r for r in world0 if r != 0])
+        rest = np.setdiff1d(np.arange(per), world0)
+        for stage, rows in enumerate((stage_b, rest)):
+            idx = np.flatnonzero(keep)
+            if len(idx) == 0 or len(rows) == 0:
+                continue
+            result = self._roll(samples[idx], layout, rows, worlds)
+            steps, count = steps + result.physics_steps, count + len(idx) * len(rows)
+            obs = result.observations
+            for i, k in enumerate(idx):
+                part = slice(i * len(rows), (i + 1) * len(rows))
+                got[int(k)].append((rows, obs[part], result.blown_up[part]))
+                upsets[k] += float(np.sum(self.task.upset(obs[part])))
+            if stage == 0:  # the nominal model's world is complete: its metrics bound J_R
+                lb = np.full(len(total), np.inf)
+                for k in idx:
+                    sub, blown = _in_layout_order(got[int(k)])
+                    if blown.any():
+                        continue
+                    e, m = self._world_metrics(sub, layout, 0)
+                    lb[k] = (v.v_e * self.combine.lower_bound(np.array([e]), worlds_n) ** 2
+                             + v.v_m * self.combine.lower_bound(np.array([m]), worlds_n) ** 2
+                             + v.v_j * total[k] + v.v_r * upsets[k] / per)
+                keep = alive(lb, keep, incumbent)
+        done.update({int(k): _in_layout_order(got[int(k)]) for k in np.flatnonzero(keep)})
+        rolled = {k: sum(len(r) for r, _, _ in parts) for k, parts in got.items()}
+        return done, steps, count, rolled
+
+    def _world_metrics(self, sub: Observation, layout: _Layout, j: int) -> tuple[float, float]:
+        """World ``j``'s ``E_e(0, N)`` and ``E_m(0, N)`` from a sample's rollouts in layout
+        order (only world ``j``'s rows need be real)."""
+        e, m = self._per_world(sub, layout, j)
+        return float(e[0, -1]), float(m[0, -1])
+
+    def _per_world(self, sub: Observation, layout: _Layout, j: int
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        state = self.config.metric_state
+        part = sub[np.concatenate([[layout.nominal_rows[j]], layout.sample_rows[j]])]
+        states, _ = metric_states(
+            part.positions, state, object_quats=part.quaternions,
+            joints=self.model.metric_entries(part) if state.include_joints else None,
+            movable_mask=self.task.metric_mask())
+        pair = [(states[0], states[1:])]
+        return segment_metrics(pair, kind="expected"), segment_metrics(pair, kind="maximal")
 
     def _metrics(self, sub: Observation, layout: _Layout) -> tuple[np.ndarray, np.ndarray]:
         """``E^r_e`` and ``E^r_m`` matrices (N+1, N+1) of one sample's rollouts ``sub``
         (arrays (per_sample, N+1, ...)), per world, combined over worlds."""
-        state = self.config.metric_state
-        mask = self.task.metric_mask()
-        per_world_e, per_world_m = [], []
-        for j in range(layout.sample_rows.shape[0]):
-            part = sub[np.concatenate([[layout.nominal_rows[j]], layout.sample_rows[j]])]
-            states, _ = metric_states(
-                part.positions, state, object_quats=part.quaternions,
-                joints=self.model.metric_entries(part) if state.include_joints else None,
-                movable_mask=mask)
-            pair = [(states[0], states[1:])]
-            per_world_e.append(segment_metrics(pair, kind="expected"))
-            per_world_m.append(segment_metrics(pair, kind="maximal"))
-        e = np.stack(per_world_e)
-        m = np.stack(per_world_m)
+        per_world = [self._per_world(sub, layout, j) for j in range(layout.sample_rows.shape[0])]
+        e = np.stack([a for a, _ in per_world])
+        m = np.stack([b for _, b in per_world])
         return self.combine.combine(e, axis=0), self.combine.combine(m, axis=0)
 
     # ------------------------------------------------------------------------------- plan
@@ -377,7 +503,7 @@ class Planner:
                      cfg.graph.threshold)
         nominal_layout = self._nominal_layout(obs0, worlds[0])
 
-        def sto_batch(u: np.ndarray) -> Evaluation:
+        def sto_batch(u: np.ndarray, search: Search, incumbent: Any) -> Evaluation:
             return self._evaluate(u, nominal_layout, worlds[:1], u_prev, desired, False)
 
         if not self.kind.robust:
@@ -396,8 +522,9 @@ class Planner:
                             self.nu * search.robust_sampling_ratio, search.s,
                             cfg.graph.threshold)
 
-            def robust_batch(u: np.ndarray) -> Evaluation:
-                return self._evaluate(u, layout, worlds, u_prev, desired, True)
+            def robust_batch(u: np.ndarray, search: Search, incumbent: Any) -> Evaluation:
+                return self._evaluate(u, layout, worlds, u_prev, desired, True, search,
+                                      incumbent)
 
             best, evals = robust.run(robust_batch, starts, rng,
                                      search.i_max if iterations is None else iterations,

@@ -67,6 +67,16 @@ class WorldCombination(ABC):
     def spec(self) -> str:
         """The string :func:`get_combination` turns back into this strategy."""
 
+    def lower_bound(self, known: np.ndarray, worlds: int) -> float:
+        """The least the combination of ``worlds`` non-negative values can be when only
+        ``known`` (m,) of them are: the combination with the others at 0. A lower bound
+        for every strategy that is non-decreasing in each world's value, as these are (the
+        planner's racing relies on it, :meth:`ocl.planning.planner.Planner.plan`); a
+        strategy that is not must override it (0 is always safe)."""
+        known = np.asarray(known, dtype=float)
+        padded = np.concatenate([known, np.zeros(max(0, worlds - len(known)))])
+        return float(self.combine(padded, axis=0))
+
 
 @dataclass(frozen=True)
 class WorstCase(WorldCombination):

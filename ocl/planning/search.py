@@ -31,6 +31,9 @@ class IterationStats:
     rollouts: int
     stage: str = "main"
     """``sto`` for the STO stage of a RobustSTO plan, else ``main``."""
+    kept_steps: int = 0
+    """Physics steps spent on the sample this iteration accepted (iteration 0: the plan it
+    starts from); the rest went to samples the search rejected (not in reports)."""
 
 
 def detour_count(horizon: int, joints: int, levels: int) -> int:
@@ -63,6 +66,9 @@ def detour_candidates(initial: np.ndarray, lower: np.ndarray, upper: np.ndarray,
 
 
 Progress = Callable[[IterationStats], None]
+Evaluator = Callable[[np.ndarray, "Search", "tuple[float, ...] | None"], "Evaluation"]
+"""``evaluate_batch(samples, search, incumbent)``: score samples (S, N, m); with an
+``incumbent`` key, samples that cannot rank below it may be left unscored (cost ``inf``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,6 +93,8 @@ class Evaluation:
     samples: list[Observation | None]
     physics_steps: int
     rollouts: int
+    sample_steps: np.ndarray | None = None
+    """(S,) physics steps spent on each sample (racing spends less on losers)."""
 
     def __len__(self) -> int:
         return int(self.cost.shape[0])
@@ -140,32 +148,39 @@ class Search:
         self.threshold = threshold
 
     def key(self, c: Candidate) -> tuple[float, ...]:
+        return self.key_of(c.feasible, c.terminal, c.cost)
+
+    def key_of(self, feasible: bool, terminal: float, cost: float) -> tuple[float, ...]:
+        """The ranking key of a plan: smaller is better (see the class docstring)."""
         if self.config.acceptance == "cost":
-            return (c.cost,)
+            return (cost,)
         tier = 2.0
-        if c.feasible:
-            tier = 0.0 if c.terminal <= self.config.goal_margin * self.alpha else 1.0
-        return (tier, c.cost)
+        if feasible:
+            tier = 0.0 if terminal <= self.config.goal_margin * self.alpha else 1.0
+        return (tier, cost)
 
     def done(self, c: Candidate) -> bool:
         if not c.feasible or c.terminal > self.config.goal_margin * self.alpha:
             return False
         return not self.robust or c.E_e <= self.threshold
 
-    def run(self, evaluate_batch: Callable[[np.ndarray], Evaluation], starts: np.ndarray,
+    def run(self, evaluate_batch: Evaluator, starts: np.ndarray,
             rng: np.random.Generator, iterations: int, stage: str,
             stats: list[IterationStats], progress: Progress | None,
             patience: int = 0) -> tuple[Candidate, list]:
         """Evaluate ``starts`` (K, N, m), then search for ``iterations`` iterations (fewer
-        once ``patience > 0`` iterations in a row found no better plan).
-        Returns the best candidate and the list of every evaluation (for seeding)."""
+        once ``patience > 0`` iterations in a row found no better plan). Every iteration's
+        batch is evaluated against the best plan so far (``evaluate_batch(samples, self,
+        best_key)``, so that an evaluator may stop with samples that cannot beat it; the
+        greedy update only needs the winner). Returns the best candidate and the list of
+        every evaluation (for seeding)."""
         cfg = self.config
         t = time.perf_counter()
-        ev = evaluate_batch(starts)
+        ev = evaluate_batch(starts, self, None)
         evals = [ev]
         order = self._order(ev)
         best = ev.pick(order[0])
-        self._record(stats, 0, best, best.cost, True, t, ev, stage, progress)
+        self._record(stats, 0, best, best.cost, True, t, ev, stage, progress, order[0])
         mean = best.controls
         sigma = np.broadcast_to(self.nu, mean.shape).astype(float)
         floor = cfg.noise_floor * sigma
@@ -178,7 +193,9 @@ class Search:
             noise = rng.normal(0.0, 1.0, size=(self.samples, *mean.shape)) * sigma
             centre = best.controls if cfg.optimizer == "greedy" else mean
             samples = np.clip(centre[None] + noise, self.lower, self.upper)
-            ev = evaluate_batch(samples)
+            # CEM moves toward every elite, so it needs every sample's full score.
+            ev = evaluate_batch(samples, self, self.key(best) if cfg.optimizer == "greedy"
+                                else None)
             evals.append(ev)
             order = self._order(ev)
             cand = ev.pick(order[0])
@@ -197,7 +214,8 @@ class Search:
                 sigma = np.maximum((1 - a) * sigma + a * spread, floor)
             else:
                 sigma = np.maximum(sigma * cfg.noise_decay, floor)
-            self._record(stats, it, best, cand.cost, accepted, t, ev, stage, progress)
+            self._record(stats, it, best, cand.cost, accepted, t, ev, stage, progress,
+                         order[0] if accepted else None)
         return best, evals
 
     def _order(self, ev: Evaluation) -> list[int]:
@@ -207,10 +225,17 @@ class Search:
     @staticmethod
     def _record(stats: list[IterationStats], it: int, cur: Candidate, sample_cost: float,
                 accepted: bool, t0: float, ev: Evaluation, stage: str,
-                progress: Progress | None) -> None:
+                progress: Progress | None, kept: int | None) -> None:
+        if kept is None:
+            kept_steps = 0
+        elif ev.sample_steps is not None:
+            kept_steps = int(ev.sample_steps[kept])
+        else:
+            kept_steps = int(ev.physics_steps) // len(ev)
         stats.append(IterationStats(it, float(cur.cost), float(sample_cost), accepted,
                                     float(cur.J), float(cur.E_e), float(cur.E_m),
                                     bool(cur.feasible), time.perf_counter() - t0,
-                                    int(ev.physics_steps), int(ev.rollouts), stage))
+                                    int(ev.physics_steps), int(ev.rollouts), stage,
+                                    kept_steps))
         if progress:
             progress(stats[-1])

@@ -138,3 +138,21 @@ def test_execution_time_on_episodes_both_solved(tmp_path) -> None:
     # all episodes: OCL 10.5 s, CC 12.25 s; both solved (s0, s1): 1.5 s vs 4 s, -62%
     assert "execution time, OCL vs CC: -14%" in text
     assert "on the 2 episodes both solved: OCL 1.5 s, CC 4 s, -62%" in text
+
+
+def test_re_planning_per_action_and_per_re_plan() -> None:
+    from ocl.experiment.report import replanning_lines
+    from ocl.experiment.store import StoredEpisode
+
+    def row(method: str, times: list[float], actions: int) -> StoredEpisode:
+        rep = {"replanning_time": sum(times), "actions": actions, "replan_times": times}
+        return StoredEpisode("s", method, 0, "ok", rep, None, 0.0, 1.0)
+
+    rows = [row("cc", [0.1, 0.3], 2), row("cc", [0.2] * 4, 8), row("cc", [1.0] * 9, 10),
+            row("ol", [], 5)]
+    lines = replanning_lines(rows)
+    cc = next(line for line in lines if line.startswith("| CC |"))
+    # per action: 0.2, 0.1, 0.9 -> median 0.2, 90th percentile 0.76; 15 re-plans, 9 of 1 s
+    assert cc == "| CC | 3 | 0.2 | 0.76 | 15 | 1 | 1 | 1 |"
+    assert not any(line.startswith("| OL |") for line in lines)  # no re-plans, no row
+    assert replanning_lines([row("ol", [], 5)]) == []

@@ -37,7 +37,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-WALL = {"planning_time", "execution_time", "replanning_time", "wall_time"}
+WALL = {"planning_time", "execution_time", "replanning_time", "replan_times", "wall_time"}
 """Report fields that measure wall time: removed, they differ between identical runs."""
 VERSIONED = ("mujoco", "numpy", "pybullet")
 """The distributions whose versions decide the bits of a run."""

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-WALL_TIME_FIELDS = ("planning_time", "execution_time", "replanning_time")
+WALL_TIME_FIELDS = ("planning_time", "execution_time", "replanning_time", "replan_times")
 """Fields that measure wall time: they differ between otherwise identical runs."""
 REACH_BEFORE_TASKS = {"type": "reach", "goal": "pre-grasp region", "alpha": 10.0}
 """The task of a report stored before reports named theirs (every such run reached)."""
@@ -59,6 +59,9 @@ class EpisodeReport:
     config: dict[str, Any]
     task: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(REACH_BEFORE_TASKS))
     """The task's type, what its goal set means and its level ``alpha``."""
+    replan_times: list = dataclasses.field(default_factory=list)
+    """Wall time (s) of each MPC re-plan during execution, in order (their sum is
+    ``replanning_time``; the first plan's is ``planning_time``)."""
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)

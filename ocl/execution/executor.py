@@ -15,6 +15,7 @@ Planning time is the wall time before the first action; execution time is the mo
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Any
 
@@ -158,8 +159,9 @@ class Episode:
         self.progress(SegmentsPlanned(segments, first))
         run = Run(pb, world, rng, self.config, self.task, first, self.progress)
         open_loop, replan_time = self.method.execute(run, segments)
-        return self._report(first, world, segments, planning_time, replan_time, open_loop,
-                            true_params)
+        report = self._report(first, world, segments, planning_time, replan_time, open_loop,
+                              true_params)
+        return dataclasses.replace(report, replan_times=list(run.replan_times))
 
     # ------------------------------------------------------------------------------ report
 

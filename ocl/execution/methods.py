@@ -26,6 +26,7 @@ the full ``I_max``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from abc import ABC, abstractmethod
@@ -61,6 +62,8 @@ class Run:
     task: Task
     first: PlanResult
     progress: Progress
+    replan_times: list[float] = dataclasses.field(default_factory=list)
+    """Wall time of every MPC re-plan so far (s)."""
 
     @property
     def horizon(self) -> int:
@@ -82,6 +85,12 @@ class Run:
                 self.pb.observe(), initial, desired=desired, rng=self.rng,
                 iterations=execution.mpc_iterations, patience=execution.mpc_patience,
                 progress=lambda s: self.progress(PlanIteration("mpc", s)))
+
+    def _timed(self, start: float) -> float:
+        """Record and return the wall time of a re-plan that began at ``start``."""
+        took = time.perf_counter() - start
+        self.replan_times.append(took)
+        return took
 
     def open_loop(self, seg: Segment) -> int:
         """Act the first plan's controls of ``seg``; returns the actions taken."""
@@ -110,7 +119,7 @@ class Run:
                 warm = (None if plan is None else
                         np.concatenate([plan[1:], np.zeros_like(plan[-1:])], axis=0))
                 plan = self.mpc_plan(obs, warm, None).controls
-                spent += time.perf_counter() - t
+                spent += self._timed(t)
             self.world.act(plan[0])
             self.progress(ActionTaken(self.world.actions - 1, False))
         return spent
@@ -127,7 +136,7 @@ class Run:
             obs = self.world.observe()
             t = time.perf_counter()
             plan = self.mpc_plan(obs, plan, desired).controls
-            spent += time.perf_counter() - t
+            spent += self._timed(t)
             self.world.act(plan[0])
             self.progress(ActionTaken(k, False))
             plan = plan[1:]

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from scipy import stats
 
 from ocl.errors import ConfigError
@@ -127,6 +128,37 @@ def summarize(rows: Sequence[StoredEpisode]) -> list[MethodSummary]:
     return out
 
 
+def replanning_lines(rows: Sequence[StoredEpisode]) -> list[str]:
+    """The MPC re-planning table of ``summary.md``: per method that re-plans, over its
+    episodes, the re-planning time per action (an episode's re-planning time over its
+    actions) at the median and the 90th percentile, and over every single re-plan (reports
+    that record them) the median, the 90th percentile and the longest. Real-time MPC needs
+    a re-plan within the control duration ``dt``."""
+    out = []
+    for m in _order({r.method for r in rows}):
+        ok = [r.report for r in rows if r.method == m and r.status == "ok" and r.report]
+        per_action = [float(r["replanning_time"]) / r["actions"] for r in ok
+                      if r.get("actions") and float(r.get("replanning_time", 0.0)) > 0]
+        single = [float(t) for r in ok for t in r.get("replan_times") or []]
+        if not per_action:
+            continue
+
+        def q(values: list[float], p: float) -> str:
+            return f"{float(np.quantile(values, p)):.3g}" if values else "–"
+
+        out.append(f"| {m.upper()} | {len(per_action)} | {q(per_action, 0.5)} | "
+                   f"{q(per_action, 0.9)} | {len(single)} | {q(single, 0.5)} | "
+                   f"{q(single, 0.9)} | {max(single) if single else float('nan'):.3g} |")
+    if not out:
+        return []
+    return ["", "## Re-planning during execution (MPC)", "",
+            "Per episode: re-planning time over actions; per re-plan: each MPC re-plan's "
+            "wall time (s).", "",
+            "| method | episodes | per action, median | per action, 90th pct | re-plans | "
+            "per re-plan, median | per re-plan, 90th pct | longest |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|", *out]
+
+
 def _fmt(i: Interval, scale: float = 1.0, digits: int = 3) -> str:
     if i.n == 0 or not math.isfinite(i.value):
         return "–"
@@ -208,6 +240,7 @@ def summary_markdown(rows: Sequence[StoredEpisode], meta: dict[str, Any],
                    f"{_fmt(s.planning_time)} | "
                    f"{_fmt(s.execution_time)} | {_fmt(s.open_loop_fraction, 100)} | "
                    f"{_fmt(s.E_e)} |")
+    out += replanning_lines(rows)
     paper = _paper_lines({s.method: s for s in stats}, rows)
     if paper:
         out += ["", "## Against the paper's claims (Sec. VII)", "", *paper]

@@ -30,7 +30,7 @@ SEEDS = 20
 TINY = ["--set", "n_c=2", "--set", "n_w=1", "--set", "s=2", "--set", "i_max=1", "--set",
         "sto_s=2", "--set", "sto_i_max=1", "--set", "mpc_iterations=1",
         "--set", "cc_step_budget=1.2"]
-WALL = {"planning_time", "execution_time", "replanning_time", "motion_time",
+WALL = {"planning_time", "execution_time", "replanning_time", "replan_times", "motion_time",
         "planning_time_s", "execution_time_s", "wall_time"}
 
 

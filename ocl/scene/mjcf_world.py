@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from ocl.geometry import quat_mul
+
 KINDS = {0: "plane", 1: "hfield", 2: "sphere", 3: "capsule", 4: "ellipsoid", 5: "cylinder",
          6: "box", 7: "mesh", 8: "sdf"}
 """MuJoCo's geom types (``mjtGeom``) by number."""
@@ -45,13 +47,6 @@ def count(k: int, noun: str) -> str:
     if int(k) == 1:
         return f"1 {noun}"
     return f"{int(k)} {noun[:-1] + 'ies' if noun.endswith('dy') else noun + 's'}"
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
 
 
 def quat_matrix(q: np.ndarray) -> np.ndarray:

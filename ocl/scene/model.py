@@ -218,6 +218,16 @@ class Shelf:
         return tuple(out)
 
 
+def _own_field(section: Any, name: str, what: str) -> Any:
+    """``section.params.name``: a section's type's own field, read as the section's."""
+    if name.startswith("__") or name == "params":
+        raise AttributeError(name)
+    try:
+        return getattr(section.params, name)
+    except AttributeError:
+        raise AttributeError(f"a {what} of type {section.type!r} has no field {name!r}") from None
+
+
 @dataclass(frozen=True)
 class Robot:
     """The robot: its type, initial joint values and joint-velocity bounds ``b_l, b_u``,
@@ -250,12 +260,7 @@ class Robot:
 
     def __getattr__(self, name: str) -> Any:
         # Only called for names that are not fields: the robot type's own fields.
-        if name.startswith("__") or name == "params":
-            raise AttributeError(name)
-        try:
-            return getattr(self.params, name)
-        except AttributeError:
-            raise AttributeError(f"a robot of type {self.type!r} has no field {name!r}") from None
+        return _own_field(self, name, "robot")
 
 
 @dataclass(frozen=True)
@@ -310,12 +315,7 @@ class TaskSpec:
 
     def __getattr__(self, name: str) -> Any:
         # Only called for names that are not fields: the task type's own fields.
-        if name.startswith("__") or name == "params":
-            raise AttributeError(name)
-        try:
-            return getattr(self.params, name)
-        except AttributeError:
-            raise AttributeError(f"a task of type {self.type!r} has no field {name!r}") from None
+        return _own_field(self, name, "task")
 
 
 @dataclass(frozen=True)

@@ -245,6 +245,34 @@ def settle_displacements(scene: Scene, backend: str = "mujoco") -> dict[str, flo
             for k, o in enumerate(scene.objects)}
 
 
+Check = Callable[[Scene], "tuple[str | None, dict[str, float], str]"]
+"""A task's check of a drawn scene: (what it found when the scene is kept, else None; each
+other object's displacement (m); why it was not kept)."""
+
+
+def first_passing(draw: Callable[[], tuple[Scene, list[str]] | str], check: Check, *,
+                  refusal: str) -> GeneratedScene:
+    """Draw layouts (``draw``: a scene and its blockers, or why it could not be placed)
+    until one rests where it was put and passes the task's ``check``, at most
+    :data:`ATTEMPTS` times; then a one-line error, ``refusal`` plus the last reason."""
+    reason = "no layout drawn"
+    for attempt in range(1, ATTEMPTS + 1):
+        drawn = draw()
+        if isinstance(drawn, str):
+            reason = drawn
+            continue
+        scene, blockers = drawn
+        still = unsettled(scene)
+        if still:
+            reason = f"objects did not rest: {', '.join(still)}"
+            continue
+        found, moved, why = check(scene)
+        if found is not None:
+            return GeneratedScene(scene, tuple(blockers), moved, attempt, found)
+        reason = why
+    raise SceneError(f"{refusal} after {ATTEMPTS} layouts (last: {reason})")
+
+
 def unsettled(scene: Scene) -> list[str]:
     """The objects that do not rest where they were put (settling moves them more than
     :data:`REST_TOLERANCE`)."""

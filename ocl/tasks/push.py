@@ -321,32 +321,30 @@ def generate(seed: int, *, objects: int | None = None, difficulty: str = "medium
     name = scene_name(int(seed), difficulty, n)
     rng = np.random.default_rng(int(seed))
     own = base.task.params if base.task.type == "push" else PushParams()
-    reason = "no layout drawn"
-    for attempt in range(1, layout.ATTEMPTS + 1):
+
+    def draw() -> tuple[Scene, list[str]] | str:
         drawn = _draw(base, level, n, rng)
         if drawn is None:
-            reason = f"{n} objects and a region do not fit with a {level.gap:g} m gap"
-            continue
+            return f"{n} objects and a region do not fit with a {level.gap:g} m gap"
         placed, blockers, region = drawn
         params = dataclasses.replace(own, object="object", region=region)
         task = TaskSpec("push", base.task.timestep, base.task.dt, base.task.horizon, params)
-        scene = Scene(name=name, robot=base.robot, shelf=base.shelf, objects=tuple(placed),
-                      task=task, obstacles=base.obstacles,
-                      uncertainty=dataclasses.replace(base.uncertainty, per_object=()),
-                      planner=base.planner, source=None)
-        still = layout.unsettled(scene)
-        if still:
-            reason = f"objects did not rest: {', '.join(still)}"
-            continue
+        return Scene(name=name, robot=base.robot, shelf=base.shelf, objects=tuple(placed),
+                     task=task, obstacles=base.obstacles,
+                     uncertainty=dataclasses.replace(base.uncertainty, per_object=()),
+                     planner=base.planner, source=None), blockers
+
+    def check(scene: Scene) -> tuple[str | None, dict[str, float], str]:
         failed, misses, moved = _straight_push_checks(scene, rng)
-        if failed or misses > 0:
-            why = (f"fails ({'; '.join(failed)})" if failed else
-                   f"drifts (fails in {misses} of {DRIFT_WORLDS} randomised worlds)")
-            return layout.GeneratedScene(scene, tuple(blockers), moved, attempt,
-                                         f"straight push {why}")
-        reason = "the straight push succeeds in the nominal model and every randomised world"
-    raise SceneError(f"push scene generator: no {difficulty} scene with {n} objects from "
-                     f"seed {seed} after {layout.ATTEMPTS} layouts (last: {reason})")
+        if not failed and misses == 0:
+            return None, moved, ("the straight push succeeds in the nominal model and every "
+                                 "randomised world")
+        why = (f"fails ({'; '.join(failed)})" if failed else
+               f"drifts (fails in {misses} of {DRIFT_WORLDS} randomised worlds)")
+        return f"straight push {why}", moved, ""
+
+    return layout.first_passing(draw, check, refusal=f"push scene generator: no {difficulty} "
+                                f"scene with {n} objects from seed {seed}")
 
 
 TASK_TYPE = TaskType(

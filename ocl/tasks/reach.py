@@ -239,34 +239,31 @@ def generate(seed: int, *, objects: int | None = None, difficulty: str = "medium
     name = scene_name(int(seed), difficulty, n)
     rng = np.random.default_rng(int(seed))
     own = base.task.params if base.task.type == "reach" else ReachParams()
-    reason = "no layout drawn"
-    for attempt in range(1, layout.ATTEMPTS + 1):
+
+    def draw() -> tuple[Scene, list[str]] | str:
         drawn = _draw(base, level, n, rng)
         if drawn is None:
-            reason = f"{n} objects do not fit with a {level.gap:g} m gap"
-            continue
+            return f"{n} objects do not fit with a {level.gap:g} m gap"
         placed, blockers = drawn
         task = TaskSpec("reach", base.task.timestep, base.task.dt, base.task.horizon,
                         dataclasses.replace(own, target="target"))
-        scene = Scene(name=name, robot=base.robot, shelf=base.shelf, objects=tuple(placed),
-                      task=task, obstacles=base.obstacles,
-                      # Per-object noise bounds name the base's objects, not these.
-                      uncertainty=dataclasses.replace(base.uncertainty, per_object=()),
-                      planner=base.planner, source=None)
-        still = layout.unsettled(scene)
-        if still:
-            reason = f"objects did not rest: {', '.join(still)}"
-            continue
+        return Scene(name=name, robot=base.robot, shelf=base.shelf, objects=tuple(placed),
+                     task=task, obstacles=base.obstacles,
+                     # Per-object noise bounds name the base's objects, not these.
+                     uncertainty=dataclasses.replace(base.uncertainty, per_object=()),
+                     planner=base.planner, source=None), blockers
+
+    def check(scene: Scene) -> tuple[str | None, dict[str, float], str]:
         moved = {k: v for k, v in straight_reach_displacements(scene).items() if k != "target"}
-        if max(moved.values()) > layout.BLOCKED_DISPLACEMENT:
-            pushed = ", ".join(f"{k} {1000 * v:.0f} mm" for k, v in
-                               sorted(moved.items(), key=lambda kv: -kv[1])
-                               if v > layout.BLOCKED_DISPLACEMENT)
-            return layout.GeneratedScene(scene, tuple(blockers), moved, attempt,
-                                         f"straight reach blocked (pushes {pushed})")
-        reason = "the straight reach moved no object more than 5 mm"
-    raise SceneError(f"scene generator: no blocked {difficulty} scene with {n} objects from "
-                     f"seed {seed} after {layout.ATTEMPTS} layouts (last: {reason})")
+        if max(moved.values()) <= layout.BLOCKED_DISPLACEMENT:
+            return None, moved, "the straight reach moved no object more than 5 mm"
+        pushed = ", ".join(f"{k} {1000 * v:.0f} mm" for k, v in
+                           sorted(moved.items(), key=lambda kv: -kv[1])
+                           if v > layout.BLOCKED_DISPLACEMENT)
+        return f"straight reach blocked (pushes {pushed})", moved, ""
+
+    return layout.first_passing(draw, check, refusal=f"scene generator: no blocked "
+                                f"{difficulty} scene with {n} objects from seed {seed}")
 
 
 TASK_TYPE = TaskType(

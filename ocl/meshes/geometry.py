@@ -176,7 +176,10 @@ def _load_pieces(path: Path) -> list[trimesh.Trimesh]:
     if suffix == ".obj":  # keep an OBJ's objects apart: they may be convex parts already
         kwargs.update(split_objects=True, group_material=False)
     try:
-        loaded = tm.load_scene(str(path), **kwargs)
+        # trimesh >= 4.6 names the scene loader; older releases reach it through load()
+        load_scene = getattr(tm, "load_scene", None)
+        loaded = (load_scene(str(path), **kwargs) if load_scene is not None
+                  else tm.load(str(path), force="scene", **kwargs))
         pieces = [g for g in loaded.dump() if isinstance(g, tm.Trimesh)]
     except ImportError as e:
         raise SceneError(f"{path}: reading {SUPPORTED_FORMATS[suffix]} files needs the "

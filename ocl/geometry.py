@@ -64,6 +64,7 @@ def quaternion_of(rotation: np.ndarray) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
     m = rotation
     t = np.trace(m)
+    q: tuple[float, ...]
     if t > 0:
         s = 2 * math.sqrt(1 + t)
         q = (s / 4, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s)

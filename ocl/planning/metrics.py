@@ -152,11 +152,12 @@ def _per_world(dev: np.ndarray | list[np.ndarray], kind: Kind, span: Span) -> np
     single segment and the all-pairs matrix agree to the last bit."""
     if isinstance(dev, list):
         return np.concatenate([_per_world(m, kind, span) for m in dev])
-    if kind == "expected":
-        dev = dev.mean(axis=1, keepdims=True)  # D_j(t), (W, 1, T+1)
+    d: np.ndarray = dev.mean(axis=1, keepdims=True) if kind == "expected" else dev  # D_j(t)
     if span is None:  # broadcast views, not fancy indexing: keeps the N_c axis cheap to reduce
-        return _ratio(dev[:, :, None, :], dev[:, :, :, None]).max(axis=1)  # type: ignore[call-overload]
-    return _ratio(dev[:, :, span[1]], dev[:, :, span[0]]).max(axis=1)  # type: ignore[call-overload]
+        ratio = _ratio(d[:, :, None, :], d[:, :, :, None])
+    else:
+        ratio = _ratio(d[:, :, span[1]], d[:, :, span[0]])
+    return np.max(ratio, axis=1)
 
 
 def distance_profile(nominal: np.ndarray, samples: np.ndarray) -> np.ndarray:

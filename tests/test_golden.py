@@ -1,10 +1,11 @@
 """Golden reports pin OCL's behaviour: exactly under the engine releases they were recorded
 with, within a release's measured drift under any other (``tools/golden.py``).
 
-The files in ``tests/golden`` are runs whose decisions (accepted samples, feasibility,
-segments, actions, outcome) hold between mujoco 4.0.1 and 4.1.0, chosen from a pool of 102
-(``docs/design.md``, "Golden reports across engine releases"): every method, both
-directions, both presets. ``python tools/golden.py check DIR`` reruns any such folder.
+The files in ``tests/golden`` are recorded under mujoco 4.2.0 and are runs whose decisions
+(accepted samples, feasibility, segments, actions, outcome) hold between mujoco 4.0.1, 4.1.0
+and 4.2.0, chosen from a pool of 102 and a second draw of default CP plans
+(``docs/design.md``, "Engine releases"): every method, both directions, both presets.
+``python tools/golden.py check DIR`` reruns any such folder.
 """
 
 from __future__ import annotations

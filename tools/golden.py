@@ -12,9 +12,9 @@ Checking a file reruns its run and compares:
   same engines give the same bits;
 - under any other engine release, **within the drift of a release**: every key, list
   length, integer, boolean, string and null exactly, every float within the tolerance of
-  its field (:data:`TOLERANCES`, measured between mujoco 4.0.1 and 4.1.0; pybullet 3.2.6
-  and 3.2.7, and numpy 1.26 and 2.4, gave identical bits; ``docs/design.md``, "Golden
-  reports across engine releases").
+  its field (:data:`TOLERANCES`, measured between mujoco 4.0.1 and 4.1.0 and checked
+  against 4.2.0; pybullet 3.2.6 and 3.2.7, and numpy 1.26 and 2.4, gave identical bits;
+  ``docs/design.md``, "Engine releases").
 
 ``python tools/golden.py record DIR [NAME...] [--which SET]`` writes one file per run (the
 names given, or a set), ``check DIR`` reruns every file in DIR and compares (``--exact``:

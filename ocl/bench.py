@@ -6,6 +6,7 @@ never assert them. Each timing is the best of ``repeats`` runs after one warm-up
 
 from __future__ import annotations
 
+import math
 import os
 import platform
 import time
@@ -155,27 +156,36 @@ class _Recorder:
         return self.inner.rollout(batch)
 
 
+REPLAY_ROUNDS = 3
+"""Rounds of (plan, replay) behind the efficiency figure, the best of each kept: a call of a
+second or two against a replay timed apart from it moved by 20% between runs minutes apart
+on a shared 2-core machine; interleaved rounds see the same machine."""
+
+
 def _robust_plan(name: str, scene: Any, config: PlannerConfig, workers: int | None,
                  method: PlannerKind = "robust", replay: bool = False
                  ) -> tuple[PlanResult, float, float, float]:
     """One planning call: (plan, wall s, peak memory MiB of the process tree, and with
-    ``replay`` the wall time of the engine's own batched calls on exactly the same batches)."""
+    ``replay`` the wall time of the engine's own batched calls on exactly the same batches).
+    With ``replay`` the call and its replay alternate :data:`REPLAY_ROUNDS` times (the same
+    seed, so the same batches) and each time is the best of its rounds."""
     with create_backend(name, scene, workers=workers) as be:
         be.settle()
         obs = be.observe()
         Planner(be, config.replace(i_max=1), method).plan(obs)  # warm-up: pools, models
-        rec = _Recorder(be)
-        t = time.perf_counter()
-        plan = Planner(rec, config, method).plan(obs)  # type: ignore[arg-type]
-        wall = time.perf_counter() - t
-        memory = peak_memory_mib()
-        engine = 0.0
-        if replay:
+        wall = engine = math.inf
+        for _ in range(REPLAY_ROUNDS if replay else 1):
+            rec = _Recorder(be)
             t = time.perf_counter()
-            for b in rec.batches:
-                be.rollout(b)
-            engine = time.perf_counter() - t
-    return plan, wall, memory, engine
+            plan = Planner(rec, config, method).plan(obs)  # type: ignore[arg-type]
+            wall = min(wall, time.perf_counter() - t)
+            if replay:
+                t = time.perf_counter()
+                for b in rec.batches:
+                    be.rollout(b)
+                engine = min(engine, time.perf_counter() - t)
+        memory = peak_memory_mib()
+    return plan, wall, memory, engine if replay else 0.0
 
 
 Tick = Callable[[str], None]

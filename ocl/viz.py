@@ -135,7 +135,7 @@ def draw_markers(ax: Axes, scene: Scene, kinds: tuple[str, ...] = ("disc", "ring
         x, y, _ = m.center
         if m.kind == "disc":
             ax.add_patch(Circle((x, y), m.radius, fc=m.color[:3], alpha=0.25, ec=m.color[:3],
-                                lw=1.0, ls="--", zorder=0.5))
+                                lw=1.0, ls="--", zorder=0.5, label=m.label or None))
         else:
             ax.add_patch(Circle((x, y), m.radius, fill=False, ec=m.color[:3], ls="--", lw=1.0))
 
@@ -191,9 +191,9 @@ def episode_figure(scene: Scene, report: EpisodeReport, path: str | Path) -> Pat
     ax.plot([], [], lw=3, color=ROBUST_COLOR, label="plan: robust segment (open-loop)")
     ax.plot([], [], lw=3, color=NON_ROBUST_COLOR, label="plan: non-robust segment (MPC)")
     outcome = "success" if r.success else "failure: " + "; ".join(r.failures)
+    metric = f"E^r_e = {r.E_e:.2f}, " if math.isfinite(r.E_e) else ""  # OL, CC: no metrics
     setup_axes(ax, scene, f"{r.method.upper()} on {r.scene!r}, planned in {r.plan_backend}, "
                           f"executed in {r.exec_backend}, seed {r.seed}\n{outcome}; "
-                          f"E^r_e = {r.E_e:.2f}, {r.open_loop_actions}/{r.actions} actions "
-                          f"open-loop")
+                          f"{metric}{r.open_loop_actions}/{r.actions} actions open-loop")
     ax.legend(loc="lower left", fontsize=7, framealpha=0.9)
     return save_figure(fig, path)

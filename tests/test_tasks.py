@@ -221,3 +221,22 @@ def test_racing_saves_most_of_a_robust_plan_s_physics() -> None:
                        for r in (False, True))
     np.testing.assert_array_equal(raced.controls, full.controls)
     assert raced.physics_steps < 0.5 * full.physics_steps
+
+
+def test_figures_draw_the_push_region_and_name_it_in_the_legend() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ocl import viz
+
+    scene = load("push_default")
+    fig, ax = plt.subplots()
+    viz.draw_markers(ax, scene)
+    (region,) = task_of(scene).markers()
+    patches = [p for p in ax.patches if p.get_label() == "goal region"]
+    assert len(patches) == 1
+    assert np.allclose(patches[0].center, region.center[:2])
+    assert patches[0].radius == region.radius
+    plt.close(fig)

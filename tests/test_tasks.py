@@ -10,11 +10,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from _cli import run_cli
 from _scenes import reach_scene
 
+from ocl import viz
 from ocl.backend import create_backend
 from ocl.config import PlannerConfig
 from ocl.errors import SceneError
@@ -224,13 +226,6 @@ def test_racing_saves_most_of_a_robust_plan_s_physics() -> None:
 
 
 def test_figures_draw_the_push_region_and_name_it_in_the_legend() -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ocl import viz
-
     scene = load("push_default")
     fig, ax = plt.subplots()
     viz.draw_markers(ax, scene)

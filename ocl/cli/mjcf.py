@@ -1,5 +1,5 @@
 """``ocl scene import-mjcf`` and ``ocl scene export --mjcf``: scenes from and to MuJoCo's
-MJCF worlds (:mod:`ocl.scene.mjcf`, :mod:`ocl.scene.mjcf_export`).
+MJCF worlds (:mod:`ocl.mjcf.importer`, :mod:`ocl.mjcf.export`).
 
 :func:`add_commands` registers both on the ``ocl scene`` subcommands. User errors are
 :class:`~ocl.errors.SceneError` (one line, exit 2 in :func:`ocl.cli.main`); nothing is
@@ -33,8 +33,8 @@ def _numbers(count: int | None, what: str) -> Any:
 
 
 def cmd_import_mjcf(args: argparse.Namespace) -> int:
-    from ocl.scene.mjcf import import_mjcf_file
-    from ocl.scene.mjcf_world import count
+    from ocl.mjcf.importer import import_mjcf_file
+    from ocl.mjcf.world import count
     from ocl.tasks import task_of
 
     result = import_mjcf_file(args.world, args.out, target=args.target, robot=args.robot,
@@ -64,7 +64,7 @@ def cmd_import_mjcf(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     from ocl import scene as scenes
-    from ocl.scene.mjcf_export import export_mjcf
+    from ocl.mjcf.export import export_mjcf
 
     scene = scenes.load(args.scene)
     out = export_mjcf(scene, args.mjcf)

@@ -3,9 +3,8 @@
 :mod:`~ocl.scene.model` holds the values, :mod:`~ocl.scene.parse` validates plain data into
 them (a scene's ``task:`` section through its task type, :mod:`ocl.tasks`),
 :mod:`~ocl.scene.io` reads and writes files (and finds the shipped scenes by name), and
-:mod:`~ocl.scene.footprint` tests footprints for overlap; :mod:`~ocl.scene.mjcf` and
-:mod:`~ocl.scene.mjcf_export` read and write MuJoCo's MJCF worlds (they need MuJoCo, so they
-are not imported here). Random scenes are each task's own (:func:`ocl.tasks.generate_scene`).
+:mod:`~ocl.scene.footprint` tests footprints for overlap. MuJoCo's MJCF worlds are read
+and written by :mod:`ocl.mjcf`, above this layer. Random scenes are each task's own (:func:`ocl.tasks.generate_scene`).
 """
 
 from __future__ import annotations

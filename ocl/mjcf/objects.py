@@ -1,4 +1,4 @@
-"""The shape OCL gives a free body of a MuJoCo world (:mod:`ocl.scene.mjcf`).
+"""The shape OCL gives a free body of a MuJoCo world (:mod:`ocl.mjcf.importer`).
 
 A body whose one colliding geom is a box standing on a face becomes a box, an upright
 cylinder a cylinder (MuJoCo's half-length is OCL's ``half_height``), each with its pose at
@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ocl.errors import SceneError
-from ocl.scene.mjcf_world import Geom, World, clean, quat_matrix, rot_z, twist_yaw
+from ocl.mjcf.world import Geom, World, clean, quat_matrix, rot_z, twist_yaw
 
 
 class Unrepresentable(Exception):

@@ -5,11 +5,11 @@ defaults, ``childclass``, every orientation form, ``compiler angle``, ``meshdir`
 MuJoCo makes of the file is what is read, from the compiled model and ``mj_forward``) and
 writes the OCL scene it describes; :func:`import_mjcf` builds it in memory. The mapping:
 
-- every top-level body with a free joint is an object (:mod:`ocl.scene.mjcf_objects`: box,
+- every top-level body with a free joint is an object (:mod:`ocl.mjcf.objects`: box,
   upright cylinder or mesh, its pose, its mass as MuJoCo compiled it, given or from density,
   its friction against the surface under MuJoCo's combination rule, its colour);
 - the static geoms are the shelf's surface, its walls and obstacles
-  (:mod:`ocl.scene.mjcf_static`), the world turned about z if its shelf is not open at -x;
+  (:mod:`ocl.mjcf.static`), the world turned about z if its shelf is not open at -x;
 - every top-level subtree with hinge or slide joints is the world's robot: it is left out,
   with its actuators, tendons, equalities and contact pairs, and replaced by the scene's
   robot (``--robot``, ``--base``, ``--initial``; by default the planar gripper in front of
@@ -19,7 +19,7 @@ writes the OCL scene it describes; :func:`import_mjcf` builds it in memory. The 
   with ``approximate`` each such body becomes its bounding box or cylinder and the rest is
   left out, each change listed in :attr:`MjcfImport.approximated`.
 
-A world written by :mod:`ocl.scene.mjcf_export` carries its target and the sections MJCF has
+A world written by :mod:`ocl.mjcf.export` carries its target and the sections MJCF has
 no place for in ``<custom>`` texts; they are used when present (flags override them), so
 export then import gives back the same scene. Every error is one :class:`SceneError` line
 naming the world file and the element; nothing is written unless everything succeeded.
@@ -44,9 +44,9 @@ import numpy as np
 
 from ocl.errors import SceneError
 from ocl.scene import bounds
-from ocl.scene.mjcf_bodies import classify, elements, free_joint_notes, inertia_notes
-from ocl.scene.mjcf_export import TEXT_SCENE, TEXT_TARGET
-from ocl.scene.mjcf_objects import (
+from ocl.mjcf.bodies import classify, elements, free_joint_notes, inertia_notes
+from ocl.mjcf.export import TEXT_SCENE, TEXT_TARGET
+from ocl.mjcf.objects import (
     Fit,
     Unrepresentable,
     bound,
@@ -57,7 +57,7 @@ from ocl.scene.mjcf_objects import (
     friction_against,
     lowest_geom,
 )
-from ocl.scene.mjcf_static import (
+from ocl.mjcf.static import (
     DROP_HEIGHT,
     REST_TOLERANCE,
     Support,
@@ -67,7 +67,7 @@ from ocl.scene.mjcf_static import (
     supports,
     walls,
 )
-from ocl.scene.mjcf_world import Geom, World, clean, count, twist_yaw
+from ocl.mjcf.world import Geom, World, clean, count, twist_yaw
 from ocl.scene.model import Scene
 
 BASE_SCENES = {"planar_gripper": "default", "panda": "panda_shelf"}
@@ -171,7 +171,7 @@ class _Import:
 
     def surface(self, world: World, static: list[Geom],
                 objects: dict[str, list[Geom]]) -> Support:
-        """The one static geom every object rests on (see :mod:`ocl.scene.mjcf_static`)."""
+        """The one static geom every object rests on (see :mod:`ocl.mjcf.static`)."""
         up = np.array([0.0, 0.0, 1.0])
         spans = {n: world.aabb(gs) for n, gs in objects.items()}
         tops = {n: max(world.interval(g, up)[1] for g in gs) for n, gs in objects.items()}

@@ -1,4 +1,4 @@
-"""A compiled MuJoCo world as :mod:`ocl.scene.mjcf` reads it: every geom's kind, size and
+"""A compiled MuJoCo world as :mod:`ocl.mjcf.importer` reads it: every geom's kind, size and
 world pose, intervals along any direction, and the shapes OCL can give a body's geoms.
 
 Everything here comes from MuJoCo's compiled model and its forward kinematics
@@ -7,7 +7,7 @@ sequence, every alternative orientation and ``meshdir`` are read exactly as MuJo
 them. The world may be turned about z (:attr:`World.turn`) so that the shelf's open side
 faces -x; every pose given out is in that turned frame. Orientations are composed as
 quaternions, keeping their sign, so that a yaw comes back in OCL's range ``[-2π, 2π]`` exactly
-as it was written. ``mujoco`` is imported by :mod:`ocl.scene.mjcf`, which owns the model.
+as it was written. ``mujoco`` is imported by :mod:`ocl.mjcf.importer`, which owns the model.
 """
 
 from __future__ import annotations

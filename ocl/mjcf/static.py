@@ -1,4 +1,4 @@
-"""The static world of a MuJoCo world as OCL's shelf and obstacles (:mod:`ocl.scene.mjcf`).
+"""The static world of a MuJoCo world as OCL's shelf and obstacles (:mod:`ocl.mjcf.importer`).
 
 - **Surface.** The static box (or plane) every object rests on: the highest top under its
   centre, at most :data:`REST_TOLERANCE` above its lowest point or :data:`DROP_HEIGHT` below
@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ocl.scene import bounds
-from ocl.scene.mjcf_world import Geom, World, clean, count, rot_z, twist_yaw
+from ocl.mjcf.world import Geom, World, clean, count, rot_z, twist_yaw
 
 REST_TOLERANCE = 0.005
 """m: an object whose lowest point is this far into a static top, or less, rests on it."""

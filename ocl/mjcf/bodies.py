@@ -1,4 +1,4 @@
-"""The bodies and elements of a MuJoCo world by role, for :mod:`ocl.scene.mjcf`.
+"""The bodies and elements of a MuJoCo world by role, for :mod:`ocl.mjcf.importer`.
 
 Top-level bodies (children of the world body) are classified by the joints in their
 subtree: a free joint at the top makes an object (with its welded descendants, which MuJoCo
@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ocl.scene.mjcf_world import World, count
+from ocl.mjcf.world import World, count
 
 FREE, BALL, SLIDE, HINGE = 0, 1, 2, 3
 """MuJoCo's joint types (``mjtJoint``)."""

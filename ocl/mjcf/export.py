@@ -15,7 +15,7 @@ its own: every robot joint's ``ref`` is its initial value (the model's reference
 configuration *is* the start, so a reset in the viewer returns there), and each
 integrated-velocity servo's bias is offset by ``kp × initial``, so that its activation starts
 at 0, as MuJoCo's always do, while its force ``kp (initial + act − q)`` is the backend's.
-Numbers are written with full precision (``repr``), so :mod:`ocl.scene.mjcf` reads the
+Numbers are written with full precision (``repr``), so :mod:`ocl.mjcf.importer` reads the
 scene back exactly, and a ``<custom>`` element records the target and the sections MJCF has
 no place for (robot, uncertainty, task, planner, fixed objects).
 
@@ -326,7 +326,7 @@ def _static(scene: Scene, world: ET.Element) -> None:
 
 
 def _record(scene: Scene) -> str:
-    """The sections MJCF has no place for, as JSON (read back by :mod:`ocl.scene.mjcf`)."""
+    """The sections MJCF has no place for, as JSON (read back by :mod:`ocl.mjcf.importer`)."""
     from ocl.scene.io import to_dict
 
     d = to_dict(scene)

@@ -1,10 +1,12 @@
 """OCL: robust physics-based manipulation by interleaving open and closed-loop execution.
 
-The names a user or an engine author needs are importable from here (see :data:`__all__`);
-each is loaded on first use, so ``import ocl`` itself loads no engine, numpy or matplotlib.
-The package's layers: :mod:`ocl.scene` (scene files), :mod:`ocl.backend` (the engine
-contract; adapters in ``ocl.backends``), :mod:`ocl.robots`, :mod:`ocl.planning`,
-:mod:`ocl.execution`, :mod:`ocl.experiment`, :mod:`ocl.conformance`, :mod:`ocl.cli`.
+The names a user or a plug-in author needs are importable from here (see :data:`__all__`):
+scenes, the engine contract and its registry, the planner and its config, execution and
+experiments, and the five seams — tasks (:class:`Task`, :class:`TaskType`), robots
+(:class:`RobotType`, :class:`RobotModel`), engines (:class:`PhysicsBackend`), optimisers
+(:class:`Optimizer`) and risk measures (:class:`WorldCombination`), each with its
+registration function. Each name is loaded on first use, so ``import ocl`` itself loads no
+engine, numpy or matplotlib. The layers, bottom up, are in ``docs/design.md`` ("Layers").
 """
 
 from __future__ import annotations
@@ -25,15 +27,32 @@ if not (_here / "backends").is_dir() and (_here.parent / "backends" / "__init__.
 del _Path, _here
 
 _EXPORTS: dict[str, str] = {
-    # the engine contract
+    # the engine contract and the engine registry
     "PhysicsBackend": "ocl.backend", "WorldParams": "ocl.backend", "Observation": "ocl.backend",
     "RolloutBatch": "ocl.backend", "RolloutResult": "ocl.backend", "StepInfo": "ocl.backend",
-    "create_backend": "ocl.backend", "available_backends": "ocl.backend",
-    "backend_class": "ocl.backend", "default_exec_backend": "ocl.backend",
+    "GripperKinematics": "ocl.backend",
+    "create_backend": "ocl.engines", "available_backends": "ocl.engines",
+    "backend_class": "ocl.engines", "default_exec_backend": "ocl.engines",
     "check_backend": "ocl.conformance",
     # scenes
-    "Scene": "ocl.scene", "from_dict": "ocl.scene", "save_scene": "ocl.scene",
-    "load_scene": "ocl.scene",
+    "Scene": "ocl.scene", "scene_from_dict": "ocl.catalog", "save_scene": "ocl.catalog",
+    "load_scene": "ocl.catalog", "generate_scene": "ocl.catalog",
+    # tasks
+    "Task": "ocl.tasks.base", "TaskType": "ocl.tasks.base", "Marker": "ocl.tasks.base",
+    "Costs": "ocl.tasks.base", "ClutterTask": "ocl.tasks.clutter",
+    "ClutterParams": "ocl.tasks.clutter", "ClutterWeights": "ocl.tasks.clutter",
+    "TaskWeights": "ocl.params", "register_task": "ocl.tasks",
+    # robots
+    "RobotType": "ocl.robots.base", "RobotModel": "ocl.robots.base",
+    "GripperFrame": "ocl.robots.base", "VisualPart": "ocl.robots.base",
+    # optimisers
+    "Optimizer": "ocl.optimizers.base", "Scores": "ocl.optimizers.base",
+    "Space": "ocl.optimizers.base", "register_optimizer": "ocl.optimizers",
+    # risk measures
+    "WorldCombination": "ocl.risk", "register_risk_measure": "ocl.risk",
+    "get_combination": "ocl.risk",
+    # declared parameters (tasks', optimisers' and the planner's)
+    "Params": "ocl.fields", "param": "ocl.fields", "Field": "ocl.fields",
     # planning
     "Planner": "ocl.planning.planner", "PlanResult": "ocl.planning.planner",
     "PlannerConfig": "ocl.config", "get_segments": "ocl.planning.graph",
@@ -50,16 +69,20 @@ _EXPORTS: dict[str, str] = {
     "ExecutionError": "ocl.errors",
 }
 """Public name -> the module that defines it."""
-_ALIASES = {"load_scene": "load", "save_scene": "save"}
+_ALIASES = {"load_scene": "load", "save_scene": "save", "scene_from_dict": "from_dict"}
 
-__all__ = ["BackendError", "ConfigError", "Episode", "EpisodeReport", "ExecutionError", "METHODS",
-           "MetricsError", "OCLError", "Observation", "PhysicsBackend", "PlanResult", "Planner",
-           "PlannerConfig", "PlanningError", "RolloutBatch", "RolloutResult", "Scene",
-           "SceneError", "Segment", "StepInfo", "WorldParams", "available_backends",
+__all__ = ["BackendError", "ClutterParams", "ClutterTask", "ClutterWeights", "ConfigError",
+           "Costs", "Episode", "EpisodeReport", "ExecutionError", "Field", "GripperFrame",
+           "GripperKinematics", "METHODS", "Marker", "MetricsError", "OCLError", "Observation",
+           "Optimizer", "Params", "PhysicsBackend", "PlanResult", "Planner", "PlannerConfig",
+           "PlanningError", "RobotModel", "RobotType", "RolloutBatch", "RolloutResult", "Scene",
+           "SceneError", "Scores", "Segment", "Space", "StepInfo", "Task", "TaskType",
+           "TaskWeights", "VisualPart", "WorldCombination", "WorldParams", "available_backends",
            "backend_class", "check_backend", "create_backend", "default_exec_backend",
-           "expected_metric", "from_dict", "get_segments", "load_scene", "maximal_metric",
-           "metric_states", "real_world_metric", "run_episode", "run_experiment", "save_scene",
-           "segment_metrics"]
+           "expected_metric", "generate_scene", "get_combination", "get_segments", "load_scene",
+           "maximal_metric", "metric_states", "param", "real_world_metric", "register_optimizer",
+           "register_risk_measure", "register_task", "run_episode", "run_experiment", "save_scene",
+           "scene_from_dict", "segment_metrics"]
 
 
 def __getattr__(name: str) -> Any:
@@ -77,19 +100,21 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:
     from ocl.backend import (
+        GripperKinematics,
         Observation,
         PhysicsBackend,
         RolloutBatch,
         RolloutResult,
         StepInfo,
         WorldParams,
-        available_backends,
-        backend_class,
-        create_backend,
-        default_exec_backend,
     )
+    from ocl.catalog import from_dict as scene_from_dict
+    from ocl.catalog import generate_scene
+    from ocl.catalog import load as load_scene
+    from ocl.catalog import save as save_scene
     from ocl.config import PlannerConfig
     from ocl.conformance import check_backend
+    from ocl.engines import available_backends, backend_class, create_backend, default_exec_backend
     from ocl.errors import (
         BackendError,
         ConfigError,
@@ -102,7 +127,11 @@ if TYPE_CHECKING:
     from ocl.execution.episode import EpisodeReport
     from ocl.execution.executor import Episode, run_episode
     from ocl.experiment.runner import run_experiment
+    from ocl.fields import Field, Params, param
     from ocl.methods import METHODS
+    from ocl.optimizers import register_optimizer
+    from ocl.optimizers.base import Optimizer, Scores, Space
+    from ocl.params import TaskWeights
     from ocl.planning.graph import Segment, get_segments
     from ocl.planning.metrics import (
         expected_metric,
@@ -112,6 +141,9 @@ if TYPE_CHECKING:
         segment_metrics,
     )
     from ocl.planning.planner import Planner, PlanResult
-    from ocl.scene import Scene, from_dict
-    from ocl.scene import load as load_scene
-    from ocl.scene import save as save_scene
+    from ocl.risk import WorldCombination, get_combination, register_risk_measure
+    from ocl.robots.base import GripperFrame, RobotModel, RobotType, VisualPart
+    from ocl.scene import Scene
+    from ocl.tasks import register_task
+    from ocl.tasks.base import Costs, Marker, Task, TaskType
+    from ocl.tasks.clutter import ClutterParams, ClutterTask, ClutterWeights

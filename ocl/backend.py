@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import importlib.metadata
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -33,8 +32,6 @@ import numpy as np
 
 from ocl.errors import BackendError, SceneError
 from ocl.scene import Scene
-
-ENTRY_POINT_GROUP = "ocl.backends"
 
 BLOWUP_POSITION = 50.0
 """|position| in metres past which a world counts as blown up."""
@@ -459,61 +456,3 @@ class PhysicsBackend(ABC):
                                f"({b}, {n_state}), got {batch.initial_states.shape}")
         for w in batch.worlds:
             w.validate(self.scene)
-
-
-# --------------------------------------------------------------------------------- registry
-
-
-def _entry_points() -> dict[str, importlib.metadata.EntryPoint]:
-    return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
-
-
-def available_backends() -> list[str]:
-    """Names of every registered backend (installed or not), sorted."""
-    return sorted(_entry_points())
-
-
-def backend_class(name: str) -> type[PhysicsBackend]:
-    """The backend class registered as ``name``; a clear error if unknown or not installed."""
-    eps = _entry_points()
-    if name not in eps:
-        known = ", ".join(sorted(eps)) or "none"
-        raise BackendError(
-            f"unknown physics backend {name!r}; available: {known} (a third-party engine "
-            f"registers a PhysicsBackend under the entry-point group {ENTRY_POINT_GROUP!r})")
-    try:
-        cls = eps[name].load()
-    except ImportError as e:
-        missing = (e.name or "").split(".")[0]
-        hint = (f"; install it with: pip install {missing}" if missing and missing != "ocl"
-                else "; reinstall OCL or the package that registered it")
-        raise BackendError(
-            f"physics backend {name!r} is registered ({eps[name].value}) but cannot be "
-            f"imported: {e}{hint}") from None
-    if not (isinstance(cls, type) and issubclass(cls, PhysicsBackend)):
-        raise BackendError(f"entry point {name!r} ({eps[name].value}) is not a PhysicsBackend")
-    return cls
-
-
-def default_exec_backend(plan_backend: str) -> str:
-    """The engine that plays the real world by default when planning in ``plan_backend``:
-    the first other registered backend (by name), else ``plan_backend`` itself."""
-    others = [name for name in available_backends() if name != plan_backend]
-    return others[0] if others else plan_backend
-
-
-def create_backend(name: str, scene: Scene, params: WorldParams | None = None,
-                   **kwargs: Any) -> PhysicsBackend:
-    """Build the backend ``name`` for ``scene`` with world ``params`` (default: nominal)."""
-    return backend_class(name)(scene, params, **kwargs)
-
-
-def backend_versions() -> dict[str, str]:
-    """``{name: engine version or the reason it cannot load}`` for every registered backend."""
-    out = {}
-    for name in available_backends():
-        try:
-            out[name] = backend_class(name).engine_version()
-        except BackendError as e:
-            out[name] = f"unavailable: {e}"
-    return out

@@ -16,19 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from ocl.backend import (
-    RolloutBatch,
-    WorldParams,
-    available_backends,
-    backend_class,
-    create_backend,
-    draw_world_params,
-)
+from ocl.backend import RolloutBatch, WorldParams, draw_world_params
+from ocl.catalog import load
 from ocl.config import PlannerConfig
+from ocl.engines import available_backends, backend_class, create_backend
 from ocl.errors import ConfigError
 from ocl.methods import PlannerKind
 from ocl.planning.planner import Planner, PlanResult
-from ocl.scene import load
 
 BATCH = 84
 """Rollouts per batch: one RobustSTO iteration at Table I values, S (1 + N_c (N_w + 1))."""

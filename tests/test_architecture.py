@@ -12,37 +12,28 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _modules() -> dict[str, Path]:
-    """Every module of the ocl package (backends/ as ocl.backends), by dotted name."""
+def _modules(root: Path = ROOT, packages: tuple[tuple[str, str], ...] = (
+        ("ocl", "ocl"), ("backends", "ocl.backends"))) -> dict[str, Path]:
+    """Every module of the package (backends/ as ocl.backends), by dotted name."""
     out = {}
-    for base, prefix in ((ROOT / "ocl", "ocl"), (ROOT / "backends", "ocl.backends")):
-        for path in base.rglob("*.py"):
-            parts = list(path.relative_to(base).with_suffix("").parts)
+    for folder, prefix in packages:
+        for path in (root / folder).rglob("*.py"):
+            parts = list(path.relative_to(root / folder).with_suffix("").parts)
             if parts[-1] == "__init__":
                 parts = parts[:-1]
             out[".".join([prefix, *parts])] = path
     return out
 
 
-def _type_checking_only(node: ast.If) -> bool:
-    t = node.test
-    return (isinstance(t, ast.Name) and t.id == "TYPE_CHECKING") or (
-        isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING")
-
-
 def _imports(module: str, path: Path, known: set[str]) -> set[str]:
-    """The ocl modules ``module`` imports, at module level or inside functions alike;
-    imports under ``if TYPE_CHECKING:`` are left out (they never run)."""
+    """The modules ``module`` depends on: every import, at module level or inside
+    functions, type-only ones (under ``if TYPE_CHECKING:``) included, and every module a
+    string constant names (``"ocl.tasks.reach:TASK_TYPE"``, ``"ocl.backend"``): what a
+    registry or ``importlib`` loads by name is as much a dependency as an import."""
     tree = ast.parse(path.read_text())
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
-    skip: set[int] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.If) and _type_checking_only(node):
-            skip |= {id(n) for stmt in node.body for n in ast.walk(stmt)}
     out = set()
     for node in ast.walk(tree):
-        if id(node) in skip:
-            continue
         names: list[str] = []
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]
@@ -54,13 +45,41 @@ def _imports(module: str, path: Path, known: set[str]) -> set[str]:
             # "from pkg import sub" imports the submodule pkg.sub when there is one
             names = [f"{base}.{a.name}" if f"{base}.{a.name}" in known else base
                      for a in node.names]
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            text = node.value.split(":")[0].strip()
+            if text in known and "." in text:  # a submodule's name, not the word "ocl"
+                names = [text]
         out |= {n for n in names if n in known and n != module}
     return out
 
 
-def import_graph() -> dict[str, set[str]]:
-    mods = _modules()
-    return {m: _imports(m, p, set(mods)) for m, p in mods.items()}
+def _entry_point_edges(pyproject: Path, mods: dict[str, Path],
+                       graph: dict[str, set[str]]) -> None:
+    """Entry points a package declares are loaded by the module that reads their group
+    (the one whose ``ENTRY_POINT_GROUP`` constant names it): an edge from that registry to
+    each target module."""
+    import tomllib
+
+    groups = tomllib.loads(pyproject.read_text()).get("project", {}).get("entry-points", {})
+    readers: dict[str, str] = {}
+    for m, path in mods.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Assign) and any(
+                    isinstance(t, ast.Name) and t.id == "ENTRY_POINT_GROUP"
+                    for t in node.targets) and isinstance(node.value, ast.Constant):
+                readers[str(node.value.value)] = m
+    for group, entries in groups.items():
+        for target in entries.values():
+            mod = str(target).split(":")[0]
+            if group in readers and mod in mods:
+                graph[readers[group]].add(mod)
+
+
+def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
+    mods = _modules(root)
+    graph = {m: _imports(m, p, set(mods)) for m, p in mods.items()}
+    _entry_point_edges(root / "pyproject.toml", mods, graph)
+    return graph
 
 
 def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
@@ -97,11 +116,78 @@ def test_the_cycle_finder_finds_cycles() -> None:
     assert _cycle({"a": {"b"}, "b": set()}) is None
 
 
+def test_a_loop_through_a_registry_is_a_cycle(tmp_path: Path) -> None:
+    """A registry that names its plug-in by string, and a plug-in that imports the registry
+    back (only for a type hint), is the loop the graph must see."""
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "registry.py").write_text('BUILTIN = {"mine": "pkg.plugin:THING"}\n')
+    (pkg / "plugin.py").write_text("from typing import TYPE_CHECKING\n"
+                                   "if TYPE_CHECKING:\n    from pkg.registry import BUILTIN\n"
+                                   "THING = 1\n")
+    mods = _modules(tmp_path, (("pkg", "pkg"),))
+    graph = {m: _imports(m, p, set(mods)) for m, p in mods.items()}
+    assert _cycle(graph) == ["pkg.plugin", "pkg.registry", "pkg.plugin"]
+    (pkg / "plugin.py").write_text("THING = 1\n")
+    graph = {m: _imports(m, p, set(mods)) for m, p in mods.items()}
+    assert _cycle(graph) is None
+
+
+def test_a_loop_through_an_entry_point_is_a_cycle() -> None:
+    graph = import_graph()
+    assert "ocl.backends.mujoco" in graph["ocl.engines"]  # the registry loads the adapter
+    planted = {m: set(v) for m, v in graph.items()}
+    planted["ocl.backends.mujoco"].add("ocl.engines")
+    assert _cycle(planted) is not None
+
+
+LAYERS: tuple[tuple[str, ...], ...] = (
+    ("ocl.errors", "ocl.geometry", "ocl.methods"),
+    ("ocl.fields",),
+    ("ocl.risk", "ocl.optimizers"),
+    ("ocl.params",),
+    ("ocl.scene",),
+    ("ocl.backend",),
+    ("ocl.robots",),
+    ("ocl.meshes",),
+    ("ocl.backends",),
+    ("ocl.engines",),
+    ("ocl.tasks",),
+    ("ocl.config", "ocl.catalog", "ocl.plugins"),
+    ("ocl.planning",),
+    ("ocl.execution",),
+    ("ocl.conformance", "ocl.mjcf", "ocl.meshes.importer", "ocl.experiment", "ocl.bench",
+     "ocl.bench_search", "ocl.viz", "ocl.progress", "ocl.view"),
+    ("ocl.cli", "ocl"),
+)
+"""The layers of ``docs/design.md``, bottom first: a module may import its own layer and
+the ones below, never one above."""
+
+
+def _layer(module: str) -> int:
+    best, found = -1, -1
+    for i, layer in enumerate(LAYERS):
+        for prefix in layer:
+            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > best:
+                best, found = len(prefix), i
+    return found
+
+
+def test_imports_go_down_the_layers() -> None:
+    graph = import_graph()
+    unplaced = sorted(m for m in graph if _layer(m) < 0)
+    assert not unplaced, unplaced
+    up = sorted(f"{m} -> {n}" for m, deps in graph.items() for n in deps
+                if _layer(n) > _layer(m))
+    assert not up, up
+
+
 ENGINES = ("ocl.backends", "mujoco", "pybullet")
 
 
 @pytest.mark.parametrize("module", ["ocl.planning.metrics", "ocl.planning.graph",
-                                    "ocl.planning.risk"])
+                                    "ocl.risk"])
 def test_the_robust_planning_core_imports_no_engine(module: str) -> None:
     graph = import_graph()
     seen, todo = set(), [module]

@@ -7,17 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from ocl.backend import (
-    Observation,
-    WorldParams,
-    available_backends,
-    backend_class,
-    create_backend,
-    draw_world_params,
-)
+from ocl.backend import Observation, WorldParams, draw_world_params
+from ocl.catalog import load
+from ocl.engines import available_backends, backend_class, create_backend
 from ocl.errors import BackendError, SceneError
 from ocl.geometry import tilt
-from ocl.scene import load
 from ocl.tasks.clutter import dropped, toppled
 
 

@@ -9,8 +9,8 @@ from _cli import run_cli
 from _scenes import reach_scene
 
 from ocl import bench
-from ocl.backend import available_backends
-from ocl.scene import save
+from ocl.catalog import save
+from ocl.engines import available_backends
 
 
 @pytest.mark.parametrize("engine", available_backends())

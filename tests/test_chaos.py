@@ -22,7 +22,7 @@ import pytest
 from _procs import stored_rows
 from _scenes import free_scene, reach_scene
 
-from ocl.scene import save
+from ocl.catalog import save
 
 KILLS = int(os.environ.get("OCL_CHAOS_KILLS", "3"))
 SEEDS = 20

@@ -61,7 +61,7 @@ TINY_SET = ["--set", "n_c=2", "--set", "n_w=1", "--set", "s=2", "--set", "i_max=
 def _tiny_scene_file(tmp_path: Path, **robot) -> Path:
     from _scenes import reach_scene
 
-    from ocl.scene import save
+    from ocl.catalog import save
 
     scene = reach_scene()
     if robot:

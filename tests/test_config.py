@@ -96,9 +96,9 @@ def test_cli_reports_bad_config_in_one_line(capsys: pytest.CaptureFixture[str]) 
 
 def test_planner_and_episode_default_to_the_scene_section() -> None:
     # The Python API, like the CLI, puts a scene's own planner section over the defaults.
+    from ocl.catalog import load
     from ocl.execution.executor import Episode
     from ocl.planning.planner import Planner
-    from ocl.scene import load
 
     class _Backend:  # the planner only reads the scene from its backend when configuring
         def __init__(self, scene):

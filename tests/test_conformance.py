@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-from ocl.backend import available_backends
 from ocl.conformance import SIMPLE_CHECKS, check_backend, tolerance
 from ocl.conformance.robots import (
     CROSS_ENGINE_TRACKING,
@@ -13,6 +12,7 @@ from ocl.conformance.robots import (
     ROBOT_TOLERANCES,
     cross_engine_tracking,
 )
+from ocl.engines import available_backends
 
 BACKENDS = available_backends()
 

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from ocl.backend import Observation
+from ocl.catalog import load
 from ocl.config import PlannerConfig
 from ocl.planning.costs import feasible, robust_objective
 from ocl.robots.planar import gripper_point_offset
-from ocl.scene import load
 from ocl.tasks import task_of
 from ocl.tasks.base import DesiredState
 
@@ -73,20 +73,20 @@ def test_goal_cost_units_are_cm_and_degrees() -> None:
 def test_collision_costs_exactly_v_c() -> None:
     obs = at_pregrasp(rest_obs())
     contact = np.zeros((1, 3), bool)
-    base = costs_of(obs, contact).total[0]
+    base = costs_of(obs, contact).J[0]
     contact[0, 1] = True
     hit = costs_of(obs, contact)
-    assert hit.total[0] - base == pytest.approx(CFG.v_c)
+    assert hit.J[0] - base == pytest.approx(CFG.v_c)
     assert hit.terms["c_c"].tolist() == [[0, 1, 0]]
 
 
 def test_toppled_object_costs_v_y_per_step() -> None:
     obs = at_pregrasp(rest_obs())
-    base = costs_of(obs).total[0]
+    base = costs_of(obs).J[0]
     quat = obs.quaternions.copy()
     quat[0, 3:, 2] = [math.cos(0.6), math.sin(0.6), 0, 0]  # tilted 69 degrees at the last step
     toppled = costs_of(obs.replace(quaternions=quat))
-    assert toppled.total[0] - base == pytest.approx(CFG.v_y)
+    assert toppled.J[0] - base == pytest.approx(CFG.v_y)
     assert toppled.terms["c_y"].tolist() == [[0, 0, 1]]
 
 
@@ -137,14 +137,14 @@ def test_disturbance_and_acceleration() -> None:
     assert c.terms["c_d"][0] == pytest.approx([0.0, 0.01, 0.0])
     assert c.terms["c_a"][0] == pytest.approx([0.0, 0.09, 0.09])
     expected = CFG.v_d * 0.01 + CFG.v_a * 0.18 + CFG.v_f * c.terminal[0]
-    assert c.total[0] == pytest.approx(expected)
+    assert c.J[0] == pytest.approx(expected)
 
 
 def test_blown_up_rollout_is_infinitely_expensive_and_infeasible() -> None:
     obs = at_pregrasp(rest_obs(batch=2))
     c = TASK.evaluate(obs, np.zeros((2, 3), bool), np.array([False, True]),
                       np.zeros((2, 3, 3)), np.zeros(3))
-    assert np.isfinite(c.total[0]) and np.isinf(c.total[1])
+    assert np.isfinite(c.J[0]) and np.isinf(c.J[1])
     ok = feasible_(c, np.zeros((2, 3, 3)), -np.ones(3), np.ones(3))
     assert ok.tolist() == [True, False]
 

@@ -7,13 +7,13 @@ import json
 import pytest
 from _scenes import free_scene, reach_scene
 
+from ocl.catalog import from_dict, to_dict
 from ocl.config import PlannerConfig
 from ocl.conformance import tiny_scene
 from ocl.errors import ExecutionError
 from ocl.execution.episode import EpisodeReport
 from ocl.execution.executor import run_episode
 from ocl.methods import METHODS
-from ocl.scene import from_dict, to_dict
 
 TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=2, sto_s=2, sto_i_max=2, mpc_iterations=2,
                      cc_step_budget=1.4)

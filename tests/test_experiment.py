@@ -15,13 +15,12 @@ import pytest
 from _cli import run_cli
 from _procs import descendants
 
+from ocl.catalog import from_dict, generate_scene, to_dict
 from ocl.config import PlannerConfig
 from ocl.errors import BackendError, ConfigError
 from ocl.execution.episode import EpisodeReport
 from ocl.experiment.runner import EpisodeTask, run_experiment, run_local, run_task
 from ocl.experiment.store import EpisodeOutcome, ResultStore
-from ocl.scene import from_dict, to_dict
-from ocl.tasks import generate_scene
 
 TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, sto_s=2, sto_i_max=1, mpc_iterations=1,
                      cc_step_budget=1.2)

@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 import trimesh  # the 'meshes' extra, which the 'test' extra brings: never skipped
 
+from ocl import catalog
 from ocl import scene as S
-from ocl.backend import create_backend
 from ocl.config import PlannerConfig
+from ocl.engines import create_backend
 from ocl.errors import SceneError
 from ocl.geometry import tilt
 from ocl.meshes.geometry import (
@@ -54,7 +55,7 @@ def cache(tmp_path_factory: pytest.TempPathFactory) -> DecompositionCache:
 @pytest.fixture(scope="module")
 def base() -> S.Scene:
     """The default shelf with only its target cylinder on it."""
-    sc = S.load("default")
+    sc = catalog.load("default")
     return sc.replace(objects=sc.objects[:1])
 
 
@@ -250,17 +251,17 @@ def test_world_size_scale_scales_meshes_in_both_engines(sample_scene: S.Scene) -
 
 def test_scene_round_trip_with_mesh_objects(sample_scene: S.Scene, tmp_path: Path) -> None:
     path = Path(sample_scene.source)
-    again = S.load(path)
+    again = catalog.load(path)
     assert again == sample_scene
-    assert S.to_dict(again) == S.to_dict(sample_scene)
-    data = S.to_dict(again, base_dir=path.parent)
+    assert catalog.to_dict(again) == catalog.to_dict(sample_scene)
+    data = catalog.to_dict(again, base_dir=path.parent)
     mesh = next(o for o in data["objects"] if o["shape"] == "mesh")
     assert mesh["file"].startswith("meshes/") and all(p.startswith("meshes/")
                                                      for p in mesh["parts"])
     # The folder is self-contained: moved elsewhere it loads the same scene.
     moved = tmp_path / "moved"
     shutil.copytree(path.parent, moved)
-    other = S.load(moved / path.name)
+    other = catalog.load(moved / path.name)
     assert [o.shape.kind for o in other.objects] == [o.shape.kind for o in sample_scene.objects]
     assert all(Path(o.shape.file).is_relative_to(moved) for o in other.objects
                if o.shape.kind == "mesh")
@@ -271,29 +272,29 @@ def test_scene_round_trip_with_mesh_objects(sample_scene: S.Scene, tmp_path: Pat
 
 
 def test_bad_mass_properties_in_a_scene_file(sample_scene: S.Scene, tmp_path: Path) -> None:
-    data = S.to_dict(sample_scene)
+    data = catalog.to_dict(sample_scene)
     k = 1
     bad = json.loads(json.dumps(data))
     bad["objects"][k]["mass_properties"]["inertia"] = [1e-4, 1e-4, 3e-4]
     with pytest.raises(SceneError, match=r"objects\[1\].mass_properties.inertia: expected "
                                          r"principal moments of a rigid body"):
-        S.from_dict(bad)
+        catalog.from_dict(bad)
     bad = json.loads(json.dumps(data))
     bad["objects"][k]["parts"][0] = str(tmp_path / "gone.obj")
     with pytest.raises(SceneError, match=r"objects\[1\].parts\[0\]: mesh file .* not found"):
-        S.from_dict(bad)
+        catalog.from_dict(bad)
 
 
 def test_save_scene_copies_meshes_and_never_overwrites(sample_scene: S.Scene,
                                                        tmp_path: Path) -> None:
     out = save_scene(sample_scene, tmp_path / "copy" / "s.yaml")
-    again = S.load(out)
+    again = catalog.load(out)
     assert all(Path(o.shape.file).is_relative_to(tmp_path / "copy" / "meshes")
                for o in again.objects if o.shape.kind == "mesh")
     # A folder of the same name with other content is kept; the copy goes beside it.
     (tmp_path / "other" / "meshes" / "jenga").mkdir(parents=True)
     (tmp_path / "other" / "meshes" / "jenga" / "keep.txt").write_text("mine")
-    third = S.load(save_scene(sample_scene, tmp_path / "other" / "s.yaml"))
+    third = catalog.load(save_scene(sample_scene, tmp_path / "other" / "s.yaml"))
     jenga = third.object("jenga").shape
     assert Path(jenga.file).parent.name == "jenga-2"
     assert (tmp_path / "other" / "meshes" / "jenga" / "keep.txt").read_text() == "mine"
@@ -307,8 +308,8 @@ def test_fill_shelf_with_meshes_is_a_function_of_the_seed(tmp_path: Path, cache,
     assert len(a.objects) == 3 and a.task.target in a.object_names
     assert [(o.name, o.pose) for o in a.objects] == [(o.name, o.pose) for o in b.objects]
     assert max(a.objects, key=lambda o: o.pose.x).name == a.task.target
-    path = S.save(a, tmp_path / "a" / "a.yaml")
-    assert S.load(path) == a.replace(source=str(path))
+    path = catalog.save(a, tmp_path / "a" / "a.yaml")
+    assert catalog.load(path) == a.replace(source=str(path))
 
 
 # ------------------------------------------------------------------------------ bad input
@@ -387,7 +388,7 @@ def test_cli_import_places_the_target_and_a_second_import_hits_the_cache(
     assert code == 0 and "parts by V-HACD" in stdout and "*target*" in stdout
     code, stdout, _ = _run_cli([*args, "--out", str(tmp_path / "b" / "b.yaml")], capsys)
     assert code == 0 and "(cache hit)" in stdout
-    scene = S.load(tmp_path / "b" / "b.yaml")
+    scene = catalog.load(tmp_path / "b" / "b.yaml")
     ring_obj = scene.object(scene.task.target)
     assert ring_obj.name == "ring" and ring_obj.mass == 0.5 and ring_obj.friction == 0.35
     others = [o for o in scene.objects if o.name != "ring"]
@@ -409,7 +410,7 @@ def test_episode_on_an_imported_scene_runs_end_to_end(plan: str, tmp_path: Path,
     from ocl.execution.executor import Episode
 
     d = _data_dir()
-    full = S.load("default")
+    full = catalog.load("default")
     scene, _ = import_into(full, [MeshImport(d / "duck_vhacd.obj")], tmp_path / "duck.yaml",
                            target=True, cache=cache)
     config = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, sto_s=2, sto_i_max=1, mpc_iterations=1)

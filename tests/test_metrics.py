@@ -21,7 +21,7 @@ from ocl.planning.metrics import (
     real_world_metric,
     segment_metrics,
 )
-from ocl.planning.risk import CVaR, Mean
+from ocl.risk import CVaR, Mean
 
 coords = st.floats(-10, 10, allow_nan=False, width=64)
 KINDS = ("expected", "maximal")
@@ -267,7 +267,7 @@ def test_nan_position_is_named() -> None:
 def test_bad_options_raise_config_error() -> None:
     with pytest.raises(ConfigError, match="kind must be 'expected' or 'maximal'; got 'max'"):
         segment_metrics([(NOM, SMP)], kind="max")  # type: ignore[arg-type]
-    with pytest.raises(ConfigError, match="unknown world combination 'best'"):
+    with pytest.raises(ConfigError, match="unknown risk measure 'best'"):
         real_world_metric([(NOM, SMP)], combine="best")
 
 

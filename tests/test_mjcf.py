@@ -19,12 +19,13 @@ import numpy as np
 import pytest
 import trimesh  # the 'meshes' extra, which the 'test' extra brings
 
+from ocl import catalog
 from ocl import scene as S
-from ocl.backend import create_backend
 from ocl.cli import main
+from ocl.engines import create_backend
 from ocl.errors import SceneError
-from ocl.mjcf.importer import import_mjcf, import_mjcf_file
 from ocl.mjcf.export import export_mjcf
+from ocl.mjcf.importer import import_mjcf, import_mjcf_file
 
 DATA = Path(__file__).parent / "data" / "mjcf"
 BENCHMARK = DATA / "benchmark" / "shelf_clutter.xml"
@@ -59,7 +60,7 @@ BOX = ('<body name="{n}" pos="{x} {y} 0.05"><freejoint/>'
 
 
 def _models(name: str, tmp_path: Path) -> tuple[S.Scene, mujoco.MjModel, object]:
-    scene = S.load(name)
+    scene = catalog.load(name)
     path = export_mjcf(scene, tmp_path / f"{name}.xml")
     return scene, mujoco.MjModel.from_xml_path(str(path)), create_backend("mujoco", scene,
                                                                           workers=1)
@@ -130,11 +131,11 @@ def _numbers(scene: S.Scene) -> dict[str, float]:
 @pytest.mark.parametrize("which", ["default", "panda_shelf", "push_default", "generated"])
 def test_export_then_import_gives_the_scene_back(which: str, tmp_path: Path) -> None:
     if which == "generated":
-        from ocl.tasks import generate_scene
+        from ocl.catalog import generate_scene
 
         scene = generate_scene(3)
     else:
-        scene = S.load(which)
+        scene = catalog.load(which)
     world = export_mjcf(scene, tmp_path / "world.xml")
     back = import_mjcf_file(world, tmp_path / "back.yaml").scene  # no --target: recorded
     assert back.replace(name=scene.name, source=None) == scene.replace(source=None)
@@ -155,7 +156,7 @@ def mesh_scene(tmp_path_factory: pytest.TempPathFactory) -> S.Scene:
     box = trimesh.creation.box(extents=(0.06, 0.03, 0.04))
     box.apply_transform(trimesh.transformations.rotation_matrix(0.5, (0, 0, 1)))
     box.export(folder / "tbox.stl")
-    scene, _ = import_into(S.load("default"), [MeshImport(ring),
+    scene, _ = import_into(catalog.load("default"), [MeshImport(ring),
                                                MeshImport(folder / "tbox.stl", mass=0.4)],
                            folder / "scene" / "meshes.yaml",
                            decomposition=Decomposition(resolution=10_000, max_parts=4),
@@ -201,7 +202,7 @@ def test_an_exported_mesh_world_simulates(mesh_scene: S.Scene, tmp_path: Path) -
 
 
 def test_a_fixed_object_comes_back_fixed(tmp_path: Path) -> None:
-    scene = S.load("default")
+    scene = catalog.load("default")
     objects = list(scene.objects)
     objects[1] = dataclasses.replace(objects[1], movable=False)
     scene = scene.replace(objects=tuple(objects))
@@ -212,12 +213,13 @@ def test_a_fixed_object_comes_back_fixed(tmp_path: Path) -> None:
 
 
 def test_the_recorded_target_and_an_override(tmp_path: Path) -> None:
-    world = export_mjcf(S.load("default"), tmp_path / "world.xml")
+    world = export_mjcf(catalog.load("default"), tmp_path / "world.xml")
     assert import_mjcf(world).scene.task.target == "target"
     assert import_mjcf(world, target="box_front").scene.task.target == "box_front"
     # another robot type: the world's recorded planar gripper is replaced
     panda = import_mjcf(world, robot="panda").scene
-    assert panda.robot.type == "panda" and panda.task.horizon == S.load("panda_shelf").task.horizon
+    assert panda.robot.type == "panda"
+    assert panda.task.horizon == catalog.load("panda_shelf").task.horizon
 
 
 # ------------------------------------------------------------------- the benchmark world
@@ -237,7 +239,7 @@ def benchmark(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[S.Sce
             code = main(["scene", "import-mjcf", str(BENCHMARK), "--out",
                          str(folder / f"{robot}.yaml"), "--target", "goal", "--robot", robot])
         assert code == 0
-        out[robot] = (S.load(folder / f"{robot}.yaml"), buf.getvalue())
+        out[robot] = (catalog.load(folder / f"{robot}.yaml"), buf.getvalue())
     return out
 
 
@@ -298,10 +300,10 @@ def test_the_benchmark_robot_starts_in_front_of_the_open_side(benchmark) -> None
     assert planar.robot.initial[0] <= planar.shelf.x_min - 0.06 and planar.robot.initial[1] == 0
     assert panda.robot.base[2] == pytest.approx(panda.shelf.surface_z - 0.5, abs=1e-12)
     assert panda.robot.base[0] <= panda.shelf.x_min - 0.5
-    assert panda.robot.initial == S.load("panda_shelf").robot.initial
+    assert panda.robot.initial == catalog.load("panda_shelf").robot.initial
     for scene, shipped in ((panda, "panda_shelf"), (planar, "default")):
         # the shipped scene's task settings, the imported world's target
-        own = S.load(shipped).task
+        own = catalog.load(shipped).task
         assert scene.task == dataclasses.replace(own, params=dataclasses.replace(
             own.params, target=scene.task.target)) and scene.task.target == "goal"
     for scene in (planar, panda):
@@ -350,10 +352,10 @@ def test_base_and_initial_override_the_default_start(tmp_path: Path, capsys) -> 
     out = tmp_path / "s.yaml"
     code, _, _ = _run(["scene", "import-mjcf", str(BENCHMARK), "--out", str(out), "--target",
                        "goal", "--initial", "0.2,0.1,0.3"], capsys)
-    assert code == 0 and S.load(out).robot.initial == (0.2, 0.1, 0.3)
+    assert code == 0 and catalog.load(out).robot.initial == (0.2, 0.1, 0.3)
     code, _, _ = _run(["scene", "import-mjcf", str(BENCHMARK), "--out", str(out), "--target",
                        "goal", "--robot", "panda", "--base=-0.3,0.1,0,0.2"], capsys)
-    assert code == 0 and S.load(out).robot.base == (-0.3, 0.1, 0.0, 0.2)
+    assert code == 0 and catalog.load(out).robot.base == (-0.3, 0.1, 0.0, 0.2)
 
 
 # ------------------------------------------------------------------- small, odd worlds
@@ -421,7 +423,7 @@ def test_what_ocl_cannot_represent_is_refused_or_approximated(tmp_path: Path, ca
     approximated = [ln for ln in stdout.splitlines() if "approximated" in ln]
     assert len(approximated) == 5, stdout  # the tendon, three bodies, the static knob
     assert any("tendon 'string'" in ln and "left out" in ln for ln in approximated)
-    scene = S.load(out)
+    scene = catalog.load(out)
     ball, pill, leaner = (scene.object(n) for n in ("ball", "pill", "leaner"))
     assert (ball.shape.radius, ball.shape.half_height) == (0.03, 0.03)  # its bounding cylinder
     assert (pill.shape.radius, pill.shape.half_height) == (0.02, 0.05)

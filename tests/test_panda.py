@@ -7,14 +7,15 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ocl.backend import Observation, create_backend
+from ocl.backend import Observation
+from ocl.catalog import from_dict, load, save, to_dict
 from ocl.config import PlannerConfig
+from ocl.engines import create_backend
 from ocl.errors import ExecutionError, SceneError
 from ocl.execution.executor import check_robot_start, run_episode
 from ocl.robots import robot_model
 from ocl.robots.panda import ARM_JOINTS, GRIPPER_LINK, PandaModel, panda_urdf
 from ocl.robots.panda import ROBOT_TYPE as PANDA
-from ocl.scene import from_dict, load, save, to_dict
 from ocl.tasks import task_of, with_subject
 from ocl.tasks.base import DesiredState
 

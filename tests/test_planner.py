@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from _scenes import free_scene, reach_scene
 
-from ocl.backend import PhysicsBackend, available_backends, create_backend
+from ocl.backend import PhysicsBackend
 from ocl.config import PlannerConfig
+from ocl.engines import available_backends, create_backend
 from ocl.errors import PlanningError
 from ocl.planning.planner import Planner
 from ocl.tasks import task_of
@@ -87,7 +88,7 @@ def test_same_seed_same_plan_bit_for_bit(backend) -> None:
     assert np.array_equal(a.segment_metrics, b.segment_metrics, equal_nan=True)
     # another seed draws other worlds and perturbations
     assert a.worlds != c.worlds
-    assert not np.array_equal(a.samples.positions, c.samples.positions)
+    assert not np.array_equal(a.perturbed.positions, c.perturbed.positions)
 
 
 def test_planning_leaves_the_live_world_alone(backend) -> None:
@@ -111,7 +112,7 @@ def test_sto_plan_and_errors(backend) -> None:
     assert result.segment_metrics is None and np.isnan(result.E_e)
     with pytest.raises(PlanningError, match="no divergence metrics"):
         result.segments()
-    with pytest.raises(PlanningError, match="unknown planner method"):
+    with pytest.raises(PlanningError, match="unknown planner kind"):
         Planner(backend, SMALL, "greedy")
     with pytest.raises(PlanningError, match="at least 1 step"):
         Planner(backend, SMALL, "sto").plan(backend.observe(), horizon=0)

@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 from _cli import run_cli
 
-from ocl.backend import Observation, create_backend
+from ocl.backend import Observation
+from ocl.catalog import from_dict, generate, generate_scene, load, to_dict
 from ocl.config import PlannerConfig
+from ocl.engines import create_backend
 from ocl.errors import ConfigError, SceneError
 from ocl.execution.executor import run_episode
 from ocl.experiment.runner import run_experiment
-from ocl.scene import from_dict, load, to_dict
-from ocl.tasks import generate, generate_scene, task_of
+from ocl.tasks import task_of
 from ocl.tasks.push import PushTask, Region
 
 SCENE = load("push_default")

@@ -24,8 +24,9 @@ import pytest
 from ocl.backends.pybullet import PyBulletBackend, full_state_of
 
 from ocl.backend import Observation, PhysicsBackend, RolloutBatch, WorldParams
+from ocl.catalog import from_dict, load
 from ocl.errors import BackendError
-from ocl.scene import Mesh, Scene, from_dict, load
+from ocl.scene import Mesh, Scene
 
 G = 9.81
 N_OBJ = 13  # state entries per object
@@ -420,7 +421,7 @@ ORPHAN = textwrap.dedent("""
     import numpy as np
     from ocl.backend import RolloutBatch
     from ocl.backends.pybullet import PyBulletBackend
-    from ocl.scene import load
+    from ocl.catalog import load
     if __name__ == "__main__":
         be = PyBulletBackend(load("default"), workers=2)
         s = be.get_state()

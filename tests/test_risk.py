@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from ocl.errors import ConfigError, MetricsError
-from ocl.planning.risk import CVaR, Mean, WorldCombination, WorstCase, get_combination
+from ocl.risk import CVaR, Mean, WorldCombination, WorstCase, get_combination
 
 VALUES = np.array([1.0, 4.0, 2.0, 3.0])
 finite = st.floats(-1e3, 1e3, allow_nan=False)
@@ -82,8 +82,9 @@ def test_user_strategy_is_accepted() -> None:
 @pytest.mark.parametrize(
     ("name", "message"),
     [
-        ("max", "unknown world combination 'max'; valid: worst, mean, cvar:ALPHA"),
-        ("cvar", "valid: worst, mean, cvar:ALPHA"),
+        ("max", "unknown risk measure 'max'; registered: worst, mean, cvar"),
+        ("cvar", "needs its tail share: cvar:ALPHA"),
+        ("mean:2", "risk measure 'mean' takes no argument, got '2'"),
         ("cvar:x", "CVaR alpha must be a number in (0, 1]; got 'x'"),
         ("cvar:0", "CVaR alpha must be in (0, 1]; got 0.0"),
         ("cvar:1.5", "CVaR alpha must be in (0, 1]"),
@@ -126,3 +127,48 @@ def test_the_lower_bound_from_some_worlds_never_exceeds_the_combination(values, 
     known = values[:m]
     assert strategy.lower_bound(known, len(values)) <= strategy.combine(values) + 1e-9
     assert strategy.lower_bound(values, len(values)) == pytest.approx(strategy.combine(values))
+
+
+class Counting(WorldCombination):
+    """A user's risk measure, the median world, counting how often the planner uses it."""
+
+    name = "counting"
+    calls = 0
+
+    def combine(self, values: np.ndarray, axis: int = 0) -> np.ndarray:
+        Counting.calls += 1
+        return np.median(np.asarray(values, dtype=float), axis=axis)
+
+    @property
+    def spec(self) -> str:
+        return "counting"
+
+
+def test_a_risk_measure_registered_by_name_reaches_configs_and_the_planner() -> None:
+    from _scenes import reach_scene
+
+    from ocl.config import PlannerConfig, resolve_config
+    from ocl.engines import create_backend
+    from ocl.planning.planner import Planner
+    from ocl.risk import register_risk_measure, risk_measures
+
+    with pytest.raises(ConfigError, match="unknown risk measure 'counting'"):
+        resolve_config({}, None, ["combine=counting"])
+    register_risk_measure("counting", Counting)
+    assert "counting" in risk_measures()
+    assert isinstance(get_combination("Counting"), Counting)
+    by_name = resolve_config({}, None, ["combine=counting"])
+    assert by_name.combine == "counting" and by_name.to_dict()["combine"] == "counting"
+    quick = dict(n_c=2, n_w=2, s=2, i_max=1, sto_s=2, sto_i_max=1)
+    with create_backend("mujoco", reach_scene()) as be:
+        be.settle()
+        obs = be.observe()
+        Counting.calls = 0
+        named = Planner(be, PlannerConfig(combine="counting", **quick), "robust").plan(obs)
+        used_by_name = Counting.calls
+        Counting.calls = 0
+        instance = Planner(be, PlannerConfig(combine=Counting(), **quick), "robust").plan(obs)
+        used_as_instance = Counting.calls
+    assert used_by_name > 0 and used_as_instance == used_by_name
+    np.testing.assert_array_equal(named.controls, instance.controls)
+    assert PlannerConfig(combine=Counting()).to_dict()["combine"] == "counting"

@@ -13,6 +13,7 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ocl import catalog
 from ocl import scene as S
 from ocl.errors import SceneError
 
@@ -24,7 +25,7 @@ def default_data() -> dict:
 
 
 def test_default_scene_matches_the_paper_setup() -> None:
-    sc = S.load("default")
+    sc = catalog.load("default")
     movable = [o for o in sc.objects if o.movable and o.name != sc.task.target]
     assert len(movable) >= 7
     assert {o.shape.kind for o in movable} == {"box", "cylinder"}
@@ -49,11 +50,11 @@ def test_default_scene_matches_the_paper_setup() -> None:
 
 @pytest.mark.parametrize("fmt", ["yaml", "json"])
 def test_round_trip_loses_nothing(tmp_path: Path, fmt: str) -> None:
-    sc = S.load("default")
-    path = S.save(sc, tmp_path / f"copy.{fmt}")
-    again = S.load(path)
+    sc = catalog.load("default")
+    path = catalog.save(sc, tmp_path / f"copy.{fmt}")
+    again = catalog.load(path)
     assert again == sc
-    assert S.to_dict(again) == S.to_dict(sc)
+    assert catalog.to_dict(again) == catalog.to_dict(sc)
 
 
 def _write(tmp_path: Path, data, name: str = "bad.yaml") -> Path:
@@ -102,7 +103,7 @@ BAD = [
 def test_bad_scene_names_file_field_and_expectation(tmp_path: Path, mutation, message) -> None:
     path = _write(tmp_path, _mutate(mutation))
     with pytest.raises(SceneError) as e:
-        S.load(path)
+        catalog.load(path)
     text = str(e.value)
     assert text.startswith(str(path)), text
     assert message in text, text
@@ -112,31 +113,31 @@ def test_bad_scene_names_file_field_and_expectation(tmp_path: Path, mutation, me
 def test_malformed_yaml_names_line(tmp_path: Path) -> None:
     path = _write(tmp_path, "objects: [\n  {name: a,\n")
     with pytest.raises(SceneError, match=r"malformed YAML at line \d+"):
-        S.load(path)
+        catalog.load(path)
 
 
 def test_malformed_json(tmp_path: Path) -> None:
     path = _write(tmp_path, '{"objects": [', "bad.json")
     with pytest.raises(SceneError, match="malformed JSON"):
-        S.load(path)
+        catalog.load(path)
 
 
 def test_missing_file_and_unknown_name(tmp_path: Path) -> None:
     with pytest.raises(SceneError, match="scene file not found"):
-        S.load(tmp_path / "none.yaml")
+        catalog.load(tmp_path / "none.yaml")
     with pytest.raises(SceneError, match="shipped: .*default"):
-        S.load("no_such_scene")
+        catalog.load("no_such_scene")
 
 
 def test_missing_mesh_file(tmp_path: Path) -> None:
     d = _mutate(lambda d: d["objects"][1].update(shape="mesh", file="nope.obj"))
     d["objects"][1].pop("half_extents")
     with pytest.raises(SceneError, match=r"objects\[1\].file: mesh file 'nope.obj' not found"):
-        S.load(_write(tmp_path, d))
+        catalog.load(_write(tmp_path, d))
 
 
 def test_resting_height_and_shelf_boxes() -> None:
-    sc = S.load("default")
+    sc = catalog.load("default")
     box = sc.object("box_front")
     assert sc.resting_z(box) == pytest.approx(sc.shelf.surface_z + 0.06)
     surface = sc.static_boxes[0]
@@ -176,9 +177,9 @@ def test_objects_may_touch_but_not_overlap(second: dict, tmp_path: Path) -> None
         return data
 
     for gap in (0.0, -0.0005):
-        assert len(S.from_dict(scene_with_gap(gap)).objects) == 2
+        assert len(catalog.from_dict(scene_with_gap(gap)).objects) == 2
     with pytest.raises(SceneError, match=r"objects\[1\]\.pose: objects 'a' and 'b' overlap"):
-        S.from_dict(scene_with_gap(-0.005))
+        catalog.from_dict(scene_with_gap(-0.005))
 
 
 objects_strategy = st.lists(
@@ -215,8 +216,8 @@ def test_property_round_trip_of_generated_scenes(objs) -> None:
         "target": "o0",
         "static": {"shelf": {"depth": 0.15 * len(entries) + 0.1}},
     }
-    sc = S.from_dict(data)
-    again = S.from_dict(json.loads(json.dumps(S.to_dict(sc))))
+    sc = catalog.from_dict(data)
+    again = catalog.from_dict(json.loads(json.dumps(catalog.to_dict(sc))))
     assert again == sc
 
 
@@ -231,4 +232,4 @@ def test_property_round_trip_of_generated_scenes(objs) -> None:
 def test_property_garbage_gives_scene_error_only(data) -> None:
     """Arbitrary data never crashes the parser with anything but a SceneError."""
     with contextlib.suppress(SceneError):
-        S.from_dict(data)
+        catalog.from_dict(data)

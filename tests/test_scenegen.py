@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 from _cli import run_cli
 
-from ocl.backend import create_backend
+from ocl.catalog import generate, generate_scene, load
+from ocl.engines import create_backend
 from ocl.errors import SceneError
 from ocl.geometry import tilt
 from ocl.planning.uncertainty import robot_footprint_objects
-from ocl.scene import Shelf, footprints_overlap, load
-from ocl.tasks import generate, generate_scene, task_of
+from ocl.scene import Shelf, footprints_overlap
+from ocl.tasks import task_of
 from ocl.tasks.layout import DIFFICULTIES
 
 CASES = [(seed, level) for level in DIFFICULTIES for seed in (0, 1, 2)]
@@ -31,7 +32,7 @@ def test_same_seed_same_scene_and_files_round_trip(tmp_path) -> None:
     assert a == b and a.name == "gen-medium-0007"
     assert generate_scene(8) != a
     path = tmp_path / "gen.yaml"
-    from ocl.scene import save
+    from ocl.catalog import save
 
     save(a, path)
     assert load(path) == a

@@ -10,13 +10,18 @@ from _scenes import reach_scene
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ocl.backend import Observation, create_backend
+from ocl.backend import Observation
+from ocl.catalog import parse_scene_set
 from ocl.config import PRESETS, PlannerConfig, resolve_config
+from ocl.engines import create_backend
 from ocl.errors import ConfigError
+from ocl.optimizers.base import Space
+from ocl.optimizers.greedy import Greedy, GreedyParams
+from ocl.planning.candidates import detour_candidates
 from ocl.planning.planner import Planner
-from ocl.planning.search import Candidate, Search, detour_candidates
+from ocl.planning.scoring import Candidate, Evaluation
+from ocl.planning.search import Ranking, search
 from ocl.robots import robot_model
-from ocl.scene.sets import parse_scene_set
 from ocl.tasks import task_of
 
 QUICK = PlannerConfig(n_c=2, n_w=1, s=2, i_max=2, sto_s=4, sto_i_max=3, seed=3)
@@ -46,10 +51,14 @@ def _cand(cost: float, feasible: bool, terminal: float, e_e: float = 0.5) -> Can
                      None)
 
 
+def _ranking(config: PlannerConfig, robust: bool = False) -> Ranking:
+    s = config.search
+    return Ranking(s.acceptance, s.goal_margin, 10.0, robust, config.graph.threshold)
+
+
 def test_feasibility_first_ranking_and_the_paper_ranking() -> None:
-    lo, hi, nu = np.array([-1.0]), np.array([1.0]), np.array([0.1])
-    first = Search(PlannerConfig(goal_margin=0.5).search, 10.0, False, lo, hi, nu, 4)
-    paper = Search(PlannerConfig.from_preset("paper").search, 10.0, False, lo, hi, nu, 4)
+    first = _ranking(PlannerConfig(goal_margin=0.5))
+    paper = _ranking(PlannerConfig.from_preset("paper"))
     cheap_infeasible = _cand(5.0, False, 30.0)
     feasible_edge = _cand(20.0, True, 9.0)   # feasible, goal cost beyond the margin
     feasible_deep = _cand(25.0, True, 2.0)   # feasible, well inside the goal region
@@ -58,7 +67,7 @@ def test_feasibility_first_ranking_and_the_paper_ranking() -> None:
     # the goal margin decides when the search may stop; robustness too for RobustSTO
     assert not first.done(feasible_edge) and first.done(feasible_deep)
     assert paper.done(feasible_edge)
-    robust = Search(PlannerConfig().search, 10.0, True, lo, hi, nu, 4, threshold=1.2)
+    robust = _ranking(PlannerConfig(), robust=True)
     assert not robust.done(_cand(1.0, True, 1.0, e_e=3.0))
     assert robust.done(_cand(1.0, True, 1.0, e_e=0.9))
 
@@ -137,10 +146,10 @@ def test_bench_search_writes_its_json_and_anytime_figure(tmp_path, capsys) -> No
 
     out = tmp_path / "bench"
     argv = ["bench", "search", "--scenes", "1000:1001", "--variants", "paper,default",
-            "--methods", "sto", "--budgets", "0.2", "--out", str(out)]
+            "--planners", "sto", "--budgets", "0.2", "--out", str(out)]
     assert run_cli(argv) == 0
     result = json.loads((out / "search.json").read_text())
-    assert [(r["variant"], r["method"], r["budget"]) for r in result["runs"]] == [
+    assert [(r["variant"], r["planner"], r["budget"]) for r in result["runs"]] == [
         ("paper", "sto", 0.2), ("default", "sto", 0.2)]
     assert all(r["scenes"] == 1 and 0 <= r["feasible_rate"] <= 1 for r in result["runs"])
     assert (out / "search.png").stat().st_size > 10_000
@@ -151,8 +160,8 @@ def test_bench_search_writes_its_json_and_anytime_figure(tmp_path, capsys) -> No
 
 
 def test_an_experiment_on_a_folder_of_scene_files_resumes_on_them(tmp_path) -> None:
+    from ocl.catalog import save
     from ocl.experiment.runner import run_experiment
-    from ocl.scene import save
 
     folder = tmp_path / "mine"
     folder.mkdir()
@@ -169,20 +178,20 @@ def test_an_experiment_on_a_folder_of_scene_files_resumes_on_them(tmp_path) -> N
                        exec_backend="mujoco", config=tiny, resume=True)
 
 
-def _scripted(costs_per_call: list[list[float]]):
-    """An evaluate_batch whose k-th call scores its samples with the k-th list (feasible,
-    goal cost beyond every margin, so no search is ever done by its goal)."""
-    calls = iter(costs_per_call)
+class _Scripted:
+    """A scorer whose k-th call scores its samples with the k-th list (feasible, goal cost
+    beyond every margin, so no search is ever done by its goal)."""
 
-    def evaluate_batch(u: np.ndarray, search=None, incumbent=None):
-        from ocl.planning.search import Evaluation
+    def __init__(self, costs_per_call: list[list[float]]) -> None:
+        self.calls = iter(costs_per_call)
 
-        cost = np.array(next(calls), dtype=float)
+    def evaluate(self, u: np.ndarray, incumbent=None, *, among_itself: bool = False
+                 ) -> Evaluation:
+        cost = np.array(next(self.calls), dtype=float)
         s = len(u)
         nominal = Observation(*(np.zeros((s, 1)) for _ in Observation.FIELDS))
         return Evaluation(u, cost, cost, np.full(s, 1e3), cost, cost, np.ones(s, bool), nominal,
                           [None] * s, [None] * s, 0, s)
-    return evaluate_batch
 
 
 @pytest.mark.parametrize(("patience", "scores", "iterations_run"), [
@@ -192,10 +201,9 @@ def _scripted(costs_per_call: list[list[float]]):
          [1.0, 1.0]], 4),                                  # a better plan resets the count
 ])
 def test_patience_stops_a_search_that_stalls(patience, scores, iterations_run) -> None:
-    lo, hi, nu = np.array([-1.0]), np.array([1.0]), np.array([0.1])
-    search = Search(PlannerConfig().search, 10.0, False, lo, hi, nu, 2)
-    stats: list = []
-    best, evals = search.run(_scripted(scores), np.zeros((1, 3, 1)), np.random.default_rng(0),
-                             6, "main", stats, None, patience)
-    assert len(evals) == 1 + iterations_run
-    assert best.cost == min(min(s) for s in scores[:1 + iterations_run])
+    space = Space(np.array([-1.0]), np.array([1.0]), np.array([0.1]), 2)
+    result = search(Greedy(GreedyParams(), space), _Scripted(scores),  # type: ignore[arg-type]
+                    _ranking(PlannerConfig()), np.zeros((1, 3, 1)), np.random.default_rng(0),
+                    6, patience=patience)
+    assert len(result.evaluations) == 1 + iterations_run
+    assert result.best.cost == min(min(s) for s in scores[:1 + iterations_run])

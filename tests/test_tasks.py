@@ -17,12 +17,12 @@ from _cli import run_cli
 from _scenes import reach_scene
 
 from ocl import viz
-from ocl.backend import create_backend
+from ocl.catalog import from_dict, load, to_dict
 from ocl.config import PlannerConfig
+from ocl.engines import create_backend
 from ocl.errors import SceneError
 from ocl.execution.methods import METHOD_OBJECTS
 from ocl.planning.planner import Planner
-from ocl.scene import from_dict, load, to_dict
 from ocl.tasks import available_tasks, register_task, task_of, task_type
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -20,7 +20,7 @@ from _browser import Browser, find_chromium, free_port
 from _cli import run_cli
 from PIL import Image
 
-from ocl import scene as scenes
+from ocl import catalog as scenes
 from ocl.cli.view import load_source
 from ocl.execution.episode import EpisodeReport
 from ocl.experiment.store import STORE, EpisodeOutcome, ResultStore

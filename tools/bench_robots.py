@@ -25,11 +25,11 @@ import platform
 import time
 from typing import Any
 
-from ocl.backend import available_backends, backend_class, create_backend
 from ocl.bench import bench_backend
+from ocl.catalog import load
 from ocl.config import resolve_config
+from ocl.engines import available_backends, backend_class, create_backend
 from ocl.planning.planner import Planner
-from ocl.scene import load
 
 
 def bench_robust_sto(name: str, scene_name: str, iterations: int) -> dict[str, Any]:

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from ocl import scene as scenes
+from ocl import catalog as scenes
 from ocl.bench import peak_memory_mib
 from ocl.execution.executor import run_episode
 from ocl.methods import METHODS

@@ -210,7 +210,8 @@ def simulate(scene: Any, rng: random.Random, steps: int = 2) -> tuple[int, int, 
     (engines simulated, rollouts blown up, defect or None)."""
     import numpy as np
 
-    from ocl.backend import RolloutBatch, WorldParams, create_backend
+    from ocl.backend import RolloutBatch, WorldParams
+    from ocl.engines import create_backend
 
     lo = np.asarray(scene.robot.velocity_lower)
     hi = np.asarray(scene.robot.velocity_upper)
@@ -254,7 +255,7 @@ def case_scene(seed: int, tmp: Path, sim: bool = True) -> Outcome:
     code, lines, secs, defect = run_cli(["scene", "show", str(path), "--out", str(png)], [png])
     o = Outcome("scene", seed, code, lines, secs, defect=defect)
     if code == 0 and defect is None and sim:
-        from ocl.scene import load
+        from ocl.catalog import load
 
         done, blown, o.defect = simulate(load(path), rng)
         o.simulated, o.code = done, 0

@@ -37,14 +37,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ocl.methods import METHODS, PLAN_METHODS  # the CLI's own names (numpy-free)
+
 WALL = {"planning_time", "execution_time", "replanning_time", "replan_times", "wall_time"}
 """Report fields that measure wall time: removed, they differ between identical runs."""
 VERSIONED = ("mujoco", "numpy", "pybullet")
 """The distributions whose versions decide the bits of a run."""
 META = "recorded_with"
 
-METHODS = ("ol", "rol", "cp", "cc", "ocl")
-PLAN_METHODS = ("ol", "rol", "cp")
 ENGINES = ("mujoco", "pybullet")
 
 TOLERANCES: dict[str, tuple[float, float]] = {

@@ -60,8 +60,7 @@ def bucket(path: str, name: str) -> str:
 
 
 def _scene(spec: str) -> Any:
-    from ocl.scene import load
-    from ocl.tasks import generate_scene
+    from ocl.catalog import generate_scene, load
 
     if spec.startswith("gen:"):
         _, level, seed = spec.split(":")
@@ -78,8 +77,8 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     args = ap.parse_args()
-    from ocl.backend import create_backend, default_exec_backend
     from ocl.config import resolve_config
+    from ocl.engines import create_backend, default_exec_backend
     from ocl.execution.executor import run_episode
     from ocl.execution.methods import method
     from ocl.planning.planner import Planner

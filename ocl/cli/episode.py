@@ -24,8 +24,8 @@ def _config(args: argparse.Namespace, scene: Scene) -> PlannerConfig:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from ocl import scene as scenes
-    from ocl.backend import create_backend
+    from ocl import catalog as scenes
+    from ocl.engines import create_backend
     from ocl.execution.budget import check_budget, plan_steps
     from ocl.execution.methods import method
     from ocl.planning.planner import Planner
@@ -88,8 +88,8 @@ def add_config_options(p: argparse.ArgumentParser) -> None:
 
 
 def _run_main_job(args: argparse.Namespace) -> int:
-    from ocl import scene as scenes
-    from ocl.backend import backend_class, default_exec_backend
+    from ocl import catalog as scenes
+    from ocl.engines import backend_class, default_exec_backend
     from ocl.execution.budget import check_budget, episode_steps
     from ocl.execution.executor import Episode
     from ocl.progress import EpisodeProgress

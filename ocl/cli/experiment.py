@@ -128,8 +128,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_scene_generate(args: argparse.Namespace) -> int:
     """``ocl scene generate``: one random scene of a task from a seed, written to ``--out``."""
-    from ocl.scene import save
-    from ocl.tasks import generate
+    from ocl.catalog import generate, save
+    from ocl.tasks import task_of
 
     out = Path(args.out)
     if out.suffix not in (".yaml", ".yml", ".json"):
@@ -142,15 +142,15 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
                          difficulty=args.difficulty)
     out.parent.mkdir(parents=True, exist_ok=True)
     save(generated.scene, out)
-    print(f"wrote {out}: {generated.summary()}")
+    print(f"wrote {out}: {generated.summary(task_of(generated.scene).describe())}")
     return 0
 
 
 def _generate_from_meshes(args: argparse.Namespace, out: Path) -> int:
     """``--meshes``: the default shelf filled with imported meshes; the deepest is the
     target (:func:`ocl.meshes.importer.fill_shelf_with_meshes`)."""
+    from ocl.catalog import load
     from ocl.meshes.importer import fill_shelf_with_meshes, save_scene
-    from ocl.scene import load
 
     count = args.objects if args.objects is not None else 6
     scene = fill_shelf_with_meshes(load("default"), args.meshes, args.seed, out.parent,

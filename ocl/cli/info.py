@@ -1,5 +1,5 @@
-"""The inspection commands: ``ocl backends``, ``ocl tasks``, ``ocl scene show``,
-``ocl bench``."""
+"""The inspection commands: ``ocl backends``, ``ocl tasks``, ``ocl optimizers``,
+``ocl scene show``, ``ocl bench``."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ if TYPE_CHECKING:
 
 
 def _cmd_backends(args: argparse.Namespace) -> int:
-    from ocl.backend import backend_versions
+    from ocl.engines import backend_versions
 
     versions = backend_versions()
     if args.json:
@@ -48,8 +48,36 @@ def _cmd_tasks(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_optimizers(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from ocl.optimizers import available_optimizers, module_of, optimizer_type
+
+    rows: list[dict[str, Any]] = []
+    for name in available_optimizers():
+        try:
+            kind = optimizer_type(name)
+            params = {f.metadata.get("name", f.name): f.default
+                      for f in dataclasses.fields(kind.params_type)}  # type: ignore[arg-type]
+            rows.append({"name": name, "module": module_of(name),
+                         "description": kind.describe, "parameters": params})
+        except Exception as e:  # noqa: BLE001 - a broken plugin is listed, not fatal
+            rows.append({"name": name, "module": module_of(name),
+                         "description": f"unavailable: {e}", "parameters": {}})
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        width = max(len(r["name"]) for r in rows)
+        mod = max(len(r["module"]) for r in rows)
+        for r in rows:
+            shown = ", ".join(f"{k}={v}" for k, v in r["parameters"].items()) or "none"
+            print(f"{r['name']:<{width}}  {r['module']:<{mod}}  {r['description']}")
+            print(f"{'':<{width}}  {'':<{mod}}  parameters: {shown}")
+    return 0
+
+
 def _cmd_scene_show(args: argparse.Namespace) -> int:
-    from ocl import scene as scenes
+    from ocl import catalog as scenes
     from ocl.viz import scene_figure
 
     scene = scenes.load(args.scene)
@@ -140,16 +168,16 @@ def _cmd_bench_search(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out}: exists and is not a folder")
 
-    def tick(variant: str, method: str, budget: float, row: dict[str, Any]) -> None:
+    def tick(variant: str, kind: str, budget: float, row: dict[str, Any]) -> None:
         if not args.json:
-            print(f"  {variant:<24}{method:<8}x{budget:<4g} {row['scene']:<20} "
+            print(f"  {variant:<24}{kind:<8}x{budget:<4g} {row['scene']:<20} "
                   f"{'feasible' if row['feasible'] else 'infeasible':<10} L_N "
                   f"{row['goal_cost'] if row['goal_cost'] is not None else float('nan'):7.2f}"
                   f"  {row['planning_time_s']:6.2f} s", file=sys.stderr, flush=True)
 
     result = run_search(args.scenes or DEFAULT_SCENES,
                         tuple(v.strip() for v in args.variants.split(",") if v.strip()),
-                        tuple(m.strip() for m in args.methods.split(",") if m.strip()),
+                        tuple(m.strip() for m in args.planners.split(",") if m.strip()),
                         floats(args.budgets), args.backend or "mujoco", progress=tick)
     out.mkdir(parents=True, exist_ok=True)
     figure = search_figure(result, out / "search.png")
@@ -172,6 +200,11 @@ def add_commands(sub: Any) -> Any:
     p = sub.add_parser("tasks", help="list the registered tasks (OCL's own and plugins)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=_cmd_tasks)
+
+    p = sub.add_parser("optimizers", help="list the registered optimisers and their "
+                                          "parameters (choose one with --set optimizer=NAME)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(handler=_cmd_optimizers)
 
     scene = sub.add_parser("scene", help="inspect scenes").add_subparsers(
         dest="scene_command", metavar="SUBCOMMAND", required=True)
@@ -205,10 +238,11 @@ def add_bench(sub: Any) -> None:
                    help="search: scene set (count, seed range A:B or scene files; default "
                         "1000:1010, the scenes the defaults were chosen on)")
     p.add_argument("--variants", default="paper,default",
-                   help="search: comma-separated optimiser variants (default: paper,default; "
-                        "see ocl.bench_search.VARIANTS for the one-change ablations)")
-    p.add_argument("--methods", default="sto,robust",
-                   help="search: planner methods (default: sto,robust)")
+                   help="search: comma-separated search variants (default: paper,default): "
+                        "the one-change ablations of ocl.bench_search.VARIANTS, or optimiser "
+                        "names (cem, mppi, ...: the default search with that optimiser)")
+    p.add_argument("--planners", default="sto,robust",
+                   help="search: planner kinds (default: sto,robust)")
     p.add_argument("--budgets", default="1",
                    help="search: budget levels, factors on every iteration count (default: 1)")
     p.add_argument("--out", help="search: folder for search.json and search.png "

@@ -63,7 +63,7 @@ def cmd_import_mjcf(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from ocl import scene as scenes
+    from ocl import catalog as scenes
     from ocl.mjcf.export import export_mjcf
 
     scene = scenes.load(args.scene)

@@ -69,7 +69,7 @@ def _per_mesh(values: list | None, n: int, option: str) -> list:
 
 
 def cmd_scene_import(args: argparse.Namespace) -> int:
-    from ocl import scene as scenes
+    from ocl import catalog as scenes
     from ocl.meshes.geometry import Decomposition, DecompositionCache
     from ocl.meshes.importer import MeshImport, import_into
     from ocl.tasks import subject_of, task_type

@@ -63,7 +63,7 @@ def load_source(source: str, *, episode: str | None = None,
     (``SCENE/METHOD/SEED``), or a scene file or shipped scene name. ``scene_file`` overrides
     the scene a report names."""
     # The only imports of other OCL modules here (the package is being restructured).
-    from ocl import scene as scenes
+    from ocl import catalog as scenes
     from ocl.execution.episode import EpisodeReport
     from ocl.experiment.store import STORE, ResultStore
 

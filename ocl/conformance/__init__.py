@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ocl.backend import PhysicsBackend, WorldParams, backend_class
+from ocl.backend import PhysicsBackend, WorldParams
 from ocl.conformance import engine, mesh
 from ocl.conformance._common import (
     Check,
@@ -30,6 +30,7 @@ from ocl.conformance._common import (
     tiny_scene,
 )
 from ocl.conformance.robots import run_robot_checks
+from ocl.engines import backend_class
 from ocl.scene import Scene
 
 TOLERANCES: dict[str, Tolerance] = {**engine.TOLERANCES, **mesh.TOLERANCES}

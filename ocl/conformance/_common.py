@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from ocl.backend import Observation, PhysicsBackend, RolloutBatch, WorldParams, draw_world_params
-from ocl.scene import Scene, from_dict
+from ocl.catalog import from_dict
+from ocl.scene import Scene
 
 Factory = Callable[..., PhysicsBackend]
 """Builds the backend under test: ``make(scene, params=None, **constructor_kwargs)``."""

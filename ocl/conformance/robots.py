@@ -22,16 +22,12 @@ from typing import Any
 
 import numpy as np
 
-from ocl.backend import (
-    PhysicsBackend,
-    RolloutBatch,
-    WorldParams,
-    backend_class,
-    draw_world_params,
-)
+from ocl.backend import PhysicsBackend, RolloutBatch, WorldParams, draw_world_params
+from ocl.catalog import from_dict, load, to_dict
 from ocl.conformance._common import Factory, Tolerance, blow_up_check, obs_diff, roll, tiny_scene
+from ocl.engines import backend_class
 from ocl.robots import ik, robot_model
-from ocl.scene import Scene, from_dict, load, to_dict
+from ocl.scene import Scene
 
 ROBOT_TOLERANCES: dict[tuple[str, str], Tolerance] = {
     ("planar_gripper", "gripper_frame"): Tolerance(

@@ -37,11 +37,10 @@ def plan_steps(scene: Scene, cfg: PlannerConfig, method: str) -> int:
     the planner's batch sizes (:func:`ocl.planning.planner.plan_rollouts`)."""
     from ocl.execution.methods import method as method_of
     from ocl.planning.planner import plan_rollouts
-    from ocl.tasks import task_of
 
     n = scene.task.horizon
     rollouts = plan_rollouts(cfg, method_of(method).planner, scene.robot.n_joints, n,
-                             task_of(scene, cfg).n_candidates)
+                             cfg.task_of(scene).n_candidates)
     return rollouts * n * scene.task.substeps
 
 

@@ -1,13 +1,12 @@
 """Executing plans in a second physics world that plays the real one (paper Alg. 1, Sec. VII).
 
 An episode plans in the *planning* backend (the nominal model ``f``) and acts in the
-*execution world*: another backend instance — by default the other engine — whose true
-physical parameters are drawn from the scene's bounds and whose true initial object poses
-are the observed ones plus a draw from the state uncertainty. The executor sees the
-execution world only through observations with noise (uniform, ``obs_position_noise`` m and
-``obs_yaw_noise`` rad per object; defaults 3 mm and 0.03 rad, a good motion-capture
-system's error). The method (:mod:`ocl.execution.methods`) decides how the first plan is
-cut and executed; the task (:mod:`ocl.tasks`) whether the episode succeeded.
+*execution world* (:mod:`ocl.execution.world`): another backend instance — by default the
+other engine — whose true physical parameters are drawn from the scene's bounds and whose
+true initial object poses are the observed ones plus a draw from the state uncertainty,
+seen only through noisy observations. The method (:mod:`ocl.execution.methods`) decides
+how the first plan is cut and executed; the task (:mod:`ocl.tasks`) whether the episode
+succeeded.
 
 Planning time is the wall time before the first action; execution time is the motion time
 (actions × dt) plus the wall time spent re-planning during execution.
@@ -21,90 +20,18 @@ from typing import Any
 
 import numpy as np
 
-from ocl.backend import (
-    Observation,
-    PhysicsBackend,
-    WorldParams,
-    create_backend,
-    default_exec_backend,
-    draw_world_params,
-)
+from ocl.backend import Observation, PhysicsBackend, WorldParams, draw_world_params
 from ocl.config import PlannerConfig
+from ocl.engines import create_backend, default_exec_backend
 from ocl.errors import ExecutionError
 from ocl.execution.episode import EpisodeReport
 from ocl.execution.methods import Run
 from ocl.execution.methods import method as method_of
 from ocl.execution.progress_events import PlanIteration, Progress, SegmentsPlanned
+from ocl.execution.world import SETTLE, ExecutionWorld, check_robot_start
 from ocl.planning.graph import Segment
 from ocl.planning.planner import Planner, PlanResult
-from ocl.planning.uncertainty import perturb, rest_in_world
-from ocl.robots import robot_model
 from ocl.scene import Scene
-from ocl.tasks import task_of
-
-SETTLE = 1.0
-"""Seconds both worlds rest with zero control before the episode starts."""
-
-
-def check_robot_start(scene: Scene) -> None:
-    """Refuse a scene whose robot starts overlapping an object or a wall (the robot
-    model's footprint at the initial joints, :meth:`ocl.robots.base.RobotModel.start_overlaps`)."""
-    overlaps = robot_model(scene).start_overlaps()
-    if overlaps:
-        raise ExecutionError(f"scene {scene.name!r}: the robot cannot start at "
-                             f"{list(scene.robot.initial)}: {overlaps[0]}")
-
-
-class ExecutionWorld:
-    """The "real world" of an episode, seen only through noisy observations."""
-
-    def __init__(self, backend: PhysicsBackend, observed: Observation,
-                 rng: np.random.Generator, config: PlannerConfig) -> None:
-        self.backend = backend
-        self.scene = backend.scene
-        self.config = config
-        self.rng = rng
-        backend.settle(SETTLE)
-        true = perturb(self.scene, observed, rng, 1)[0]
-        backend.set_from_observation(rest_in_world(self.scene, true, backend.params))
-        backend.settle(0.2)
-        self.static_contact = False
-        self.blown_up = False
-        self.actions = 0
-        self.trajectory: list[Observation] = [backend.observe()]
-        self.frames: list[np.ndarray] | None = None
-
-    def record(self, fps: float = 25.0, size: tuple[int, int] = (320, 240)) -> None:
-        """Render a video frame every ``1 / fps`` seconds of simulated time from now on."""
-        every = max(1, round(1.0 / (fps * self.scene.task.timestep)))
-        self.frames = [self.backend.render(*size)]
-
-        def on_substep(i: int) -> None:
-            if (i + 1) % every == 0 and self.frames is not None:
-                self.frames.append(self.backend.render(*size))
-
-        self.backend.substep_callback = on_substep
-
-    def observe(self) -> Observation:
-        """The true state plus observation noise on every object's position and yaw."""
-        true = self.backend.observe()
-        c = self.config.execution
-        if c.obs_position_noise == 0 and c.obs_yaw_noise == 0:
-            return true
-        noisy = perturb(self.scene, true, self.rng, 1, position=c.obs_position_noise,
-                        yaw=c.obs_yaw_noise)[0]
-        # Observed velocities are kept (a tracker differentiates poses); the robot's own
-        # joints are known exactly from its encoders.
-        return noisy.replace(linear_velocities=true.linear_velocities,
-                             angular_velocities=true.angular_velocities,
-                             joint_velocities=true.joint_velocities)
-
-    def act(self, u: np.ndarray) -> None:
-        info = self.backend.step(u)
-        self.static_contact |= info.static_contact
-        self.blown_up |= info.blown_up
-        self.actions += 1
-        self.trajectory.append(self.backend.observe())
 
 
 class Episode:
@@ -121,7 +48,7 @@ class Episode:
         self.exec_backend_name = exec_backend or default_exec_backend(plan_backend)
         self.seed = seed
         self.config = (config or PlannerConfig.for_scene(scene)).replace(seed=seed)
-        self.task = task_of(scene, self.config)
+        self.task = self.config.task_of(scene)
         self.progress = progress or (lambda e: None)
         self.workers = workers
         self.video = video
@@ -136,28 +63,28 @@ class Episode:
         seeds = np.random.SeedSequence(self.seed).spawn(3)
         plan_rng, world_rng, noise_rng = (np.random.default_rng(s) for s in seeds)
         true_params = draw_world_params(self.scene, world_rng, 1)[0]
-        with create_backend(self.plan_backend_name, self.scene, workers=self.workers) as pb, \
+        with create_backend(self.plan_backend_name, self.scene, workers=self.workers) as planning, \
                 create_backend(self.exec_backend_name, self.scene, true_params,
                                workers=1) as eb:
-            pb.settle(SETTLE)
-            observed = pb.observe()
+            planning.settle(SETTLE)
+            observed = planning.observe()
             world = ExecutionWorld(eb, observed, noise_rng, self.config)
             if self.video is not None:
                 world.record()
-            report = self._run(pb, world, observed, plan_rng, true_params)
+            report = self._run(planning, world, observed, plan_rng, true_params)
             if self.video is not None and world.frames:
                 save_gif(world.frames, self.video, 1.0 / 25.0)
             return report
 
-    def _run(self, pb: PhysicsBackend, world: ExecutionWorld, observed: Observation,
+    def _run(self, planning: PhysicsBackend, world: ExecutionWorld, observed: Observation,
              rng: np.random.Generator, true_params: WorldParams) -> EpisodeReport:
         t0 = time.perf_counter()
-        first = Planner(pb, self.config, self.method.planner).plan(
+        first = Planner(planning, self.config, self.method.planner).plan(
             observed, rng=rng, progress=lambda s: self.progress(PlanIteration("plan", s)))
         planning_time = time.perf_counter() - t0
         segments = self.method.segments(first, self.config)
         self.progress(SegmentsPlanned(segments, first))
-        run = Run(pb, world, rng, self.config, self.task, first, self.progress)
+        run = Run(planning, world, rng, self.config, self.task, first, self.progress)
         open_loop, replan_time = self.method.execute(run, segments)
         report = self._report(first, world, segments, planning_time, replan_time, open_loop,
                               true_params)
@@ -174,7 +101,7 @@ class Episode:
         terminal = float(task.goal_cost(world.trajectory[-1]))
         failures = task.failures(traj, world.static_contact, world.blown_up)
         actions = world.actions
-        samples = plan.samples.positions.tolist() if plan.samples is not None else None
+        samples = plan.perturbed.positions.tolist() if plan.perturbed is not None else None
         return EpisodeReport(
             scene=scene.name, method=self.method.name, plan_backend=self.plan_backend_name,
             exec_backend=self.exec_backend_name, seed=self.seed, success=not failures,

@@ -40,22 +40,21 @@ from ocl.execution.progress_events import ActionTaken, PlanIteration, Progress, 
 from ocl.methods import METHODS, PlannerKind
 from ocl.planning.graph import Segment
 from ocl.planning.planner import Planner, PlanResult, plan_rollouts
-from ocl.tasks import task_of
 from ocl.tasks.base import DesiredState, Task
 
 if TYPE_CHECKING:
     from ocl.backend import Observation, PhysicsBackend
-    from ocl.execution.executor import ExecutionWorld
+    from ocl.execution.world import ExecutionWorld
     from ocl.scene import Scene
 
 
 @dataclass(eq=False)
 class Run:
-    """What a method executes with: the planning backend ``pb`` (the nominal model), the
+    """What a method executes with: the ``planning`` backend (the nominal model), the
     execution ``world``, the episode's planning stream ``rng``, its ``config`` and ``task``,
     the first plan and the progress callback."""
 
-    pb: PhysicsBackend
+    planning: PhysicsBackend
     world: ExecutionWorld
     rng: np.random.Generator
     config: PlannerConfig
@@ -78,11 +77,12 @@ class Run:
                  desired: DesiredState | None) -> PlanResult:
         """One MPC re-plan: STO from observation ``obs`` with ``mpc_iterations``."""
         execution = self.config.execution
-        state = self.pb.state_from_observation(obs)
-        with self.pb.preserved_state():
-            self.pb.set_state(state)
-            return Planner(self.pb, self.config, "sto").plan(
-                self.pb.observe(), initial, desired=desired, rng=self.rng,
+        planning = self.planning
+        state = planning.state_from_observation(obs)
+        with planning.preserved_state():
+            planning.set_state(state)
+            return Planner(planning, self.config, "sto").plan(
+                planning.observe(), initial, desired=desired, rng=self.rng,
                 iterations=execution.mpc_iterations, patience=execution.mpc_patience,
                 progress=lambda s: self.progress(PlanIteration("mpc", s)))
 
@@ -148,7 +148,7 @@ class Method(ABC):
 
     name: str
     planner: PlannerKind
-    """The planner of the first plan (:data:`ocl.planning.planner.KINDS`)."""
+    """The planner kind of the first plan (:data:`ocl.planning.planner.PLANNERS`)."""
 
     def segments(self, first: PlanResult, config: PlannerConfig) -> list[Segment]:
         """How the first plan is executed: the whole horizon open-loop by default."""
@@ -174,7 +174,7 @@ class Method(ABC):
                     warm: bool = False, iterations: int | None = None,
                     horizon: int | None = None) -> int:
         n = scene.task.horizon if horizon is None else horizon
-        candidates = task_of(scene, config).n_candidates
+        candidates = config.task_of(scene).n_candidates
         rollouts = plan_rollouts(config, kind, scene.robot.n_joints, n, candidates,
                                  warm=warm, iterations=iterations)
         return rollouts * n * scene.task.substeps

@@ -42,12 +42,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ocl.catalog import load, save
 from ocl.config import PlannerConfig
 from ocl.errors import ConfigError
 from ocl.execution.executor import run_episode
 from ocl.experiment.store import STORE, EpisodeOutcome, Key, ResultStore
 from ocl.methods import METHODS
-from ocl.scene import Scene, load, save
+from ocl.scene import Scene
 
 RESUME_KEYS = ("plan_backend", "exec_backend", "difficulty", "objects", "task", "config",
                "methods", "seeds", "scene_set", "scenes")
@@ -70,9 +71,9 @@ class EpisodeTask:
     plan_backend: str
     exec_backend: str
     config: PlannerConfig
-    tasks: tuple[tuple[str, str], ...] = ()
-    """Task types registered at run time by import path (:func:`ocl.tasks.register_task`),
-    replayed in the worker that runs the episode."""
+    plugins: tuple[tuple[str, str, str], ...] = ()
+    """Plug-ins registered at run time by import path (:mod:`ocl.plugins`), replayed in
+    the worker that runs the episode."""
 
     @property
     def key(self) -> Key:
@@ -90,11 +91,9 @@ def run_task(task: EpisodeTask) -> EpisodeOutcome:
     """Run one episode; never raises for the episode's own failure (it becomes an error)."""
     started = time.time()
     try:
-        from ocl.tasks import register_task, registrations
+        from ocl.plugins import replay
 
-        for name, source in task.tasks:
-            if registrations().get(name) != source:
-                register_task(name, source)
+        replay(task.plugins)
         report = run_episode(task.scene, task.method, plan_backend=task.plan_backend,
                              exec_backend=task.exec_backend, seed=task.seed,
                              config=task.config, workers=1)
@@ -289,7 +288,8 @@ def _generated(out_dir: Path, seeds: Sequence[int], task: str, difficulty: str,
                objects: int | None, resume: bool) -> list[Scene]:
     """Generated scenes of task type ``task`` for ``seeds``, written to ``out_dir/scenes``;
     re-used from there on resume."""
-    from ocl.tasks import generate_scene, task_type
+    from ocl.catalog import generate_scene
+    from ocl.tasks import task_type
 
     name = task_type(task).scene_name
     folder = out_dir / "scenes"
@@ -388,7 +388,7 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
     """Run every (scene, method, seed) episode into ``out_dir/results.sqlite``.
 
     ``scenes``: a count of generated scenes of task type ``task`` (seeds ``0..scenes-1``,
-    ``difficulty``, ``objects``; see :func:`ocl.tasks.generate_scene`), a scene-set string
+    ``difficulty``, ``objects``; see :func:`ocl.catalog.generate_scene`), a scene-set string
     (:mod:`ocl.scene.sets`: ``"20"``, ``"100:150"``, a file, folder or glob of scene files)
     or the scenes themselves; every scene of an experiment has one task type. ``seeds``:
     episode seeds ``0..seeds-1``. ``config``: the planner config of every episode, made for
@@ -404,9 +404,9 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
     is estimated first and refused when far too large, unless ``yes``
     (:mod:`ocl.execution.budget`).
     """
-    from ocl.backend import backend_class, default_exec_backend
+    from ocl.catalog import parse_scene_set
+    from ocl.engines import backend_class, default_exec_backend
     from ocl.execution.budget import check_budget, episode_steps
-    from ocl.scene.sets import parse_scene_set
     from ocl.tasks import available_tasks
     from ocl.tasks.layout import DIFFICULTIES
 
@@ -534,9 +534,9 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
             store.set_meta({**s, "created": old.get("created", time.time()),
                             "scene_set": spec or "given", "methods": list(methods),
                             "scenes": names, "seeds": seeds})
-            from ocl.tasks import registrations
+            from ocl.plugins import run_time_registrations
 
-            runtime = tuple(sorted(registrations().items()))
+            runtime = run_time_registrations()
             tasks = [EpisodeTask(sc, m, seed, s["plan_backend"], s["exec_backend"],
                                  config if config is not None else PlannerConfig.for_scene(sc),
                                  runtime)
@@ -577,7 +577,7 @@ def _config_from_dict(d: Any, out_dir: Path, task: str) -> PlannerConfig:
 def experiment_task(out_dir: Path, scenes: Any, task: str | None) -> str:
     """The task type an experiment runs: ``task`` if given, else a stored experiment's,
     else that of the first scene file of ``scenes`` (a scene-set string), else reach."""
-    from ocl.scene.sets import parse_scene_set
+    from ocl.catalog import parse_scene_set
 
     if task is not None:
         return task

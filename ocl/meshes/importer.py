@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ocl.catalog import from_dict, save, to_dict
 from ocl.errors import SceneError
 from ocl.meshes.geometry import (
     SUPPORTED_FORMATS,
@@ -56,7 +57,7 @@ from ocl.meshes.geometry import (
     write_obj,
 )
 from ocl.planning.uncertainty import robot_footprint_objects
-from ocl.scene import Mesh, Pose2D, Scene, SceneObject, footprints_overlap, from_dict, save, to_dict
+from ocl.scene import Mesh, Pose2D, Scene, SceneObject, footprints_overlap
 from ocl.tasks import with_subject
 
 EDGE = 0.01
@@ -380,7 +381,7 @@ def import_into(scene: Scene, requests: Sequence[MeshImport], out: str | Path, *
                                       decomposition=decomposition, cache=cache)
         new = new.replace(name=out.stem, source=str(out))
         save_scene(new, out)
-    from ocl.scene import load
+    from ocl.catalog import load
 
     saved = load(out)
     return saved, [ImportedObject(saved.object(i.object.name), i.mesh) for i in imported]

@@ -327,7 +327,7 @@ def _static(scene: Scene, world: ET.Element) -> None:
 
 def _record(scene: Scene) -> str:
     """The sections MJCF has no place for, as JSON (read back by :mod:`ocl.mjcf.importer`)."""
-    from ocl.scene.io import to_dict
+    from ocl.catalog import to_dict
 
     d = to_dict(scene)
     return json.dumps({"format": 1, "name": scene.name, "robot": d["robot"],

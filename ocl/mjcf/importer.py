@@ -43,7 +43,6 @@ from typing import Any
 import numpy as np
 
 from ocl.errors import SceneError
-from ocl.scene import bounds
 from ocl.mjcf.bodies import classify, elements, free_joint_notes, inertia_notes
 from ocl.mjcf.export import TEXT_SCENE, TEXT_TARGET
 from ocl.mjcf.objects import (
@@ -68,6 +67,7 @@ from ocl.mjcf.static import (
     walls,
 )
 from ocl.mjcf.world import Geom, World, clean, count, twist_yaw
+from ocl.scene import bounds
 from ocl.scene.model import Scene
 
 BASE_SCENES = {"planar_gripper": "default", "panda": "panda_shelf"}
@@ -257,7 +257,7 @@ def _settings(rtype: str, record: dict[str, Any] | None) -> tuple[dict[str, Any]
     """The robot, uncertainty, task and planner sections: an OCL export's own when it
     recorded this robot type, else the shipped scene's for the type
     (:data:`BASE_SCENES`); and whether the robot section is the recorded one."""
-    from ocl.scene.io import load, to_dict
+    from ocl.catalog import load, to_dict
 
     base = to_dict(load(BASE_SCENES[rtype]))
     own = record is not None and isinstance(record.get("robot"), dict) \
@@ -283,9 +283,9 @@ def _clear_start(data: dict[str, Any], source: str, shift: str) -> tuple[dict[st
     and passes the executor's start check (which counts every static box's footprint,
     whatever its height: a shelf board above the objects too); the data and how far it
     moved."""
+    from ocl.catalog import from_dict
     from ocl.robots import robot_model
     from ocl.scene.footprint import footprints_overlap
-    from ocl.scene.parse import from_dict
 
     step, most = BACK_OFF
     moved = 0.0
@@ -357,8 +357,8 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
     (default: a new temporary folder); ``name``: the scene's name (default: the file's
     stem). Raises :class:`~ocl.errors.SceneError` (one line) for every bad input.
     """
+    from ocl.catalog import from_dict
     from ocl.robots import ROBOT_TYPES
-    from ocl.scene.parse import from_dict
 
     path = Path(path)
     if robot is not None and robot not in BASE_SCENES:
@@ -540,8 +540,8 @@ def import_mjcf_file(world: str | Path, out: str | Path, **kwargs: Any) -> MjcfI
     """:func:`import_mjcf`, then write the scene to ``out`` (YAML, or JSON for ``.json``)
     with mesh objects' files in ``meshes/`` beside it, all at once at the end (nothing is
     written on any error). Returns the import with the scene as saved."""
+    from ocl.catalog import load
     from ocl.meshes.importer import save_scene
-    from ocl.scene.io import load
 
     out = Path(out)
     if out.suffix not in (".yaml", ".yml", ".json"):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ocl.config import RobustParams
+from ocl.params import RobustParams
 from ocl.tasks.base import Costs
 
 
@@ -25,4 +25,4 @@ def feasible(costs: Costs, controls: np.ndarray, lower: np.ndarray, upper: np.nd
              alpha: float, beta: float) -> np.ndarray:
     """(B,) bool: ``L_N <= alpha``, ``J < beta`` and every control within ``[b_l, b_u]``."""
     in_bounds = np.all((controls >= lower - 1e-12) & (controls <= upper + 1e-12), axis=(1, 2))
-    return (costs.terminal <= alpha) & (costs.total < beta) & in_bounds
+    return (costs.terminal <= alpha) & (beta > costs.J) & in_bounds

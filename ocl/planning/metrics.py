@@ -33,9 +33,9 @@ from typing import Literal
 
 import numpy as np
 
-from ocl.config import MetricStateConfig
 from ocl.errors import ConfigError, MetricsError
-from ocl.planning.risk import WorldCombination, get_combination
+from ocl.params import MetricStateConfig
+from ocl.risk import WorldCombination, get_combination
 
 DEFAULT_STATE = MetricStateConfig()
 

@@ -1,5 +1,15 @@
-"""The sampling search shared by STO and RobustSTO: scored batches, ranking, the update rule,
-stopping, and the detour candidates of a first batch (see ``docs/design.md``, "Search")."""
+"""The sampling search every optimiser runs in: ranking, the loop, stopping and statistics
+(see ``docs/design.md``, "Search").
+
+The loop is the same whatever proposes the samples: the first batch (the task's candidates,
+or a warm start) is scored, the optimiser (:mod:`ocl.optimizers`) is initialised from it,
+and each iteration it proposes a batch (clipped to the velocity bounds), the scorer
+(:class:`~ocl.planning.scoring.Scorer`) rolls it out and scores it — racing it when the
+optimiser exposes an incumbent — and the optimiser learns from the scores. The search keeps
+the best plan it has seen by the :class:`Ranking` and stops once that plan is done (feasible
+well inside the goal set, and robust for a robust search), after ``iterations``, or after
+``patience`` iterations in a row without a better plan.
+"""
 
 from __future__ import annotations
 
@@ -9,17 +19,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ocl.backend import Observation
-from ocl.config import SearchParams
+from ocl.optimizers.base import Key, Optimizer
+from ocl.planning.scoring import Candidate, Evaluation, Scorer
 
 
 @dataclass(frozen=True)
 class IterationStats:
-    """One iteration of the optimiser. Iteration 0 evaluates the initial candidates."""
+    """One iteration of a search. Iteration 0 evaluates the first batch."""
 
     iteration: int
     cost: float
-    """The accepted cost after this iteration (J_R for RobustSTO/CP, J for STO)."""
+    """The best plan's cost after this iteration (J_R for RobustSTO/CP, J for STO)."""
     best_sample_cost: float
     accepted: bool
     J: float
@@ -36,206 +46,118 @@ class IterationStats:
     starts from); the rest went to samples the search rejected (not in reports)."""
 
 
-def detour_count(horizon: int, joints: int, levels: int) -> int:
-    """How many detours :func:`detour_candidates` makes: ``2 m levels`` (none for a
-    horizon of one step, which has no room to swing out and back)."""
-    return 0 if levels <= 0 or horizon < 2 else 2 * joints * levels
-
-
-def detour_candidates(initial: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                      levels: int, scale: float) -> np.ndarray:
-    """Variants of ``initial`` (N, m) that swing out and back along each joint: for every
-    joint ``j``, sign ``±`` and level ``l = 1..levels``, add ``± l/levels · scale · b_j``
-    times a one-period sine over the horizon (out in the first half, back in the second, so
-    the joint ends where the initial candidate ends, up to clipping). For the planar
-    gripper the y joint gives left and right detours around a blocker, the yaw joint
-    swinging approaches. ``(2 m levels, N, m)``, clipped to ``[lower, upper]``."""
-    n, m = initial.shape
-    if detour_count(n, m, levels) == 0:
-        return np.zeros((0, n, m))
-    bound = np.maximum(upper, -lower)
-    wave = np.sin(2 * np.pi * (np.arange(n) + 0.5) / n)  # sums to zero over the horizon
-    out = []
-    for j in range(m):
-        for level in range(1, levels + 1):
-            for sign in (1.0, -1.0):
-                u = initial.copy()
-                u[:, j] += sign * level / levels * scale * bound[j] * wave
-                out.append(u)
-    return np.clip(np.stack(out), lower, upper)
-
-
 Progress = Callable[[IterationStats], None]
-Evaluator = Callable[[np.ndarray, "Search", "tuple[float, ...] | None"], "Evaluation"]
-"""``evaluate_batch(samples, search, incumbent)``: score samples (S, N, m); with an
-``incumbent`` key, samples that cannot rank below it may be left unscored (cost ``inf``)."""
 
 
-@dataclass(frozen=True, eq=False)
-class Evaluation:
-    """A scored batch of ``S`` control samples (S, N, m).
+@dataclass(frozen=True)
+class Ranking:
+    """How plans compare: ``acceptance="cost"`` ranks by the objective alone (the paper);
+    ``"feasible_first"`` ranks feasible plans whose goal cost is within ``goal_margin · α``
+    (``alpha``, the task's goal level) first, then other feasible plans, then the rest, each
+    tier by the objective. A search is done with a plan in the first tier (feasible within
+    the margin, for the paper's ranking: feasible), and, when ``robust``, robust by
+    ``threshold``."""
 
-    cost: (S,) the objective (``J`` for STO, ``J_R`` for RobustSTO/CP); J, terminal (``L_N``),
-    E_e, E_m (NaN for STO), feasible: (S,); nominal: Observation (S, N+1, ...);
-    matrices: per sample ``(E^r_e, E^r_m)`` (N+1, N+1) or ``None``; samples: per sample the
-    perturbed rollouts (W, N_c, N+1, ...) or ``None``.
-    """
+    acceptance: str
+    goal_margin: float
+    alpha: float
+    robust: bool
+    threshold: float = 1.2
 
-    controls: np.ndarray
-    cost: np.ndarray
-    J: np.ndarray
-    terminal: np.ndarray
-    E_e: np.ndarray
-    E_m: np.ndarray
-    feasible: np.ndarray
-    nominal: Observation
-    matrices: list[tuple[np.ndarray, np.ndarray] | None]
-    samples: list[Observation | None]
-    physics_steps: int
-    rollouts: int
-    sample_steps: np.ndarray | None = None
-    """(S,) physics steps spent on each sample (racing spends less on losers)."""
-
-    def __len__(self) -> int:
-        return int(self.cost.shape[0])
-
-    def pick(self, k: int) -> Candidate:
-        return Candidate(
-            controls=self.controls[k], cost=float(self.cost[k]), J=float(self.J[k]),
-            terminal=float(self.terminal[k]), E_e=float(self.E_e[k]),
-            E_m=float(self.E_m[k]), feasible=bool(self.feasible[k]),
-            nominal=self.nominal[k], matrices=self.matrices[k], samples=self.samples[k])
-
-
-@dataclass(frozen=True, eq=False)
-class Candidate:
-    """One scored plan: controls (N, m) and the scalars the search compares."""
-
-    controls: np.ndarray
-    cost: float
-    J: float
-    terminal: float
-    E_e: float
-    E_m: float
-    feasible: bool
-    nominal: Observation
-    matrices: tuple[np.ndarray, np.ndarray] | None
-    samples: Observation | None
-
-
-class Search:
-    """The sampling loop shared by STO and RobustSTO: ranking, update rule and stopping.
-
-    ``acceptance="cost"`` ranks by the objective alone (the paper); ``"feasible_first"``
-    ranks feasible plans whose goal cost is within ``goal_margin · α`` (``alpha``, the
-    task's goal level) first, then other feasible plans, then the rest, each tier by the
-    objective; a RobustSTO search stops only at a plan robust by ``threshold``.
-    ``optimizer="greedy"`` samples around the best plan and keeps a better sample (the paper);
-    ``"cem"`` samples around a mean that moves toward the ``elites`` best plans seen in the
-    iteration (the best plan so far among them), with the noise set to their spread
-    (never below ``noise_floor`` of the initial noise). The best plan found is returned.
-    """
-
-    def __init__(self, config: SearchParams, alpha: float, robust: bool, lower: np.ndarray,
-                 upper: np.ndarray, nu: np.ndarray, samples: int,
-                 threshold: float = 1.2) -> None:
-        self.config = config
-        self.alpha = alpha
-        self.robust = robust
-        self.lower, self.upper = lower, upper
-        self.nu = nu
-        self.samples = samples
-        self.threshold = threshold
-
-    def key(self, c: Candidate) -> tuple[float, ...]:
-        return self.key_of(c.feasible, c.terminal, c.cost)
-
-    def key_of(self, feasible: bool, terminal: float, cost: float) -> tuple[float, ...]:
-        """The ranking key of a plan: smaller is better (see the class docstring)."""
-        if self.config.acceptance == "cost":
+    def key_of(self, feasible: bool, terminal: float, cost: float) -> Key:
+        """The ranking key of a plan: smaller is better."""
+        if self.acceptance == "cost":
             return (cost,)
         tier = 2.0
         if feasible:
-            tier = 0.0 if terminal <= self.config.goal_margin * self.alpha else 1.0
+            tier = 0.0 if terminal <= self.goal_margin * self.alpha else 1.0
         return (tier, cost)
 
+    def key(self, c: Candidate) -> Key:
+        return self.key_of(c.feasible, c.terminal, c.cost)
+
+    @staticmethod
+    def tier_of(key: Key) -> int:
+        """The tier of a key (0 for the paper's ranking, which has none)."""
+        return int(key[0]) if len(key) > 1 else 0
+
     def done(self, c: Candidate) -> bool:
-        if not c.feasible or c.terminal > self.config.goal_margin * self.alpha:
+        if not c.feasible or c.terminal > self.goal_margin * self.alpha:
             return False
         return not self.robust or c.E_e <= self.threshold
 
-    def run(self, evaluate_batch: Evaluator, starts: np.ndarray,
-            rng: np.random.Generator, iterations: int, stage: str,
-            stats: list[IterationStats], progress: Progress | None,
-            patience: int = 0) -> tuple[Candidate, list]:
-        """Evaluate ``starts`` (K, N, m), then search for ``iterations`` iterations (fewer
-        once ``patience > 0`` iterations in a row found no better plan). Every iteration's
-        batch is evaluated against the best plan so far (``evaluate_batch(samples, self,
-        best_key)``, so that an evaluator may stop with samples that cannot beat it; the
-        greedy update only needs the winner). Returns the best candidate and the list of
-        every evaluation (for seeding)."""
-        cfg = self.config
-        t = time.perf_counter()
-        ev = evaluate_batch(starts, self, None)
-        evals = [ev]
-        order = self._order(ev)
-        best = ev.pick(order[0])
-        self._record(stats, 0, best, best.cost, True, t, ev, stage, progress, order[0])
-        mean = best.controls
-        sigma = np.broadcast_to(self.nu, mean.shape).astype(float)
-        floor = cfg.noise_floor * sigma
-        n_elite = max(1, min(cfg.elites, self.samples))
-        stalled = 0
-        for it in range(1, iterations + 1):
-            if self.done(best) or (patience > 0 and stalled >= patience):
+
+@dataclass(frozen=True, eq=False)
+class SearchResult:
+    """A search's best plan, every batch it scored (for seeding a later stage) and one
+    :class:`IterationStats` per iteration."""
+
+    best: Candidate
+    evaluations: tuple[Evaluation, ...]
+    stats: tuple[IterationStats, ...]
+
+    def seeds(self, ranking: Ranking, count: int) -> np.ndarray:
+        """The ``count`` best distinct plans scored, best first (K <= count, N, m)."""
+        pool = [(ranking.key(ev.pick(k)), i, k) for i, ev in enumerate(self.evaluations)
+                for k in range(len(ev))]
+        pool.sort(key=lambda p: (p[0], p[1], p[2]))
+        out: list[np.ndarray] = []
+        for _, i, k in pool:
+            u = self.evaluations[i].controls[k]
+            if not any(np.array_equal(u, v) for v in out):
+                out.append(u)
+            if len(out) == count:
                 break
-            t = time.perf_counter()
-            noise = rng.normal(0.0, 1.0, size=(self.samples, *mean.shape)) * sigma
-            centre = best.controls if cfg.optimizer == "greedy" else mean
-            samples = np.clip(centre[None] + noise, self.lower, self.upper)
-            # CEM moves toward every elite, so it needs every sample's full score.
-            ev = evaluate_batch(samples, self, self.key(best) if cfg.optimizer == "greedy"
-                                else None)
-            evals.append(ev)
-            order = self._order(ev)
-            cand = ev.pick(order[0])
-            accepted = self.key(cand) < self.key(best)
-            if accepted:
-                best = cand
-            stalled = 0 if accepted else stalled + 1
-            if cfg.optimizer == "cem":
-                elite = ev.controls[order[:n_elite]]
-                if not accepted:  # the best plan so far stays among the elites
-                    elite = np.concatenate([elite[:-1], best.controls[None]]) \
-                        if n_elite > 1 else best.controls[None]
-                a = cfg.cem_smoothing
-                mean = (1 - a) * mean + a * elite.mean(axis=0)
-                spread = elite.std(axis=0) if len(elite) > 1 else sigma
-                sigma = np.maximum((1 - a) * sigma + a * spread, floor)
-            else:
-                sigma = np.maximum(sigma * cfg.noise_decay, floor)
-            self._record(stats, it, best, cand.cost, accepted, t, ev, stage, progress,
-                         order[0] if accepted else None)
-        return best, evals
+        return np.stack(out)
 
-    def _order(self, ev: Evaluation) -> list[int]:
-        keys = [self.key(ev.pick(k)) for k in range(len(ev))]
-        return sorted(range(len(ev)), key=lambda k: keys[k])
 
-    @staticmethod
-    def _record(stats: list[IterationStats], it: int, cur: Candidate, sample_cost: float,
-                accepted: bool, t0: float, ev: Evaluation, stage: str,
-                progress: Progress | None, kept: int | None) -> None:
-        if kept is None:
-            kept_steps = 0
-        elif ev.sample_steps is not None:
-            kept_steps = int(ev.sample_steps[kept])
-        else:
-            kept_steps = int(ev.physics_steps) // len(ev)
-        stats.append(IterationStats(it, float(cur.cost), float(sample_cost), accepted,
-                                    float(cur.J), float(cur.E_e), float(cur.E_m),
-                                    bool(cur.feasible), time.perf_counter() - t0,
-                                    int(ev.physics_steps), int(ev.rollouts), stage,
-                                    kept_steps))
+def search(optimizer: Optimizer, scorer: Scorer, ranking: Ranking, starts: np.ndarray,
+           rng: np.random.Generator, iterations: int, *, stage: str = "main",
+           patience: int = 0, progress: Progress | None = None) -> SearchResult:
+    """Score ``starts`` (K, N, m), then run ``optimizer`` for at most ``iterations``
+    iterations (see the module docstring); ``rng`` is the planning call's stream."""
+    space = optimizer.space
+    stats: list[IterationStats] = []
+    t = time.perf_counter()
+    ev = scorer.evaluate(starts, None, among_itself=True)
+    evals = [ev]
+    scores = ev.scores(ranking.key_of, ranking.tier_of)
+    best = ev.pick(scores.best)
+    stats.append(_stats(0, best, best.cost, True, t, ev, stage, scores.best))
+    if progress:
+        progress(stats[-1])
+    state = optimizer.init(scores)
+    stalled = 0
+    for it in range(1, iterations + 1):
+        if ranking.done(best) or (patience > 0 and stalled >= patience):
+            break
+        t = time.perf_counter()
+        controls = np.clip(optimizer.sample(state, rng), space.lower, space.upper)
+        ev = scorer.evaluate(controls, optimizer.incumbent(state))
+        evals.append(ev)
+        scores = ev.scores(ranking.key_of, ranking.tier_of)
+        cand = ev.pick(scores.best)
+        accepted = scores.keys[scores.best] < ranking.key(best)
+        if accepted:
+            best = cand
+        stalled = 0 if accepted else stalled + 1
+        state = optimizer.update(state, scores)
+        stats.append(_stats(it, best, cand.cost, accepted, t, ev, stage,
+                            scores.best if accepted else None))
         if progress:
             progress(stats[-1])
+    return SearchResult(best, tuple(evals), tuple(stats))
+
+
+def _stats(it: int, cur: Candidate, sample_cost: float, accepted: bool, t0: float,
+           ev: Evaluation, stage: str, kept: int | None) -> IterationStats:
+    if kept is None:
+        kept_steps = 0
+    elif ev.sample_steps is not None:
+        kept_steps = int(ev.sample_steps[kept])
+    else:
+        kept_steps = int(ev.physics_steps) // len(ev)
+    return IterationStats(it, float(cur.cost), float(sample_cost), accepted, float(cur.J),
+                          float(cur.E_e), float(cur.E_m), bool(cur.feasible),
+                          time.perf_counter() - t0, int(ev.physics_steps), int(ev.rollouts),
+                          stage, kept_steps)

@@ -32,6 +32,13 @@ ROBOT_TYPES: dict[str, str] = {
     "panda": "ocl.robots.panda",
 }
 """Robot type name -> the module that defines it (as its ``ROBOT_TYPE``)."""
+DEFAULT = "planar_gripper"
+"""The type of a scene whose ``robot:`` section names none."""
+
+
+def available_robots() -> list[str]:
+    """Names of every robot type."""
+    return list(ROBOT_TYPES)
 
 
 @functools.cache
@@ -53,4 +60,5 @@ def robot_model(scene: Scene) -> RobotModel:
     return robot_type(scene.robot.type).model(scene)
 
 
-__all__ = ["ROBOT_TYPES", "robot_model", "robot_type", "robot_types"]
+__all__ = ["DEFAULT", "ROBOT_TYPES", "available_robots", "robot_model", "robot_type",
+           "robot_types"]

@@ -33,9 +33,9 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from ocl.fields import Field
 from ocl.scene.footprint import footprints_overlap
 from ocl.scene.model import Box, Pose2D, Scene, SceneObject
-from ocl.scene.parse import Field
 
 if TYPE_CHECKING:
     from ocl.backend import Observation, PhysicsBackend

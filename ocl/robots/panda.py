@@ -35,13 +35,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ocl.fields import Field, number, vector
 from ocl.geometry import matrix_quaternion
 from ocl.robots import ik
 from ocl.robots.base import GripperFrame, MeshFile, RobotModel, RobotType, VisualPart
 from ocl.robots.urdf import Urdf, load_urdf, mesh_vertices, pybullet_data_path, rpy_matrix
 from ocl.scene import bounds
 from ocl.scene.model import Box, Pose2D, Scene, SceneObject
-from ocl.scene.parse import Field, number, vector
 
 if TYPE_CHECKING:
     from ocl.backend import Observation, PhysicsBackend

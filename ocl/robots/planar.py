@@ -16,10 +16,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ocl.fields import Field, parse_flat, ranged, vector
 from ocl.robots.base import GripperFrame, RobotModel, RobotType, VisualPart
 from ocl.scene import bounds
 from ocl.scene.model import Box, Pose2D, Scene, SceneObject
-from ocl.scene.parse import Field, parse_flat, ranged, vector
 
 if TYPE_CHECKING:
     from ocl.backend import Observation, PhysicsBackend

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-Range = tuple[float, float]
+from ocl.fields import FILE_BYTES, Range, show_range
 
 POSITION: Range = (-10.0, 10.0)
 """m: shelf ``x_min``, ``y_center``, ``surface_z``; obstacle ``pos``; the Panda's base
@@ -68,8 +68,6 @@ FINGER_THICKNESS: Range = (0.001, 0.1)
 """m: the planar gripper's finger half thickness."""
 GRIPPER_OFFSET: Range = (0.0, 0.5)
 """m: the planar gripper's grasp depth and clearance."""
-FILE_BYTES = 16 * 1024 * 1024
-"""The largest scene, config or report file read (16 MiB)."""
 
 
 def object_size_max(depth: float, width: float) -> float:
@@ -77,43 +75,39 @@ def object_size_max(depth: float, width: float) -> float:
     return max(depth, width) / 2
 
 
-def show(r: Range, unit: str = "") -> str:
-    """``[0.001, 100] kg``."""
-    return f"[{r[0]:g}, {r[1]:g}]{' ' + unit if unit else ''}"
-
-
 def table() -> list[tuple[str, str]]:
     """(fields, range) rows of the bounds: the table in docs/design.md (a test keeps the
     two equal)."""
     return [
         ("shelf x_min, y_center, surface_z; obstacle pos; Panda base x, y, z; mesh com",
-         show(POSITION, "m")),
-        ("shelf depth, width", show(SHELF_SIZE, "m")),
-        ("shelf thickness, wall_thickness", show(SLAB, "m")),
-        ("shelf wall_height", show(WALL_HEIGHT, "m")),
+         show_range(POSITION, "m")),
+        ("shelf depth, width", show_range(SHELF_SIZE, "m")),
+        ("shelf thickness, wall_thickness", show_range(SLAB, "m")),
+        ("shelf wall_height", show_range(WALL_HEIGHT, "m")),
         ("object half_extents, radius, half_height, footprint_radius",
          f"[{OBJECT_SIZE_MIN:g}, max(depth, width) / 2] m"),
-        ("obstacle half_extents", show(OBSTACLE_SIZE, "m")),
+        ("obstacle half_extents", show_range(OBSTACLE_SIZE, "m")),
         ("every yaw", "[-2π, 2π] rad"),
-        ("object mass, gripper mass, uncertainty mass bounds", show(MASS, "kg")),
-        ("object friction, uncertainty friction bounds", show(FRICTION)),
-        ("uncertainty size_scale bounds", show(SIZE_SCALE)),
-        ("pose noise position / yaw", f"{show(NOISE_POSITION, 'm')} / [0, π] rad"),
-        ("mesh scale", show(MESH_SCALE)),
-        ("mesh inertia (per kg) / volume", f"{show(INERTIA_PER_KG, 'm²')} / "
-                                           f"{show(VOLUME, 'm³')}"),
-        ("task timestep", show(TIMESTEP, "s")),
-        ("task dt", f"{show(DT, 's')}, a whole multiple of timestep"),
-        ("task horizon", f"integer in {show(HORIZON)}"),
+        ("object mass, gripper mass, uncertainty mass bounds", show_range(MASS, "kg")),
+        ("object friction, uncertainty friction bounds", show_range(FRICTION)),
+        ("uncertainty size_scale bounds", show_range(SIZE_SCALE)),
+        ("pose noise position / yaw", f"{show_range(NOISE_POSITION, 'm')} / [0, π] rad"),
+        ("mesh scale", show_range(MESH_SCALE)),
+        ("mesh inertia (per kg) / volume", f"{show_range(INERTIA_PER_KG, 'm²')} / "
+                                           f"{show_range(VOLUME, 'm³')}"),
+        ("task timestep", show_range(TIMESTEP, "s")),
+        ("task dt", f"{show_range(DT, 's')}, a whole multiple of timestep"),
+        ("task horizon", f"integer in {show_range(HORIZON)}"),
         ("horizon × dt / timestep", f"at most {MAX_PLAN_STEPS} physics steps"),
         ("task goal_alpha / topple_angle / drop_margin",
-         f"{show(GOAL_ALPHA)} / {show(TOPPLE_ANGLE, 'rad')} / {show(DROP_MARGIN, 'm')}"),
+         f"{show_range(GOAL_ALPHA)} / {show_range(TOPPLE_ANGLE, 'rad')} / "
+         f"{show_range(DROP_MARGIN, 'm')}"),
         ("planar velocity bounds", "lower < 0 < upper, each within 5 m/s (x, y), 4π rad/s "
                                    "(yaw)"),
         ("Panda velocity bounds", "lower < 0 < upper, each within the URDF's joint limit"),
-        ("non-arm initial joints", show(POSITION, "m or rad")),
-        ("gripper palm half extents, finger length, opening", show(GRIPPER_SIZE, "m")),
-        ("gripper finger_half_thickness", show(FINGER_THICKNESS, "m")),
-        ("gripper grasp_depth, clearance", show(GRIPPER_OFFSET, "m")),
+        ("non-arm initial joints", show_range(POSITION, "m or rad")),
+        ("gripper palm half extents, finger length, opening", show_range(GRIPPER_SIZE, "m")),
+        ("gripper finger_half_thickness", show_range(FINGER_THICKNESS, "m")),
+        ("gripper grasp_depth, clearance", show_range(GRIPPER_OFFSET, "m")),
         ("a scene, config or report file", f"at most {FILE_BYTES // 2**20} MiB"),
     ]

@@ -1,21 +1,20 @@
-"""Reading and writing scene files; the scenes shipped with OCL, found by bare name."""
+"""Where scene files are: the scenes shipped with OCL, found by bare name; and a scene as
+plain data for writing (its robot and task sections written by their types' ``dump_params``,
+given by the caller: :mod:`ocl.catalog` reads and writes scene files with the registries)."""
 
 from __future__ import annotations
 
 import dataclasses
 import importlib.resources
-import json
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
-import yaml
-
-from ocl.errors import OCLError, SceneError
-from ocl.robots import robot_type
-from ocl.scene.bounds import FILE_BYTES
+from ocl.errors import SceneError
 from ocl.scene.model import Box, Cylinder, Scene, Shape
-from ocl.scene.parse import from_dict
-from ocl.tasks import task_type
+
+Dump = Callable[[Any], dict[str, Any]]
+"""A type's ``dump_params``: its section's own fields as plain data."""
 
 
 def shipped_scenes_dir() -> Path:
@@ -41,50 +40,14 @@ def resolve(name_or_path: str | Path) -> Path:
                      f"(shipped: {', '.join(names)})")
 
 
-def read_data_file(path: Path, what: str, error: type[OCLError] = SceneError) -> Any:
-    """Parse a YAML (or, for ``.json``, JSON) file; unreadable or malformed files raise
-    ``error`` naming the file, the line and column where known, and what is wrong."""
-    kind = "JSON" if path.suffix == ".json" else "YAML"
-    try:
-        with path.open("rb") as fh:
-            raw = fh.read(FILE_BYTES + 1)
-    except OSError as e:
-        raise error(f"{path}: cannot read {what} ({e.strerror or e})") from None
-    if len(raw) > FILE_BYTES:
-        raise error(f"{path}: {what} larger than {FILE_BYTES // 2**20} MiB; not read")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise error(f"{path}: {what} is not UTF-8 text (byte {e.start}: "
-                    f"{raw[e.start:e.start + 1]!r})") from None
-    try:
-        return json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
-    except (yaml.YAMLError, json.JSONDecodeError) as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        msg = getattr(e, "problem", None) or (str(e).splitlines() or [type(e).__name__])[0]
-        raise error(f"{path}: malformed {kind}{where}: {msg}") from None
-    except RecursionError:
-        raise error(f"{path}: malformed {kind}: nested too deeply to read") from None
-    except (ValueError, TypeError, OverflowError, MemoryError) as e:
-        # e.g. an integer of more digits than Python converts, a timestamp out of range
-        msg = (str(e).splitlines() or [type(e).__name__])[0][:120]
-        raise error(f"{path}: malformed {kind}: {msg}") from None
-
-
-def load(name_or_path: str | Path) -> Scene:
-    """Load and validate a scene from a YAML/JSON file or a shipped scene name."""
-    path = resolve(name_or_path)
-    data = read_data_file(path, "scene file")
-    return from_dict(data, source=str(path), base_dir=path.parent)
-
-
-def to_dict(scene: Scene, base_dir: str | Path | None = None) -> dict[str, Any]:
-    """Plain data for :func:`save`; :func:`from_dict` of it equals ``scene``.
+def to_dict(scene: Scene, robot_dump: Dump, task_dump: Dump,
+            base_dir: str | Path | None = None) -> dict[str, Any]:
+    """Plain data of ``scene``, its robot's and task's own fields written by ``robot_dump``
+    and ``task_dump``; parsing it again gives ``scene``.
 
     Mesh files inside ``base_dir`` (the folder the scene file is written to) are written
     relative to it, so that a scene folder with its ``meshes/`` can be moved as a whole;
-    :func:`from_dict` with the same ``base_dir`` resolves them back.
+    parsing with the same ``base_dir`` resolves them back.
     """
 
     def mesh_path(file: str) -> str:
@@ -120,7 +83,7 @@ def to_dict(scene: Scene, base_dir: str | Path | None = None) -> dict[str, Any]:
     robot: dict[str, Any] = {"type": r.type, "initial": list(r.initial),
                              "velocity_bounds": {"lower": list(r.velocity_lower),
                                                  "upper": list(r.velocity_upper)}}
-    robot.update(robot_type(r.type).dump_params(r.params))
+    robot.update(robot_dump(r.params))
     return {
         "name": scene.name,
         "robot": robot,
@@ -136,24 +99,8 @@ def to_dict(scene: Scene, base_dir: str | Path | None = None) -> dict[str, Any]:
                         "size_scale": list(scene.uncertainty.size_scale)},
         "task": {"type": scene.task.type, "timestep": scene.task.timestep,
                  "dt": scene.task.dt, "horizon": scene.task.horizon,
-                 **task_type(scene.task.type).dump_params(scene.task.params)},
+                 **task_dump(scene.task.params)},
         "planner": {k: plain(v) for k, v in scene.planner},
     }
 
 
-def dumps(scene: Scene, fmt: Literal["yaml", "json"] = "yaml",
-          base_dir: str | Path | None = None) -> str:
-    data = to_dict(scene, base_dir)
-    if fmt == "json":
-        return json.dumps(data, indent=2)
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
-
-
-def save(scene: Scene, path: str | Path) -> Path:
-    """Write ``scene`` to ``path`` (YAML, or JSON for a ``.json`` suffix), atomically."""
-    path = Path(path)
-    text = dumps(scene, "json" if path.suffix == ".json" else "yaml", base_dir=path.parent)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-    return path

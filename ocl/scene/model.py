@@ -1,7 +1,7 @@
 """The scene model: frozen values for a manipulation problem among objects on a shelf.
 
-SI units, z up, angles in radians. Build scenes with :func:`ocl.scene.load` or
-:func:`ocl.scene.from_dict`; frame conventions are in ``docs/design.md`` ("Scenes").
+SI units, z up, angles in radians. Build scenes with :func:`ocl.catalog.load_scene` or
+:func:`ocl.catalog.scene_from_dict`; frame conventions are in ``docs/design.md`` ("Scenes").
 """
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from ocl.errors import SceneError
-from ocl.robots import robot_type
 
 # ----------------------------------------------------------------------------------- shapes
 
@@ -235,8 +234,9 @@ class Robot:
 
     What the joints are, the type's fields, their defaults and their validation live in
     the type's module in :mod:`ocl.robots` (the planar gripper's geometry, the Panda's base
-    and finger opening). Those fields read as attributes of the robot: ``robot.gripper`` is
-    ``robot.params.gripper``.
+    and finger opening); the parser copies the joint names here, so that the scene layer
+    never asks the robot registry. Those fields read as attributes of the robot:
+    ``robot.gripper`` is ``robot.params.gripper``.
     """
 
     type: str
@@ -244,19 +244,14 @@ class Robot:
     velocity_lower: tuple[float, ...]
     velocity_upper: tuple[float, ...]
     params: Any = None
+    joint_names: tuple[str, ...] = ()
+    """The type's joint names, in control order (set by the parser from the type)."""
+    is_arm: bool = False
+    """Whether the robot is an arm on a fixed base (its type has joint position limits)."""
 
     @property
     def n_joints(self) -> int:
         return len(self.initial)
-
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        return robot_type(self.type).joint_names
-
-    @property
-    def is_arm(self) -> bool:
-        """Whether the robot is an arm on a fixed base (joint position limits)."""
-        return robot_type(self.type).is_arm
 
     def __getattr__(self, name: str) -> Any:
         # Only called for names that are not fields: the robot type's own fields.
@@ -322,7 +317,8 @@ class TaskSpec:
 class Scene:
     """A whole manipulation problem: the robot, the static world, the objects, the state
     and model uncertainty, and the task (:class:`TaskSpec`; its behaviour is the task
-    type's, :mod:`ocl.tasks`). Build with :func:`load` or :func:`from_dict`."""
+    type's, :mod:`ocl.tasks`). Build with :func:`ocl.catalog.load_scene` or
+    :func:`ocl.catalog.scene_from_dict`."""
 
     name: str
     robot: Robot

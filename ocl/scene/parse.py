@@ -1,24 +1,40 @@
-"""Scene files to :class:`~ocl.scene.model.Scene` values: every field validated.
+"""Plain data (as read from a scene file) to :class:`~ocl.scene.model.Scene` values: every
+field validated.
 
 A bad value raises one :class:`~ocl.errors.SceneError` naming the file, the field and what
-was expected; nothing half-loads. The robot section's generic part (type, initial joints,
-velocity bounds) is read here; each robot type's own fields are read by its module in
-:mod:`ocl.robots` (:attr:`~ocl.robots.base.RobotType.parse_params`).
+was expected; nothing half-loads. The scene's own sections (shelf, obstacles, objects,
+uncertainty, the task's timing, the robot's generic part: type, initial joints, velocity
+bounds) are read here with the kit of :mod:`ocl.fields`. The robot type's and the task
+type's own fields belong to those types: :func:`from_dict` is given their owners
+(:class:`SectionOwners`, which :mod:`ocl.catalog` builds from the robot and task registries)
+and hands each section to its type, so that this layer knows no robot, no task and no
+registry (``docs/design.md``, "Layers").
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
-from ocl import tasks
-from ocl.errors import SceneError
-from ocl.robots import ROBOT_TYPES, robot_type, robot_types
+from ocl.fields import (
+    Field,
+    Range,
+    boolean,
+    integer,
+    interval,
+    mapping,
+    number,
+    parse_flat,
+    ranged,
+    string,
+    vector,
+    vector3,
+    vector4,
+)
 from ocl.scene import bounds
-from ocl.scene.bounds import Range
 from ocl.scene.footprint import CONTACT_TOLERANCE, footprints_overlap
 from ocl.scene.model import (
     Box,
@@ -36,122 +52,6 @@ from ocl.scene.model import (
     TaskSpec,
     Uncertainty,
 )
-
-
-class Field:
-    """Where a value came from, for error messages: ``file: objects[2].mass``."""
-
-    def __init__(self, source: str, path: str = "") -> None:
-        self.source, self.path = source, path
-
-    def __truediv__(self, key: str | int) -> Field:
-        if isinstance(key, int):
-            return Field(self.source, f"{self.path}[{key}]")
-        return Field(self.source, f"{self.path}.{key}" if self.path else key)
-
-    def fail(self, expected: str, got: Any = dataclasses.MISSING) -> SceneError:
-        where = f"{self.source}: {self.path or '<top level>'}"
-        if got is dataclasses.MISSING:
-            return SceneError(f"{where}: {expected}")
-        return SceneError(f"{where}: expected {expected}, got {_show(got)}")
-
-
-def _show(v: Any) -> str:
-    text = repr(v)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def mapping(v: Any, f: Field, keys: Sequence[str], required: Sequence[str] = ()) -> dict:
-    if not isinstance(v, Mapping):
-        raise f.fail("a mapping", v)
-    unknown = [k for k in v if k not in keys]
-    if unknown:
-        raise (f / str(unknown[0])).fail(
-            f"unknown field; valid fields here: {', '.join(keys)}")
-    for k in required:
-        if k not in v:
-            raise (f / k).fail("missing required field")
-    return dict(v)
-
-
-def number(v: Any, f: Field, *, positive: bool = False, nonneg: bool = False,
-           within: Range | None = None, unit: str = "") -> float:
-    """A finite number; ``within``: the closed range it must lie in (:mod:`ocl.scene.bounds`),
-    named with its ``unit`` in the error."""
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        raise f.fail("a finite number", v)
-    try:
-        x = float(v)
-    except OverflowError:  # an integer beyond any float
-        x = math.inf
-    if not math.isfinite(x):
-        raise f.fail("a finite number", v)
-    if positive and x <= 0:
-        raise f.fail("a positive number", v)
-    if nonneg and x < 0:
-        raise f.fail("a non-negative number", v)
-    if within is not None and not within[0] <= x <= within[1]:
-        raise f.fail(f"a number in {bounds.show(within, unit)}", v)
-    return x
-
-
-def integer(v: Any, f: Field, *, minimum: int = 0, maximum: int | None = None) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < minimum \
-            or (maximum is not None and v > maximum):
-        raise f.fail(f"an integer >= {minimum}" if maximum is None else
-                     f"an integer in [{minimum}, {maximum}]", v)
-    return int(v)
-
-
-def vector(v: Any, f: Field, n: int | None = None, **kw: Any) -> tuple[float, ...]:
-    if not isinstance(v, list | tuple) or (n is not None and len(v) != n):
-        raise f.fail(f"a list of {n} numbers" if n else "a list of numbers", v)
-    return tuple(number(x, f / i, **kw) for i, x in enumerate(v))
-
-
-def ranged(within: Range, unit: str = "") -> Any:
-    """A field parser for :func:`parse_flat`: a number in ``within``."""
-    return lambda v, f: number(v, f, within=within, unit=unit)
-
-
-def positive(v: Any, f: Field) -> float:
-    return number(v, f, positive=True)
-
-
-def nonneg(v: Any, f: Field) -> float:
-    return number(v, f, nonneg=True)
-
-
-def vector3(v: Any, f: Field, **kw: Any) -> tuple[float, float, float]:
-    x, y, z = vector(v, f, 3, **kw)
-    return (x, y, z)
-
-
-def vector4(v: Any, f: Field, **kw: Any) -> tuple[float, float, float, float]:
-    a, b, c, d = vector(v, f, 4, **kw)
-    return (a, b, c, d)
-
-
-def interval(v: Any, f: Field, *, positive: bool = True, within: Range | None = None,
-             unit: str = "") -> tuple[float, float]:
-    lo, hi = vector(v, f, 2, within=within, unit=unit)
-    if positive and lo <= 0:
-        raise f.fail("a positive lower bound [l, u]", list(v))
-    if lo > hi:
-        raise f.fail(f"expected bounds [l, u] with l <= u, got inverted bounds [{lo}, {hi}]")
-    return (lo, hi)
-
-
-def string(v: Any, f: Field) -> str:
-    if not isinstance(v, str) or not v:
-        raise f.fail("a non-empty string", v)
-    return v
-
-
-def boolean(v: Any, f: Field) -> bool:
-    if not isinstance(v, bool):
-        raise f.fail("true or false", v)
-    return v
 
 
 def _parse_shape(d: dict, f: Field, base: Path | None, size: Range) -> Shape:
@@ -245,25 +145,19 @@ def _parse_object(v: Any, f: Field, base: Path | None, size: Range) -> SceneObje
     )
 
 
-def parse_flat(cls: type, v: Any, f: Field, parsers: dict[str, Any]) -> Any:
-    """Parse a flat mapping into dataclass ``cls``; absent keys keep their defaults."""
-    keys = [fl.name for fl in dataclasses.fields(cls) if fl.name != "kind"]
-    d = mapping(v if v is not None else {}, f, keys)
-    return cls(**{k: parsers[k](val, f / k) for k, val in d.items()})
-
-
 _ROBOT_KEYS = ("type", "initial", "velocity_bounds")
 """The robot section's generic fields; each robot type adds its own (``RobotType.fields``)."""
 
 
-def _parse_robot(v: Any, f: Field) -> Robot:
-    types = robot_types()
+def _parse_robot(v: Any, f: Field, owners: SectionOwners) -> Robot:
+    names_known = list(owners.robot_names())
+    types = [owners.robot_type(n) for n in names_known]
     own = tuple(k for t in types for k in t.fields)
     d = mapping(v if v is not None else {}, f, _ROBOT_KEYS + own)
-    rtype = d.get("type", "planar_gripper")
-    if not isinstance(rtype, str) or rtype not in ROBOT_TYPES:
-        raise (f / "type").fail(f"one of {', '.join(map(repr, ROBOT_TYPES))}", rtype)
-    kind = robot_type(rtype)
+    rtype = d.get("type", owners.default_robot)
+    if not isinstance(rtype, str) or rtype not in names_known:
+        raise (f / "type").fail(f"one of {', '.join(map(repr, names_known))}", rtype)
+    kind = owners.robot_type(rtype)
     for key in own:
         if key in d and key not in kind.fields:
             raise (f / key).fail(f"not a field of robot type {rtype!r} "
@@ -293,7 +187,8 @@ def _parse_robot(v: Any, f: Field) -> Robot:
                 raise (fb / "upper").fail(
                     f"bounds within the velocity limit of joint {names[i]} of a "
                     f"{rtype} (+-{kind.velocity_limit[i]:.4g}), got lower={lo}, upper={hi}")
-    return Robot(rtype, initial, lower, upper, kind.parse_params(d, f))
+    return Robot(rtype, initial, lower, upper, kind.parse_params(d, f), tuple(names),
+                 kind.position_lower is not None)
 
 
 def _parse_walls(v: Any, f: Field) -> tuple[str, ...]:
@@ -362,7 +257,7 @@ TIMING_KEYS = ("timestep", "dt", "horizon")
 """The task section's fields every task type shares (besides ``type``)."""
 
 
-def _parse_timing(d: dict[str, Any], f: Field) -> TaskSpec:
+def _parse_timing(d: dict[str, Any], f: Field, kind: str) -> TaskSpec:
     lo, hi = bounds.HORIZON
     base = TaskSpec()
     timestep = (number(d["timestep"], f / "timestep", within=bounds.TIMESTEP, unit="s")
@@ -370,7 +265,7 @@ def _parse_timing(d: dict[str, Any], f: Field) -> TaskSpec:
     dt = number(d["dt"], f / "dt", within=bounds.DT, unit="s") if "dt" in d else base.dt
     horizon = (integer(d["horizon"], f / "horizon", minimum=int(lo), maximum=int(hi))
                if "horizon" in d else base.horizon)
-    task = TaskSpec(str(d.get("type", tasks.DEFAULT)), timestep, dt, horizon)
+    task = TaskSpec(kind, timestep, dt, horizon)
     ratio = task.dt / task.timestep
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise (f / "dt").fail(
@@ -384,7 +279,7 @@ def _parse_timing(d: dict[str, Any], f: Field) -> TaskSpec:
     return task
 
 
-def _task_section(data: Mapping, f: Field) -> tuple[dict[str, Any], str]:
+def _task_section(data: Mapping, f: Field, owners: SectionOwners) -> tuple[dict[str, Any], str]:
     """The task section as a mapping and its type (checked against the registry), with the
     top-level keys the type takes from files written before the section had a type (the
     reach task's ``target``) moved into it."""
@@ -395,11 +290,11 @@ def _task_section(data: Mapping, f: Field) -> tuple[dict[str, Any], str]:
     if not isinstance(v, Mapping):
         raise ft.fail("a mapping (type, timestep, dt, horizon and the task type's fields)", v)
     d = dict(v)
-    kind = d.get("type", tasks.DEFAULT)
-    if not isinstance(kind, str) or kind not in tasks.available_tasks():
-        raise (ft / "type").fail(
-            f"a registered task type ({', '.join(tasks.available_tasks())})", kind)
-    task_type = tasks.task_type(kind)
+    kind = d.get("type", owners.default_task)
+    known = list(owners.task_names())
+    if not isinstance(kind, str) or kind not in known:
+        raise (ft / "type").fail(f"a registered task type ({', '.join(known)})", kind)
+    task_type = owners.task_type(kind)
     own = ("type", *TIMING_KEYS, *task_type.fields)
     unknown = [k for k in d if k not in own]
     if unknown:
@@ -420,12 +315,65 @@ _TOP_KEYS = ("name", "robot", "static", "objects", "uncertainty", "task", "plann
 (:attr:`ocl.tasks.base.TaskType.top_level`)."""
 
 
-def from_dict(data: Any, source: str = "<scene>", base_dir: Path | None = None) -> Scene:
-    """Build and validate a :class:`Scene` from plain data (as read from YAML/JSON)."""
+class RobotSection(Protocol):
+    """What the scene needs of a robot type to read its ``robot:`` section
+    (:class:`ocl.robots.base.RobotType` is one)."""
+
+    @property
+    def joint_names(self) -> tuple[str, ...]: ...
+    @property
+    def initial(self) -> tuple[float, ...]: ...
+    @property
+    def velocity_lower(self) -> tuple[float, ...]: ...
+    @property
+    def velocity_upper(self) -> tuple[float, ...]: ...
+    @property
+    def position_lower(self) -> tuple[float, ...] | None: ...
+    @property
+    def position_upper(self) -> tuple[float, ...] | None: ...
+    @property
+    def velocity_limit(self) -> tuple[float, ...] | None: ...
+    @property
+    def fields(self) -> tuple[str, ...]: ...
+    @property
+    def fields_hint(self) -> str: ...
+    @property
+    def parse_params(self) -> Callable[[dict[str, Any], Field], Any]: ...
+
+
+class TaskSection(Protocol):
+    """What the scene needs of a task type to read its ``task:`` section
+    (:class:`ocl.tasks.base.TaskType` is one)."""
+
+    @property
+    def fields(self) -> tuple[str, ...]: ...
+    @property
+    def top_level(self) -> tuple[str, ...]: ...
+    @property
+    def parse_params(self) -> Callable[[dict[str, Any], Field, Scene], Any]: ...
+
+
+class SectionOwners(Protocol):
+    """The robot and task types a scene's sections may name (:mod:`ocl.catalog` gives the
+    registries'): the types by name, and which one a section that names none is."""
+
+    default_robot: str
+    default_task: str
+
+    def robot_names(self) -> Sequence[str]: ...
+    def robot_type(self, name: str) -> RobotSection: ...
+    def task_names(self) -> Sequence[str]: ...
+    def task_type(self, name: str) -> TaskSection: ...
+
+
+def from_dict(data: Any, owners: SectionOwners, source: str = "<scene>",
+              base_dir: Path | None = None) -> Scene:
+    """Build and validate a :class:`Scene` from plain data (as read from YAML/JSON), the
+    robot and task sections read by their types in ``owners``."""
     f = Field(source)
     if not isinstance(data, Mapping):
         raise f.fail("a mapping", data)
-    section, kind = _task_section(data, f)
+    section, kind = _task_section(data, f, owners)
     d = dict(data)
     if "objects" not in d:
         raise (f / "objects").fail("missing required field")
@@ -453,17 +401,17 @@ def from_dict(data: Any, source: str = "<scene>", base_dir: Path | None = None) 
             raise (f / "planner").fail("parameter names as strings", k)
     scene = Scene(
         name=string(d.get("name", Path(source).stem), f / "name"),
-        robot=_parse_robot(d.get("robot"), f / "robot"),
+        robot=_parse_robot(d.get("robot"), f / "robot", owners),
         shelf=shelf,
         objects=objects,
-        task=_parse_timing(section, f / "task"),
+        task=_parse_timing(section, f / "task", kind),
         obstacles=obstacles,
         uncertainty=uncertainty,
         planner=tuple(sorted(planner.items())),
         source=source,
     )
     own = {k: v for k, v in section.items() if k not in ("type", *TIMING_KEYS)}
-    params = tasks.task_type(kind).parse_params(own, f / "task", scene)
+    params = owners.task_type(kind).parse_params(own, f / "task", scene)
     scene = scene.replace(task=dataclasses.replace(scene.task, params=params))
     _check_layout(scene, f)
     return scene

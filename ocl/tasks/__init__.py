@@ -13,8 +13,10 @@ module as ``TASK_TYPE``. Types are found, in this order:
    experiment runner's worker processes too.
 
 This package imports no task module itself (a type's module is imported the first time the
-type is asked for), so that the scene parser, on which the task modules build, can look a
-type up without importing it.
+type is asked for), and no task module imports it back: the registry points at its plug-ins
+and nothing points at the registry from below (the scene catalog, :mod:`ocl.catalog`, and the
+planner config, :mod:`ocl.config`, which read it, sit above). Random scenes of a type come
+from :func:`ocl.catalog.generate_scene`.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 from ocl.errors import SceneError
 
 if TYPE_CHECKING:
-    from ocl.config import PlannerConfig
+    from ocl.params import TaskWeights
     from ocl.scene.model import Scene
     from ocl.tasks.base import Task, TaskType
 
@@ -108,17 +110,10 @@ def module_of(name: str) -> str:
     return task_type(name).task.__module__
 
 
-def task_of(scene: Scene, config: PlannerConfig | None = None) -> Task:
-    """The task of ``scene``, with ``config``'s task weights (default: the type's)."""
-    kind = task_type(scene.task.type)
-    weights = None
-    if config is not None:
-        if config.task_type != scene.task.type:
-            raise SceneError(f"scene {scene.name!r} is a {scene.task.type!r} task, but the "
-                             f"planner config was made for {config.task_type!r} (build it "
-                             f"with PlannerConfig.for_scene)")
-        weights = config.task
-    return kind.task(scene, weights)
+def task_of(scene: Scene, weights: TaskWeights | None = None) -> Task:
+    """The task of ``scene``, with cost ``weights`` (default: the type's own defaults; a
+    planner config gives its own with :meth:`ocl.config.PlannerConfig.task_of`)."""
+    return task_type(scene.task.type).task(scene, weights)
 
 
 def subject_of(scene: Scene) -> str | None:
@@ -138,21 +133,6 @@ def with_subject(scene: Scene, name: str) -> Scene:
     return scene.replace(task=dataclasses.replace(scene.task, params=params))
 
 
-def generate_scene(seed: int, *, task: str = DEFAULT, objects: int | None = None,
-                   difficulty: str = "medium", base: Scene | None = None) -> Scene:
-    """A random scene of task type ``task`` from ``seed`` (see the type's generator)."""
-    return generate(seed, task=task, objects=objects, difficulty=difficulty, base=base).scene
-
-
-def generate(seed: int, *, task: str = DEFAULT, objects: int | None = None,
-             difficulty: str = "medium", base: Scene | None = None) -> Any:
-    """The task type's generator's result (its ``.scene`` and what its checks found)."""
-    kind = task_type(task)
-    if kind.generate is None:
-        raise SceneError(f"task type {task!r} has no scene generator")
-    return kind.generate(seed, objects=objects, difficulty=difficulty, base=base)
-
-
-__all__ = ["BUILTIN", "DEFAULT", "ENTRY_POINT_GROUP", "available_tasks", "generate",
-           "generate_scene", "module_of", "register_task", "registrations", "subject_of",
-           "task_of", "task_type", "with_subject"]
+__all__ = ["BUILTIN", "DEFAULT", "ENTRY_POINT_GROUP", "available_tasks", "module_of",
+           "register_task", "registrations", "subject_of", "task_of", "task_type",
+           "with_subject"]

@@ -9,7 +9,7 @@ comes through :class:`Task`:
 - its cost: :meth:`Task.evaluate` (the running costs ``L_t`` and the terminal cost ``L_N`` of a
   batch of rollouts, vectorised over samples and time) and :meth:`Task.goal_cost`, with the
   goal set ``L_N <= alpha`` (:attr:`Task.alpha`, the scene's ``task.goal_alpha``), and its
-  cost weights (a :class:`~ocl.config.TaskWeights`, part of the planner config);
+  cost weights (a :class:`~ocl.params.TaskWeights`, part of the planner config);
 - its failure events, for planning (:meth:`Task.upset`, the topple risk of ``J_R``) and for
   execution (:meth:`Task.failures`: an episode succeeds when there are none);
 - the first candidates a search starts from (:meth:`Task.candidates`, through the robot's
@@ -36,14 +36,14 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from ocl.config import TaskWeights
+from ocl.params import TaskWeights
 from ocl.robots import robot_model
 
 if TYPE_CHECKING:
     from ocl.backend import Observation, PhysicsBackend
+    from ocl.fields import Field
     from ocl.robots.base import RobotModel
     from ocl.scene.model import Scene
-    from ocl.scene.parse import Field
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,14 +51,14 @@ class Costs:
     """Cost terms of a batch of ``B`` nominal rollouts.
 
     running: (B, N) ``L_t``; terms: dict of (B, N) unweighted running-cost terms (the
-    task's own names, e.g. ``c_a, c_c, c_d, c_y``); terminal: (B,) ``L_N``; total: (B,)
-    ``J = v_f L_N + Σ_t L_t``. A blown-up rollout's terminal and total cost are ``inf``.
+    task's own names, e.g. ``c_a, c_c, c_d, c_y``); terminal: (B,) ``L_N``; J: (B,) the
+    cost ``J = v_f L_N + Σ_t L_t``. A blown-up rollout's ``L_N`` and ``J`` are ``inf``.
     """
 
     running: np.ndarray
     terms: dict[str, np.ndarray]
     terminal: np.ndarray
-    total: np.ndarray
+    J: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,7 +97,7 @@ class Task(ABC):
 
     type: ClassVar[str] = "abstract"
     Weights: ClassVar[builtins.type[TaskWeights]] = TaskWeights
-    """The task's cost weights (a :class:`~ocl.config.TaskWeights` subclass)."""
+    """The task's cost weights (a :class:`~ocl.params.TaskWeights` subclass)."""
     n_candidates: ClassVar[int] = 1
     """How many candidates :meth:`candidates` returns (the planner's batch sizes, and so
     the physics work of a plan, count them)."""
@@ -199,9 +199,10 @@ class TaskType:
     the frozen value that becomes :attr:`ocl.scene.model.TaskSpec.params`, and
     ``dump_params`` writes it back. ``task`` is the :class:`Task` class (its ``Weights``
     are the type's cost weights). ``generate(seed, difficulty=..., objects=..., base=...)``
-    draws a random scene of the task (or ``None``: the type has no generator). ``top_level``
-    are fields a scene file may also give at its top level (the reach task's ``target``, as
-    every file wrote it before the task section had a type).
+    draws a random scene of the task on the scene ``base`` (or ``None``: the type has no
+    generator; :func:`ocl.catalog.generate` passes the shipped scene :attr:`base` names).
+    ``top_level`` are fields a scene file may also give at its top level (the reach task's
+    ``target``, as every file wrote it before the task section had a type).
     """
 
     name: str
@@ -211,6 +212,9 @@ class TaskType:
     dump_params: Callable[[Any], dict[str, Any]]
     task: type[Task]
     generate: Callable[..., Any] | None = None
+    base: str | None = None
+    """The shipped scene ``generate`` builds on unless given another (its shelf, robot,
+    uncertainty, timing and planner section)."""
     scene_name: Callable[[int, str, int | None], str] | None = None
     """The name ``generate`` gives a scene of ``(seed, difficulty, objects)``."""
     top_level: tuple[str, ...] = ()

@@ -28,11 +28,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ocl.config import TaskWeights, number
+from ocl.fields import Field, param, ranged
 from ocl.geometry import tilt
+from ocl.params import TaskWeights
 from ocl.scene import bounds
 from ocl.scene.model import Shelf
-from ocl.scene.parse import Field, ranged
 from ocl.tasks.base import Costs, DesiredState, Task
 
 if TYPE_CHECKING:
@@ -51,13 +51,13 @@ class ClutterWeights(TaskWeights):
     (an object counts as toppled once it tilts past this share of the task's
     ``topple_angle``: a safety margin for the execution world, 1 in the paper)."""
 
-    v_a: float = number(0.001)
-    v_c: float = number(200.0)
-    v_d: float = number(1000.0)
-    v_y: float = number(200.0)
-    w_phi: float = number(0.019)
-    v_f: float = number(1.0)
-    topple_margin: float = number(0.5, fraction=True)
+    v_a: float = param.number(0.001)
+    v_c: float = param.number(200.0)
+    v_d: float = param.number(1000.0)
+    v_y: float = param.number(200.0)
+    w_phi: float = param.number(0.019)
+    v_f: float = param.number(1.0)
+    topple_margin: float = param.number(0.5, fraction=True)
 
 
 @dataclass(frozen=True)
@@ -154,12 +154,12 @@ class ClutterTask(Task):
         final = obs[:, -1]
         terminal = (self.goal_cost(final) if desired is None
                     else self.state_cost(final, desired))
-        total = w.v_f * terminal + running.sum(axis=1)
+        cost = w.v_f * terminal + running.sum(axis=1)
         blown = np.asarray(blown_up, dtype=bool)
         terminal = np.where(blown, np.inf, terminal)
-        total = np.where(blown, np.inf, total)
+        cost = np.where(blown, np.inf, cost)
         return Costs(running, {"c_a": c_a, "c_c": c_c, "c_d": c_d, "c_y": c_y}, terminal,
-                     total)
+                     cost)
 
     def state_cost(self, obs: Observation, desired: DesiredState) -> np.ndarray:
         """``||x^d - x||²``: the gripper point (cm²), the angle between the forward axes

@@ -106,11 +106,11 @@ class GeneratedScene:
     attempts: int
     check: str
 
-    def summary(self) -> str:
-        from ocl.tasks import task_of
-
+    def summary(self, describe: str) -> str:
+        """One line: the scene, ``describe`` (its task's :meth:`~ocl.tasks.base.Task.describe`)
+        and what the check found."""
         return (f"scene {self.scene.name!r}: {len(self.scene.objects)} objects, "
-                f"{task_of(self.scene).describe()}; {self.check}")
+                f"{describe}; {self.check}")
 
 
 def rounded(v: float) -> float:
@@ -221,7 +221,7 @@ def rollout_displacements(scene: Scene, controls: Callable[[Any, Any], np.ndarra
                           backend: str = "mujoco") -> dict[str, float]:
     """Each object's largest displacement (m) while ``controls(backend, observation)``
     (N, m) is stepped from the settled scene, as the executor's first plan starts."""
-    from ocl.backend import create_backend
+    from ocl.engines import create_backend
 
     with create_backend(backend, scene, workers=1) as be:
         be.settle()
@@ -236,7 +236,7 @@ def rollout_displacements(scene: Scene, controls: Callable[[Any, Any], np.ndarra
 
 def settle_displacements(scene: Scene, backend: str = "mujoco") -> dict[str, float]:
     """How far (m, in x-y) each object moves while the scene settles: ~0 when it rests."""
-    from ocl.backend import create_backend
+    from ocl.engines import create_backend
 
     with create_backend(backend, scene, workers=1) as be:
         be.settle()

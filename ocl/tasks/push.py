@@ -35,12 +35,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ocl.backend import Observation, WorldParams, create_backend, draw_world_params
+from ocl.backend import Observation, WorldParams, draw_world_params
+from ocl.engines import create_backend
 from ocl.errors import SceneError
+from ocl.fields import Field, mapping, number, string, vector
 from ocl.geometry import yaw_of
-from ocl.scene import Box, Cylinder, Pose2D, Scene, SceneObject, bounds, load
+from ocl.scene import Box, Cylinder, Pose2D, Scene, SceneObject, bounds
 from ocl.scene.model import TaskSpec
-from ocl.scene.parse import Field, mapping, number, string, vector
 from ocl.tasks import layout
 from ocl.tasks.base import Marker, TaskType
 from ocl.tasks.clutter import (
@@ -309,12 +310,11 @@ def _straight_push(scene: Scene, world: WorldParams, task: PushTask
                 dict(zip(scene.object_names, map(float, moved), strict=True)))
 
 
-def generate(seed: int, *, objects: int | None = None, difficulty: str = "medium",
-             base: Scene | None = None) -> layout.GeneratedScene:
+def generate(seed: int, *, base: Scene, objects: int | None = None,
+             difficulty: str = "medium") -> layout.GeneratedScene:
     """Draw a push scene from ``seed`` on ``base``'s shelf (default: the shipped
     ``push_default``); see the module docstring."""
     level, n = layout.check_request(seed, objects, difficulty)
-    base = base if base is not None else load(BASE)
     if base.robot.type != "planar_gripper":
         raise SceneError(f"push scene generator: the base scene's robot must be the planar "
                          f"gripper, got {base.robot.type!r}")
@@ -351,4 +351,4 @@ TASK_TYPE = TaskType(
     name="push", description="push an object into a goal region on the surface through "
                              "clutter",
     fields=FIELDS, parse_params=_parse_params, dump_params=_dump_params, task=PushTask,
-    generate=generate, scene_name=scene_name, subject="object")
+    generate=generate, base=BASE, scene_name=scene_name, subject="object")

@@ -35,11 +35,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ocl.config import number
 from ocl.errors import SceneError
-from ocl.scene import Cylinder, Pose2D, Scene, SceneObject, load
+from ocl.fields import Field, mapping, param, string
+from ocl.scene import Cylinder, Pose2D, Scene, SceneObject
 from ocl.scene.model import TaskSpec
-from ocl.scene.parse import Field, mapping, string
 from ocl.tasks import layout
 from ocl.tasks.base import Marker, TaskType
 from ocl.tasks.clutter import (
@@ -62,7 +61,7 @@ class ReachWeights(ClutterWeights):
     objects in the pre-grasp region (module docstring)."""
 
     task = "reach"
-    v_p: float = number(20.0)
+    v_p: float = param.number(20.0)
 
 
 @dataclass(frozen=True)
@@ -176,9 +175,7 @@ def straight_reach_displacements(scene: Scene, backend: str = "mujoco") -> dict[
     """Each object's largest displacement (m) while the straight reach (the robot's approach
     to the target's centre) is rolled out from the settled scene, as the executor's first
     plan starts; the target included."""
-    from ocl.tasks import task_of
-
-    task = task_of(scene)
+    task = ReachTask(scene)
 
     def straight(be: Any, obs: Any) -> np.ndarray:
         return task.candidates(be, obs, scene.task.horizon)[0]
@@ -225,13 +222,12 @@ def _draw(base: Scene, level: layout.Difficulty, objects: int,
     return place.objects, names
 
 
-def generate(seed: int, *, objects: int | None = None, difficulty: str = "medium",
-             base: Scene | None = None) -> layout.GeneratedScene:
+def generate(seed: int, *, base: Scene, objects: int | None = None,
+             difficulty: str = "medium") -> layout.GeneratedScene:
     """Draw a blocked reaching scene from ``seed`` on ``base``'s shelf (default: the shipped
     ``default`` scene: its shelf, robot, uncertainty bounds, task timing and planner section
     are kept; only the objects are new); see the module docstring."""
     level, n = layout.check_request(seed, objects, difficulty)
-    base = base if base is not None else load("default")
     if base.robot.type != "planar_gripper":
         raise SceneError(f"scene generator: the base scene's robot must be the planar "
                          f"gripper (its straight reach defines 'blocked'), got "
@@ -270,4 +266,5 @@ TASK_TYPE = TaskType(
     name="reach", description="reach the pre-grasp pose of a target object through clutter "
                               "(the paper's task)",
     fields=FIELDS, parse_params=_parse_params, dump_params=_dump_params, task=ReachTask,
-    generate=generate, scene_name=scene_name, top_level=("target",), subject="target")
+    generate=generate, base="default", scene_name=scene_name, top_level=("target",),
+    subject="target")

@@ -1,4 +1,4 @@
-"""How per-world divergence metrics are combined into one real-world metric.
+"""Risk measures: how per-world divergence metrics are combined into one real-world metric.
 
 The paper (Sec. V-D) takes the worst case over the nominal model and the ``N_w`` randomised
 worlds, ``E^r_h = max_j E^j_h``. That choice is a *strategy*, not a flag: a
@@ -6,25 +6,31 @@ worlds, ``E^r_h = max_j E^j_h``. That choice is a *strategy*, not a flag: a
 reduces that axis. :class:`WorstCase` is the paper's choice and the default everywhere;
 :class:`Mean` and :class:`CVaR` trade the guarantee for less conservatism.
 
-Strings name the strategies in configs and on the command line (see :func:`get_combination`):
-``"worst"``, ``"mean"`` and ``"cvar:ALPHA"``, e.g. ``"cvar:0.25"``.
+Risk measures are plug-ins, found by name like tasks and engines: OCL's own
+(:data:`BUILTIN`: ``worst``, ``mean``, ``cvar``), then the entry-point group
+``ocl.risk_measures`` (``name = "package.module:Class"``), then :func:`register_risk_measure`
+at run time. A config names one as ``NAME`` or ``NAME:ARGUMENT`` (``cvar:0.25``;
+:func:`get_combination`), or holds an instance of the user's own class
+(``PlannerConfig(combine=MyMeasure())``), which reaches the planner as it is. This module
+works on arrays alone and imports nothing of OCL but its errors.
 """
 
 from __future__ import annotations
 
+import importlib
+import importlib.metadata
 import math
 import numbers
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
 from ocl.errors import ConfigError, MetricsError
 
-__all__ = ["CVaR", "Mean", "WorldCombination", "WorstCase", "get_combination"]
-
-#: Names :func:`get_combination` understands (``cvar`` takes ``:ALPHA``).
-VALID_NAMES = ("worst", "mean", "cvar:ALPHA")
+__all__ = ["BUILTIN", "CVaR", "ENTRY_POINT_GROUP", "Mean", "WorldCombination", "WorstCase",
+           "get_combination", "register_risk_measure", "registrations", "risk_measures"]
 
 
 def _world_values(values: np.ndarray, axis: int) -> tuple[np.ndarray, int]:
@@ -43,7 +49,22 @@ def _world_values(values: np.ndarray, axis: int) -> tuple[np.ndarray, int]:
 
 
 class WorldCombination(ABC):
-    """A robustness strategy: reduce per-world metrics ``E^j_h`` to one value ``E^r_h``."""
+    """A robustness strategy: reduce per-world metrics ``E^j_h`` to one value ``E^r_h``.
+
+    A subclass registered by name gives its ``name`` and builds itself from the text after
+    the name's colon (:meth:`from_argument`; none by default)."""
+
+    name: ClassVar[str] = ""
+    argument: ClassVar[str] = ""
+    """What the text after ``NAME:`` is, for messages (empty: the measure takes none)."""
+
+    @classmethod
+    def from_argument(cls, argument: str | None) -> WorldCombination:
+        """The measure named ``NAME`` (``argument`` None) or ``NAME:ARGUMENT``."""
+        if argument is not None:
+            raise ConfigError(f"risk measure {cls.name or cls.__name__!r} takes no argument, "
+                              f"got {argument!r}")
+        return cls()
 
     @abstractmethod
     def combine(self, values: np.ndarray, axis: int = 0) -> np.ndarray:
@@ -82,6 +103,8 @@ class WorldCombination(ABC):
 class WorstCase(WorldCombination):
     """``E^r = max_j E^j``: the paper's worst case over all worlds (the default)."""
 
+    name = "worst"
+
     def combine(self, values: np.ndarray, axis: int = 0) -> np.ndarray:
         values, axis = _world_values(values, axis)
         return np.max(values, axis=axis)
@@ -94,6 +117,8 @@ class WorstCase(WorldCombination):
 @dataclass(frozen=True)
 class Mean(WorldCombination):
     """``E^r = (1/W) sum_j E^j``: the average world; no guarantee for any single world."""
+
+    name = "mean"
 
     def combine(self, values: np.ndarray, axis: int = 0) -> np.ndarray:
         values, axis = _world_values(values, axis)
@@ -122,6 +147,20 @@ class CVaR(WorldCombination):
     """
 
     alpha: float
+    name = "cvar"
+    argument = "ALPHA, the tail's share of the worlds in (0, 1]"
+
+    @classmethod
+    def from_argument(cls, argument: str | None) -> WorldCombination:
+        if argument is None:
+            raise ConfigError("risk measure 'cvar' needs its tail share: cvar:ALPHA with "
+                              "ALPHA in (0, 1], e.g. cvar:0.25")
+        try:
+            alpha = float(argument)
+        except ValueError:
+            raise ConfigError(f"CVaR alpha must be a number in (0, 1]; got {argument!r} in "
+                              f"'cvar:{argument}'") from None
+        return cls(alpha)
 
     def __post_init__(self) -> None:
         alpha = self.alpha
@@ -147,20 +186,69 @@ class CVaR(WorldCombination):
         return f"cvar:{float(self.alpha)!r}"
 
 
-def get_combination(name_or_obj: str | WorldCombination | None) -> WorldCombination:
-    """Resolve a robustness strategy from a name, an instance, or ``None``.
+ENTRY_POINT_GROUP = "ocl.risk_measures"
+BUILTIN: dict[str, type[WorldCombination]] = {"worst": WorstCase, "mean": Mean, "cvar": CVaR}
+"""OCL's own risk measures by name."""
+_registered: dict[str, Any] = {}
 
-    Parameters
-    ----------
-    name_or_obj : str, WorldCombination or None
-        ``None`` and ``"worst"`` give :class:`WorstCase`; ``"mean"`` gives :class:`Mean`;
-        ``"cvar:ALPHA"`` gives ``CVaR(ALPHA)``. Names are case-insensitive. An instance is
-        returned unchanged.
+
+def register_risk_measure(name: str, source: type[WorldCombination] | str) -> None:
+    """Make risk measure ``name`` known at run time: ``source`` is a
+    :class:`WorldCombination` subclass or ``"module:Class"``."""
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ConfigError(f"a risk measure's name must be an identifier, got {name!r}")
+    _registered[name.lower()] = source
+
+
+def registrations() -> dict[str, str]:
+    """The run-time registrations made by import path (what worker processes replay)."""
+    return {n: s for n, s in _registered.items() if isinstance(s, str)}
+
+
+def _sources() -> dict[str, Any]:
+    eps = {ep.name.lower(): ep.value
+           for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+    return {**BUILTIN, **eps, **_registered}
+
+
+def risk_measures() -> list[str]:
+    """Names of every known risk measure, OCL's own first."""
+    names = list(_sources())
+    return [n for n in BUILTIN] + sorted(n for n in names if n not in BUILTIN)
+
+
+def _measure_class(name: str) -> type[WorldCombination]:
+    sources = _sources()
+    if name not in sources:
+        raise ConfigError(f"unknown risk measure {name!r}; registered: "
+                          f"{', '.join(risk_measures())} (cvar takes :ALPHA; a measure "
+                          f"registers under the entry-point group {ENTRY_POINT_GROUP!r} or "
+                          f"with ocl.risk.register_risk_measure)")
+    source = sources[name]
+    if isinstance(source, str):
+        module, _, attr = source.partition(":")
+        try:
+            source = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as e:
+            raise ConfigError(f"risk measure {name!r} is registered ({sources[name]}) but "
+                              f"cannot be loaded: {e}") from None
+    if not (isinstance(source, type) and issubclass(source, WorldCombination)):
+        raise ConfigError(f"risk measure {name!r} ({sources[name]}) is not a "
+                          f"WorldCombination subclass")
+    return source
+
+
+def get_combination(name_or_obj: str | WorldCombination | None) -> WorldCombination:
+    """Resolve a risk measure from a name, an instance, or ``None``.
+
+    ``None`` gives :class:`WorstCase`; a string is ``NAME`` or ``NAME:ARGUMENT`` of a
+    registered measure (case-insensitive: ``"worst"``, ``"mean"``, ``"cvar:0.25"``); an
+    instance is returned unchanged.
 
     Raises
     ------
     ConfigError
-        For an unknown name (the message lists the valid ones) or a bad CVaR alpha.
+        For an unknown name (the message lists the registered ones) or a bad argument.
     """
     if name_or_obj is None:
         return WorstCase()
@@ -171,18 +259,5 @@ def get_combination(name_or_obj: str | WorldCombination | None) -> WorldCombinat
             "world combination must be a name or a WorldCombination; "
             f"got {type(name_or_obj).__name__} {name_or_obj!r}"
         )
-    name = name_or_obj.strip().lower()
-    if name == "worst":
-        return WorstCase()
-    if name == "mean":
-        return Mean()
-    head, sep, tail = name.partition(":")
-    if head == "cvar" and sep:
-        try:
-            alpha = float(tail)
-        except ValueError:
-            raise ConfigError(
-                f"CVaR alpha must be a number in (0, 1]; got {tail!r} in {name_or_obj!r}"
-            ) from None
-        return CVaR(alpha)
-    raise ConfigError(f"unknown world combination {name_or_obj!r}; valid: {', '.join(VALID_NAMES)}")
+    head, sep, tail = name_or_obj.strip().partition(":")
+    return _measure_class(head.strip().lower()).from_argument(tail.strip() if sep else None)

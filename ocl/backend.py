@@ -76,6 +76,14 @@ class WorldParams:
     def to_dict(self) -> dict[str, list[float]]:
         return {k: list(v) for k, v in dataclasses.asdict(self).items()}
 
+    def select(self, objects: Sequence[int]) -> WorldParams:
+        """The parameters of the scene's objects ``objects`` (indices, in that order): the
+        world of a scene that keeps only those (:meth:`ocl.scene.model.Scene.keep`)."""
+        idx = list(objects)
+        return WorldParams(tuple(self.mass[i] for i in idx),
+                           tuple(self.friction[i] for i in idx),
+                           tuple(self.size_scale[i] for i in idx))
+
 
 def draw_world_params(scene: Scene, rng: np.random.Generator, n: int = 1
                       ) -> tuple[WorldParams, ...]:
@@ -157,6 +165,12 @@ class Observation:
 
     def replace(self, **changes: np.ndarray | None) -> Observation:
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+
+    def select_objects(self, objects: Sequence[int]) -> Observation:
+        """The same observation of only the objects ``objects`` (indices, in that order)."""
+        idx = np.asarray(list(objects), dtype=int)
+        per_object = ("positions", "quaternions", "linear_velocities", "angular_velocities")
+        return self.replace(**{f: getattr(self, f)[..., idx, :] for f in per_object})
 
     def at_rest(self) -> Observation:
         """The same poses with every velocity zeroed."""

@@ -49,6 +49,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "default-v_p": {"v_p": 0.0},
     "default-sto_stage": {"sto_stage": False},
     "default-topple": {"topple_margin": 1.0, "v_r": 0.0},
+    # Dense clutter: what the search may add (docs/design.md, "Dense clutter").
+    "default+extend2": {"extend_infeasible": 2.0},
+    "default+extend3": {"extend_infeasible": 3.0},
+    "mppi+extend2": {"optimizer": "mppi", "extend_infeasible": 2.0},
+    "mppi-t0.03": {"optimizer": "mppi", "temperature": 0.03},
+    "mppi-t0.3": {"optimizer": "mppi", "temperature": 0.3},
 }
 """Named variants; any registered optimiser's name is a variant too (the default search
 with that optimiser)."""
@@ -92,9 +98,11 @@ def _first_feasible_time(plan: PlanResult, kind: str) -> float | None:
 def run_search(scenes: str = DEFAULT_SCENES, variants: tuple[str, ...] = ("paper", "default"),
                planners: tuple[str, ...] = PLANNER_KINDS, budgets: tuple[float, ...] = (1.0,),
                backend: str = "mujoco", progress: Any = None,
-               task: str = "reach") -> dict[str, Any]:
+               task: str = "reach", difficulty: str = "medium",
+               objects: int | None = None) -> dict[str, Any]:
     """Plan every scene with every variant, planner kind and budget; see the module docstring.
-    A generated scene set is of task type ``task``."""
+    A generated scene set is of task type ``task``, at ``difficulty`` with ``objects``
+    objects (default: the level's)."""
     from ocl.catalog import generate_scene
 
     for v in variants:
@@ -107,7 +115,8 @@ def run_search(scenes: str = DEFAULT_SCENES, variants: tuple[str, ...] = ("paper
         raise ConfigError(f"bench search: budgets must be positive, got {list(budgets)}")
     backend_class(backend)
     scene_set = parse_scene_set(scenes)
-    scene_list = scene_set.load(lambda seed: generate_scene(seed, task=task))
+    scene_list = scene_set.load(lambda seed: generate_scene(
+        seed, task=task, difficulty=difficulty, objects=objects))
     for v in variants:
         for kind in sorted({sc.task.type for sc in scene_list}):
             variant_config(v, task=kind)
@@ -137,7 +146,8 @@ def run_search(scenes: str = DEFAULT_SCENES, variants: tuple[str, ...] = ("paper
                     if progress is not None:
                         progress(variant, kind, budget, row)
                 runs.append(_summarise(variant, kind, budget, per_scene))
-    return {"benchmark": "search", "scenes": scene_set.spec,
+    return {"benchmark": "search", "scenes": scene_set.spec, "task": task,
+            "difficulty": difficulty, "objects": objects,
             "scene_names": [s.name for s in scene_list], "backend": backend,
             "engine": backend_class(backend).engine_version(), "cpu_count": os.cpu_count(),
             "runs": runs}

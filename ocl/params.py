@@ -109,7 +109,10 @@ class SearchParams(Params):
     feasible with ``L_N <= goal_margin · alpha``); ``optimizer`` (the registered optimiser
     that proposes the samples, :mod:`ocl.optimizers`: ``greedy`` by default; its own
     parameters are a concern of their own, :attr:`ocl.config.PlannerConfig.optimizer`);
-    ``detours`` and ``detour_scale`` (the first batch adds, per joint and sign,
+    ``extend_infeasible`` (a first plan's search whose best plan is still infeasible when
+    its iterations run out goes on, up to this many times its iteration budget; 1: no
+    extension; MPC re-plans never extend); ``detours`` and ``detour_scale`` (the first
+    batch adds, per joint and sign,
     ``detours`` swings out and back of up to ``detour_scale`` × the velocity bound);
     ``robust_sampling_ratio`` (RobustSTO's ν as a share of STO's); ``racing`` (a RobustSTO
     iteration rolls out each sample's nominal first, then its nominal model's perturbed
@@ -129,6 +132,7 @@ class SearchParams(Params):
     acceptance: str = param.choice("feasible_first", ("cost", "feasible_first"))
     goal_margin: float = param.number(0.5, fraction=True)
     optimizer: str = param.custom("greedy", _optimizer_name, text=True)
+    extend_infeasible: float = param.number(1.0, positive=True, hi=100.0)
     detours: int = param.count(1, 0, 64)
     detour_scale: float = param.number(0.5, positive=True, hi=10.0)
     robust_sampling_ratio: float = param.number(0.5, positive=True, hi=1.0)
@@ -161,15 +165,22 @@ class RobustParams(Params):
 class ExecutionParams(Params):
     """The executor: ``mpc_iterations`` (STO iterations per MPC step), ``mpc_patience`` (an
     MPC re-plan, CC's or OCL's, also stops after this many iterations in a row without a
-    better plan; 0: never), ``cc_step_budget`` (most CC actions, as a multiple of N),
-    ``ocl_recovery`` (OCL runs an infeasible plan's end with MPC and continues with CC's MPC
-    within the same budget if the goal does not hold; see :mod:`ocl.execution.executor`),
-    ``obs_position_noise`` (m) and ``obs_yaw_noise`` (rad), the observation noise (uniform,
-    per object)."""
+    better plan; 0: never), ``mpc_deadline`` (an MPC re-plan's wall-clock budget as a share
+    of the control period Δt: it stops once the budget is spent, or before a batch it could
+    not finish within it, and acts on the best plan so far; 0: no deadline, only
+    ``mpc_iterations`` bound a re-plan), ``cc_step_budget`` (most CC actions, as a multiple
+    of N), ``ocl_recovery`` (OCL runs an infeasible plan's end with MPC and continues with
+    CC's MPC within the same budget if the goal does not hold), ``ocl_fallback`` (OCL runs
+    CC's MPC from the start when its first plan is infeasible, and drops the plan for CC's
+    MPC when a segment's re-plan cannot get within α of the plan's state at the segment's
+    end; :mod:`ocl.execution.methods`), ``obs_position_noise`` (m) and ``obs_yaw_noise``
+    (rad), the observation noise (uniform, per object)."""
 
     mpc_iterations: int = param.count(10, 1, 10_000)
     mpc_patience: int = param.count(0, 0, 10_000)
+    mpc_deadline: float = param.number(0.0, hi=100.0)
     ocl_recovery: bool = param.flag(True)
+    ocl_fallback: bool = param.flag(True)
     cc_step_budget: float = param.number(2.0, positive=True, hi=100.0)
     obs_position_noise: float = param.number(0.003, hi=0.1)
     obs_yaw_noise: float = param.number(0.03, hi=math.pi)

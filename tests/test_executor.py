@@ -153,3 +153,47 @@ def test_ocl_recovery_stays_within_the_cc_budget() -> None:
     assert 5 <= on.actions <= 8
     if not on.success:
         assert on.actions == 8  # kept going until the budget ran out
+
+
+def _unreachable_scene():
+    """The target beyond what one control step can reach: every first plan is infeasible."""
+    d = to_dict(reach_scene())
+    d["task"] = {**d["task"], "horizon": 1}
+    return from_dict(d)
+
+
+def test_ocl_runs_cc_s_mpc_when_its_first_plan_is_infeasible() -> None:
+    scene = _unreachable_scene()
+    kw = dict(plan_backend="mujoco", exec_backend="mujoco", seed=2)
+    ocl = run_episode(scene, "ocl", config=TINY, **kw)
+    assert not ocl.plan_feasible and ocl.fell_back
+    assert ocl.segments == ((0, 1, False),) and ocl.open_loop_actions == 0
+    assert ocl.actions == 2  # CC's budget, 1.4 x N rounded up
+    assert len(ocl.replan_steps) == len(ocl.replan_times) == ocl.actions - 1
+    assert all(s > 0 for s in ocl.replan_steps)
+    follows = run_episode(scene, "ocl", config=TINY.replace(ocl_fallback=False), **kw)
+    assert not follows.fell_back
+
+
+def test_a_deadline_stops_a_search_after_its_first_batch() -> None:
+    from ocl.engines import create_backend
+    from ocl.planning.planner import Planner
+
+    cfg = TINY.replace(sto_i_max=6, sto_s=4)
+    with create_backend("mujoco", _unreachable_scene()) as be:
+        be.settle()
+        obs = be.observe()
+        free = Planner(be, cfg, "sto").plan(obs)
+        spent = Planner(be, cfg, "sto").plan(obs, deadline=0.0)
+    assert len(free.iterations) > 1
+    assert len(spent.iterations) == 1  # the first batch, then no batch fits in no time
+    assert spent.physics_steps == free.iterations[0].physics_steps
+
+
+def test_mpc_with_a_deadline_keeps_every_re_plan_to_its_budget_of_batches() -> None:
+    """With a deadline far below one batch, every re-plan scores its warm start and stops."""
+    cfg = TINY.replace(mpc_deadline=1e-6, mpc_iterations=5, sto_s=4)
+    r = run_episode(reach_scene(), "cc", plan_backend="mujoco", exec_backend="mujoco",
+                    seed=1, config=cfg)
+    per_rollout = 5 * 40  # N steps of dt / timestep physics steps
+    assert r.replan_steps and all(s == per_rollout for s in r.replan_steps)

@@ -178,7 +178,9 @@ def _cmd_bench_search(args: argparse.Namespace) -> int:
     result = run_search(args.scenes or DEFAULT_SCENES,
                         tuple(v.strip() for v in args.variants.split(",") if v.strip()),
                         tuple(m.strip() for m in args.planners.split(",") if m.strip()),
-                        floats(args.budgets), args.backend or "mujoco", progress=tick)
+                        floats(args.budgets), args.backend or "mujoco", progress=tick,
+                        task=args.task or "reach", difficulty=args.difficulty or "medium",
+                        objects=args.objects)
     out.mkdir(parents=True, exist_ok=True)
     figure = search_figure(result, out / "search.png")
     tmp = out / ".search.json.tmp"
@@ -243,6 +245,11 @@ def add_bench(sub: Any) -> None:
                         "names (cem, mppi, ...: the default search with that optimiser)")
     p.add_argument("--planners", default="sto,robust",
                    help="search: planner kinds (default: sto,robust)")
+    p.add_argument("--task", help="search: the task of a generated scene set (default: reach)")
+    p.add_argument("--difficulty", choices=("easy", "medium", "hard"),
+                   help="search: the level of a generated scene set (default: medium)")
+    p.add_argument("--objects", type=int,
+                   help="search: objects of a generated scene set (default: the level's)")
     p.add_argument("--budgets", default="1",
                    help="search: budget levels, factors on every iteration count (default: 1)")
     p.add_argument("--out", help="search: folder for search.json and search.png "

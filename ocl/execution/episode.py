@@ -62,6 +62,10 @@ class EpisodeReport:
     replan_times: list = dataclasses.field(default_factory=list)
     """Wall time (s) of each MPC re-plan during execution, in order (their sum is
     ``replanning_time``; the first plan's is ``planning_time``)."""
+    replan_steps: list = dataclasses.field(default_factory=list)
+    """Physics steps of each MPC re-plan during execution, in order."""
+    fell_back: bool = False
+    """Whether OCL dropped its first plan for CC's MPC (``ocl_fallback``)."""
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -117,7 +121,8 @@ class EpisodeReport:
             f"  plan        feasible {self.plan_feasible}, E^r_e {self.E_e:.3f}, E^r_m "
             f"{self.E_m:.3f}, segments {segs}",
             f"  actions     {self.actions} ({self.open_loop_actions} open-loop, "
-            f"{100 * self.open_loop_fraction:.0f}%)",
+            f"{100 * self.open_loop_fraction:.0f}%)"
+            + ("; the plan was dropped for CC's MPC" if self.fell_back else ""),
             f"  time        planning {self.planning_time:.2f} s, execution "
             f"{self.execution_time:.2f} s (motion {self.motion_time:.2f} s + re-planning "
             f"{self.replanning_time:.2f} s)",

@@ -88,7 +88,8 @@ class Episode:
         open_loop, replan_time = self.method.execute(run, segments)
         report = self._report(first, world, segments, planning_time, replan_time, open_loop,
                               true_params)
-        return dataclasses.replace(report, replan_times=list(run.replan_times))
+        return dataclasses.replace(report, replan_times=list(run.replan_times),
+                                   replan_steps=list(run.replan_steps), fell_back=run.fell_back)
 
     # ------------------------------------------------------------------------------ report
 

@@ -16,9 +16,13 @@ estimate cannot drift from the code:
 - ``ocl``: RobustSTO, GetSegments, robust segments open-loop, each non-robust segment
   ``p→q`` with shrinking-horizon MPC warm-started with the plan and a terminal cost toward
   the planned state at ``q`` (for the last segment, ``q = N``, the task's own goal cost).
-  Beyond the paper (``ocl_recovery``, on by default): when RobustSTO returns an infeasible
-  plan, its last segment is run with MPC even if robust, and when the plan is spent without
-  the goal holding, OCL continues with CC's MPC within CC's step budget.
+  Beyond the paper, two rules make OCL never worse than the MPC it falls back on:
+  ``ocl_fallback`` (on by default): a first plan that is infeasible in the planning model is
+  not followed — OCL runs CC's MPC from the first action, warm-started with it — and a
+  segment whose re-plan cannot come within α of the plan's state at ``q`` drops the plan for
+  CC's MPC within the same step budget; ``ocl_recovery`` (on by default): when the plan is
+  spent without the goal holding, OCL continues with CC's MPC within CC's step budget (and,
+  without the fallback, an infeasible plan's last segment is run with MPC even if robust).
 
 MPC re-plans run ``mpc_iterations`` STO iterations each (the first plan of every method runs
 the full ``I_max``).
@@ -63,6 +67,10 @@ class Run:
     progress: Progress
     replan_times: list[float] = dataclasses.field(default_factory=list)
     """Wall time of every MPC re-plan so far (s)."""
+    replan_steps: list[int] = dataclasses.field(default_factory=list)
+    """Physics steps of every MPC re-plan so far."""
+    fell_back: bool = False
+    """Whether OCL dropped its plan for CC's MPC (``ocl_fallback``)."""
 
     @property
     def horizon(self) -> int:
@@ -73,18 +81,31 @@ class Run:
         """CC's step budget, ``cc_step_budget × N`` actions."""
         return max(1, math.ceil(self.config.execution.cc_step_budget * self.horizon))
 
+    @property
+    def deadline(self) -> float | None:
+        """An MPC re-plan's wall-clock budget (s): ``mpc_deadline × Δt``, or None."""
+        share = self.config.execution.mpc_deadline
+        return share * self.world.scene.task.dt if share > 0 else None
+
     def mpc_plan(self, obs: Observation, initial: np.ndarray | None,
                  desired: DesiredState | None) -> PlanResult:
-        """One MPC re-plan: STO from observation ``obs`` with ``mpc_iterations``."""
+        """One MPC re-plan: STO from observation ``obs`` with ``mpc_iterations``, within
+        the deadline when there is one (the clock starts with the observation)."""
+        start = time.perf_counter()
         execution = self.config.execution
         planning = self.planning
         state = planning.state_from_observation(obs)
+        deadline = self.deadline
         with planning.preserved_state():
             planning.set_state(state)
-            return Planner(planning, self.config, "sto").plan(
+            plan = Planner(planning, self.config, "sto").plan(
                 planning.observe(), initial, desired=desired, rng=self.rng,
                 iterations=execution.mpc_iterations, patience=execution.mpc_patience,
-                progress=lambda s: self.progress(PlanIteration("mpc", s)))
+                progress=lambda s: self.progress(PlanIteration("mpc", s)),
+                deadline=None if deadline is None
+                else deadline - (time.perf_counter() - start))
+        self.replan_steps.append(plan.physics_steps)
+        return plan
 
     def _timed(self, start: float) -> float:
         """Record and return the wall time of a re-plan that began at ``start``."""
@@ -126,17 +147,24 @@ class Run:
 
     def segment_mpc(self, seg: Segment) -> float:
         """OCL's non-robust segment p→q: shrinking-horizon MPC toward the plan's state at q
-        (the task's own goal cost for the last segment). Returns the wall time spent
-        re-planning."""
+        (the task's own goal cost for the last segment). With ``ocl_fallback``, a re-plan
+        whose best plan cannot come within α of that state drops the plan: nothing more of
+        it is executed (:attr:`fell_back`; the caller continues with CC's MPC). Returns the
+        wall time spent re-planning."""
         desired = (None if seg.end == self.horizon
                    else DesiredState.of(self.first.nominal[seg.end]))
         plan = self.first.controls[seg.start:seg.end]
         spent = 0.0
+        fallback = self.config.execution.ocl_fallback
         for k in range(seg.start, seg.end):
             obs = self.world.observe()
             t = time.perf_counter()
-            plan = self.mpc_plan(obs, plan, desired).controls
+            result = self.mpc_plan(obs, plan, desired)
             spent += self._timed(t)
+            if fallback and desired is not None and result.terminal_cost > self.task.alpha:
+                self.fell_back = True  # the plan's state is out of reach: aim at the goal
+                return spent
+            plan = result.controls
             self.world.act(plan[0])
             self.progress(ActionTaken(k, False))
             plan = plan[1:]
@@ -223,18 +251,27 @@ class ClosedLoop(Method):
 
 
 class Interleaved(Method):
-    """``ocl``: robust segments open-loop, the others with MPC (and the recovery)."""
+    """``ocl``: robust segments open-loop, the others with MPC (and the recovery, and the
+    fallback to CC's MPC)."""
 
     name = "ocl"
     planner = "robust"
 
     def segments(self, first: PlanResult, config: PlannerConfig) -> list[Segment]:
+        execution = config.execution
+        if not first.feasible and execution.ocl_fallback:
+            # A plan that fails in the planning model is not worth following: CC's MPC
+            # from the first action, warm-started with it.
+            return [Segment(0, first.horizon, False)]
         segments = first.segments()
-        if not first.feasible and config.execution.ocl_recovery:
+        if not first.feasible and execution.ocl_recovery:
             segments = _distrust_the_end(segments)
         return segments
 
     def execute(self, run: Run, segments: list[Segment]) -> tuple[int, float]:
+        if not run.first.feasible and run.config.execution.ocl_fallback:
+            run.fell_back = True
+            return 0, run.closed_loop(run.first.controls, run.budget)
         open_loop, replan = 0, 0.0
         for seg in segments:
             run.progress(SegmentStarted(seg))
@@ -242,7 +279,11 @@ class Interleaved(Method):
                 open_loop += run.open_loop(seg)
             else:
                 replan += run.segment_mpc(seg)
-        if run.config.execution.ocl_recovery and run.world.actions < run.budget:
+            if run.fell_back:
+                break
+        if run.fell_back and run.world.actions < run.budget:
+            replan += run.closed_loop(None, run.budget - run.world.actions)
+        elif run.config.execution.ocl_recovery and run.world.actions < run.budget:
             # Beyond the paper: if the plan's end missed the goal, keep going with the
             # receding-horizon MPC that CC uses, within the same step budget.
             replan += run.closed_loop(None, run.budget - run.world.actions)
@@ -251,6 +292,11 @@ class Interleaved(Method):
     def work(self, scene: Scene, config: PlannerConfig) -> int:
         n = scene.task.horizon
         steps = self._plan_steps(scene, config, "robust")
+        if config.execution.ocl_fallback:
+            # Whatever it executes, OCL acts at most CC's budget of actions and re-plans at
+            # most once before each, never more than a fresh re-plan costs.
+            per_action = self._mpc_steps(scene, config, warm=False) + scene.task.substeps
+            return steps + self._budget(scene, config) * per_action
         # At most every step of the plan is a shrinking-horizon MPC step.
         steps += sum(self._mpc_steps(scene, config, horizon=n - k) + scene.task.substeps
                      for k in range(n))

@@ -158,23 +158,31 @@ def plan_rollouts(config: PlannerConfig, kind: PlannerKind, n_joints: int, horiz
                   iterations: int | None = None) -> int:
     """The rollouts of one :meth:`Planner.plan` call that runs every iteration: its first
     batch (a warm start alone, or the task's ``candidates`` and the first's detours), then
-    ``S`` samples an iteration; for RobustSTO each sample's :func:`rollouts_per_sample`, and
-    before it the STO stage, whose ``s`` best distinct plans (at most) start it.
-    ``iterations``: the main search's count, as :meth:`Planner.plan` takes it."""
+    ``S`` samples an iteration (a first plan's searches up to ``extend_infeasible`` times
+    their budget); for RobustSTO each sample's :func:`rollouts_per_sample`, and before it
+    the STO stage, whose ``s`` best distinct plans (at most) start it. ``iterations``: the
+    main search's count, as :meth:`Planner.plan` takes it."""
     search_params = config.search
     spec = PLANNERS[kind]
     first = 1 if warm else candidates + (
         detour_count(horizon, n_joints, search_params.detours) if search_params.detours else 0)
+
+    def capped(budget: int) -> int:
+        if iterations is not None:
+            return iterations
+        return max(budget, int(round(search_params.extend_infeasible * budget)))
+
     if not spec.robust:
-        return first + search_params.sto_samples * (
-            search_params.sto_iterations if iterations is None else iterations)
+        return first + search_params.sto_samples * capped(search_params.sto_iterations)
     stage = 0
     if search_params.sto_stage:
-        stage = first + search_params.sto_samples * search_params.sto_iterations
+        stage = first + search_params.sto_samples * (
+            max(search_params.sto_iterations, int(round(
+                search_params.extend_infeasible * search_params.sto_iterations)))
+            if iterations is None else search_params.sto_iterations)
         first = search_params.s
     per = rollouts_per_sample(config.metrics, spec.randomised)
-    return stage + per * (first + search_params.s * (search_params.i_max if iterations is None
-                                                       else iterations))
+    return stage + per * (first + search_params.s * capped(search_params.i_max))
 
 
 class Planner:
@@ -221,18 +229,20 @@ class Planner:
 
     def _run(self, scorer: Scorer, ranking: Ranking, starts: np.ndarray, noise: np.ndarray,
              batch: int, rng: np.random.Generator, iterations: int, stage: str,
-             patience: int, progress: Progress | None) -> SearchResult:
+             patience: int, progress: Progress | None, deadline: float | None,
+             extend: float) -> SearchResult:
         space = Space(self.lower, self.upper, noise, batch)
         optimizer = self.optimizer(self.config.optimizer_params, space)
         return search(optimizer, scorer, ranking, starts, rng, iterations, stage=stage,
-                      patience=patience, progress=progress)
+                      patience=patience, progress=progress, deadline=deadline, extend=extend)
 
     # ------------------------------------------------------------------------------- plan
 
     def plan(self, obs0: Observation, initial: np.ndarray | None = None, *,
              horizon: int | None = None, desired: DesiredState | None = None,
              rng: np.random.Generator | None = None, iterations: int | None = None,
-             patience: int = 0, progress: Progress | None = None) -> PlanResult:
+             patience: int = 0, progress: Progress | None = None,
+             deadline: float | None = None) -> PlanResult:
         """Optimise controls from observation ``obs0``.
 
         initial: (N, m) candidate, a warm start (default: the task's
@@ -244,11 +254,15 @@ class Planner:
         kind's search (MPC uses fewer; default ``sto_i_max`` for STO, ``i_max`` for
         RobustSTO, whose STO stage then keeps ``sto_i_max``); patience: stop the search
         after this many iterations in a row without a better plan (0: never; MPC re-plans pass
-        ``mpc_patience``).
+        ``mpc_patience``); deadline: seconds of wall time after which the search rolls out no
+        more batches and returns the best plan so far (MPC in real time; None: none).
         """
         t_start = time.perf_counter()
         cfg = self.config
         params = cfg.search
+        until = None if deadline is None else t_start + deadline
+        # Only first plans extend an infeasible search; a re-plan's iterations are given.
+        extend = params.extend_infeasible if iterations is None else 1.0
         rng = rng if rng is not None else np.random.default_rng(cfg.seed)
         if initial is not None:
             initial = np.asarray(initial, dtype=float)
@@ -274,14 +288,14 @@ class Planner:
         if not self.spec.robust:
             result = self._run(nominal, sto_ranking, starts, self.nu, params.sto_samples, rng,
                                params.sto_iterations if iterations is None else iterations,
-                               "main", patience, progress)
+                               "main", patience, progress, until, extend)
         else:
             layout = Layout.robust(self.backend, cfg, obs0, worlds, rng)
             if params.sto_stage:
                 # Feasibility first, cheaply: STO on the nominal model, then its best
                 # distinct plans start the robust search.
                 sto = self._run(nominal, sto_ranking, starts, self.nu, params.sto_samples, rng,
-                                params.sto_iterations, "sto", 0, progress)
+                                params.sto_iterations, "sto", 0, progress, until, extend)
                 stats += sto.stats
                 starts = sto.seeds(sto_ranking, params.s)
             ranking = self.ranking(True)
@@ -289,7 +303,7 @@ class Planner:
                             desired, robust=True, key_of=ranking.key_of)
             result = self._run(robust, ranking, starts, self.nu * params.robust_sampling_ratio,
                                params.s, rng, params.i_max if iterations is None else iterations,
-                               "main", patience, progress)
+                               "main", patience, progress, until, extend)
         stats += result.stats
         return self._result(result.best, tuple(stats), worlds, t_start)
 

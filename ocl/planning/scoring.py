@@ -126,7 +126,7 @@ class Layout:
     states: np.ndarray
     world_of: np.ndarray
     nominal_rows: np.ndarray
-    sample_rows: np.ndarray
+    perturbed_rows: np.ndarray
 
     @property
     def per_sample(self) -> int:
@@ -153,7 +153,7 @@ class Layout:
         states: list[np.ndarray] = []
         world_of: list[int] = []
         nominal_rows: list[int] = []
-        sample_rows: list[np.ndarray] = []
+        perturbed_rows: list[np.ndarray] = []
         for j, w in enumerate(worlds):
             starts = [] if shared and j > 0 else [obs0]
             starts += perturbed
@@ -161,11 +161,11 @@ class Layout:
                 [rest_in_world(scene, o, w) for o in starts], w)
             first = len(world_of)
             nominal_rows.append(0 if shared else first)
-            sample_rows.append(first + len(starts) - n_c + np.arange(n_c))
+            perturbed_rows.append(first + len(starts) - n_c + np.arange(n_c))
             states.append(block)
             world_of += [j] * len(starts)
         return cls(np.concatenate(states), np.array(world_of), np.array(nominal_rows),
-                   np.stack(sample_rows))
+                   np.stack(perturbed_rows))
 
 
 class Scorer:
@@ -242,7 +242,7 @@ class Scorer:
         perturbed: list[Observation | None] = [None] * s_count
         for k, (sub, blown) in parts.items():
             cost[k], e_e[k], e_m[k], matrices[k] = self._score(sub, blown, float(ranked[k]))
-            perturbed[k] = sub[layout.sample_rows]  # (W, N_c, N+1)
+            perturbed[k] = sub[layout.perturbed_rows]  # (W, N_c, N+1)
         sample_steps = (np.array([rolled[k] * per_rollout for k in range(s_count)]) if raced
                         else np.full(s_count, per * per_rollout))
         return Evaluation(controls, cost, costs.J, costs.terminal, e_e, e_m, ok, nominal,
@@ -282,7 +282,7 @@ class Scorer:
         many rollouts each sample got."""
         v = self.config.robust
         layout = self.layout
-        per, worlds_n = layout.per_sample, layout.sample_rows.shape[0]
+        per, worlds_n = layout.per_sample, layout.perturbed_rows.shape[0]
         upsets = self.task.upset(nominal.observations).astype(float)  # (S,)
 
         def alive(lb: np.ndarray, keep: np.ndarray, against: Key) -> np.ndarray:
@@ -307,7 +307,7 @@ class Scorer:
             incumbent = self.key_of(bool(ok[first]), float(terminal[first]), cost)
             bound[first] = np.inf  # done: not raced again
         keep = alive(bound, np.ones(len(ranked), dtype=bool), incumbent)
-        world0 = np.concatenate([[layout.nominal_rows[0]], layout.sample_rows[0]])
+        world0 = np.concatenate([[layout.nominal_rows[0]], layout.perturbed_rows[0]])
         stage_b = np.array([r for r in world0 if r != 0])
         rest = np.setdiff1d(np.arange(per), world0)
         for stage, rows in enumerate((stage_b, rest)):
@@ -345,7 +345,7 @@ class Scorer:
     def _per_world(self, sub: Observation, j: int) -> tuple[np.ndarray, np.ndarray]:
         layout = self.layout
         state = self.config.metric_state
-        part = sub[np.concatenate([[layout.nominal_rows[j]], layout.sample_rows[j]])]
+        part = sub[np.concatenate([[layout.nominal_rows[j]], layout.perturbed_rows[j]])]
         states, _ = metric_states(
             part.positions, state, object_quats=part.quaternions,
             joints=self.model.metric_entries(part) if state.include_joints else None,
@@ -356,7 +356,7 @@ class Scorer:
     def _metrics(self, sub: Observation) -> tuple[np.ndarray, np.ndarray]:
         """``E^r_e`` and ``E^r_m`` matrices (N+1, N+1) of one sample's rollouts ``sub``
         (arrays (per_sample, N+1, ...)), per world, combined over worlds."""
-        per_world = [self._per_world(sub, j) for j in range(self.layout.sample_rows.shape[0])]
+        per_world = [self._per_world(sub, j) for j in range(self.layout.perturbed_rows.shape[0])]
         e = np.stack([a for a, _ in per_world])
         m = np.stack([b for _, b in per_world])
         return self.combine.combine(e, axis=0), self.combine.combine(m, axis=0)

@@ -7,8 +7,10 @@ and each iteration it proposes a batch (clipped to the velocity bounds), the sco
 (:class:`~ocl.planning.scoring.Scorer`) rolls it out and scores it — racing it when the
 optimiser exposes an incumbent — and the optimiser learns from the scores. The search keeps
 the best plan it has seen by the :class:`Ranking` and stops once that plan is done (feasible
-well inside the goal set, and robust for a robust search), after ``iterations``, or after
-``patience`` iterations in a row without a better plan.
+well inside the goal set, and robust for a robust search), after ``iterations``, after
+``patience`` iterations in a row without a better plan, or at a wall-clock ``deadline``
+(MPC in real time): a batch that could not be finished in the time left is cut to the
+samples that can (at the pace of the batches before it), and none is started once none can.
 """
 
 from __future__ import annotations
@@ -113,13 +115,18 @@ class SearchResult:
 
 def search(optimizer: Optimizer, scorer: Scorer, ranking: Ranking, starts: np.ndarray,
            rng: np.random.Generator, iterations: int, *, stage: str = "main",
-           patience: int = 0, progress: Progress | None = None) -> SearchResult:
+           patience: int = 0, progress: Progress | None = None,
+           deadline: float | None = None, extend: float = 1.0) -> SearchResult:
     """Score ``starts`` (K, N, m), then run ``optimizer`` for at most ``iterations``
-    iterations (see the module docstring); ``rng`` is the planning call's stream."""
+    iterations (see the module docstring); ``rng`` is the planning call's stream;
+    ``deadline``: a :func:`time.perf_counter` time after which no batch is rolled out;
+    ``extend``: while the best plan is infeasible, keep going up to ``extend × iterations``
+    iterations in all."""
     space = optimizer.space
     stats: list[IterationStats] = []
     t = time.perf_counter()
     ev = scorer.evaluate(starts, None, among_itself=True)
+    per_sample = (time.perf_counter() - t) / len(starts)
     evals = [ev]
     scores = ev.scores(ranking.key_of, ranking.tier_of)
     best = ev.pick(scores.best)
@@ -128,12 +135,21 @@ def search(optimizer: Optimizer, scorer: Scorer, ranking: Ranking, starts: np.nd
         progress(stats[-1])
     state = optimizer.init(scores)
     stalled = 0
-    for it in range(1, iterations + 1):
+    cap = max(iterations, int(round(extend * iterations)))
+    for it in range(1, cap + 1):
         if ranking.done(best) or (patience > 0 and stalled >= patience):
             break
+        if it > iterations and best.feasible:
+            break  # the extension is for infeasible plans only
         t = time.perf_counter()
         controls = np.clip(optimizer.sample(state, rng), space.lower, space.upper)
+        if deadline is not None:
+            affordable = int((deadline - t) / max(per_sample, 1e-9))
+            if affordable < 1:
+                break
+            controls = controls[:affordable]
         ev = scorer.evaluate(controls, optimizer.incumbent(state))
+        per_sample = (time.perf_counter() - t) / len(controls)
         evals.append(ev)
         scores = ev.scores(ranking.key_of, ranking.tier_of)
         cand = ev.pick(scores.best)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -363,6 +364,18 @@ class Scene:
 
     def replace(self, **changes: Any) -> Scene:
         return dataclasses.replace(self, **changes)
+
+    def keep(self, objects: Sequence[int]) -> Scene:
+        """The same scene with only the objects ``objects`` (indices, in that order); the
+        uncertainty's per-object noise of the others is left out. The task's own fields
+        name objects, so every object they name must be kept (the caller's to ensure)."""
+        kept = tuple(self.objects[i] for i in objects)
+        names = {o.name for o in kept}
+        u = self.uncertainty
+        return dataclasses.replace(
+            self, objects=kept,
+            uncertainty=dataclasses.replace(u, per_object=tuple(
+                (k, v) for k, v in u.per_object if k in names)))
 
     def planner_overrides(self) -> dict[str, Any]:
         return dict(self.planner)

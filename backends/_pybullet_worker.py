@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from ocl import robots
 from ocl.backend import Observation, WorldParams
 from ocl.errors import BackendError
 from ocl.scene import Scene
@@ -119,12 +120,15 @@ def chunks(b: int, parts: int) -> Iterator[slice]:
 
 
 def _worker_main(conn: multiprocessing.connection.Connection, scene: Scene,
-                 parent_pid: int) -> None:
-    """A worker's loop: roll out each chunk it receives, reply, stop on ``None`` or EOF."""
+                 parent_pid: int, registered: dict[str, str]) -> None:
+    """A worker's loop: roll out each chunk it receives, reply, stop on ``None`` or EOF.
+    ``registered``: the parent's run-time robot registrations, replayed here first (the
+    scene's robot type may be one of them)."""
     # Ctrl-C reaches the whole process group; the parent decides when workers stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     world: _World | None = None
     try:
+        robots.replay(registered)
         while True:
             if not conn.poll(POLL_S):
                 if os.getppid() != parent_pid:
@@ -183,7 +187,8 @@ class RolloutPool:
         try:
             for i in range(size):
                 mine, theirs = ctx.Pipe(duplex=True)
-                proc = ctx.Process(target=_worker_main, args=(theirs, scene, os.getpid()),
+                proc = ctx.Process(target=_worker_main,
+                                   args=(theirs, scene, os.getpid(), robots.registrations()),
                                    name=f"ocl-pybullet-worker-{i}", daemon=True)
                 proc.start()
                 theirs.close()  # so that the worker's death shows here as EOF

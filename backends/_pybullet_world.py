@@ -3,11 +3,9 @@
 
 How the scene is modelled in Bullet (static compound, objects), the state layout and why
 every state load rebuilds the world are in ``docs/design.md`` ("PyBullet"). The robot is
-built, driven and read back by its type's builder (:mod:`ocl.backends._pybullet_robots`:
-the planar gripper's :mod:`~ocl.backends._pybullet_planar`, the Panda's
-:mod:`~ocl.backends._pybullet_arm`), which this module looks up by type. It is one module
-because the world's builds and its state loads are one thing: every state load is a full
-rebuild.
+built, driven and read back from its description by :mod:`ocl.backends._pybullet_robot`
+(this module knows no robot type). It is one module because the world's builds and its
+state loads are one thing: every state load is a full rebuild.
 """
 
 from __future__ import annotations
@@ -30,10 +28,11 @@ from ocl.backend import (
 )
 from ocl.errors import BackendError
 from ocl.geometry import yaw_quaternion
+from ocl.robots import description_of
 from ocl.scene import Box, Cylinder, Mesh, Scene
 
-from . import _pybullet_mesh
-from ._pybullet_robots import PyBulletRobotBuilder, builder_class
+from . import _pybullet_mesh, _pybullet_robot
+from ._pybullet_robot import PyBulletRobot
 
 GRAVITY = (0.0, 0.0, -9.81)
 OBJECT_STATE = 13
@@ -103,18 +102,17 @@ def _engine(what: str) -> Callable[[Callable[_P, _R]], Callable[_P, _R]]:
     return wrap
 
 
-def check_scene(scene: Scene) -> type[PyBulletRobotBuilder]:
-    """Reject what this backend cannot build, with the reason; the robot's builder."""
-    builder = builder_class(scene)
+def check_scene(scene: Scene) -> None:
+    """Reject what this backend cannot build, with the reason."""
+    description_of(scene)  # a robot that cannot be described says so here
     for o in scene.objects:
         _pybullet_mesh.check_mesh(o)
-    return builder
 
 
 def robot_state_size(scene: Scene) -> int:
-    """Leading robot entries of the full state (the robot's builder says how many: 9 for
-    the planar gripper, ``4 n + 4`` for the Panda)."""
-    return builder_class(scene).state_size(scene)
+    """Leading robot entries of the full state (:func:`ocl.backends._pybullet_robot.
+    state_size`: 9 for the planar gripper, ``4 n + 4`` for the Panda)."""
+    return _pybullet_robot.state_size(description_of(scene))
 
 
 def state_size(scene: Scene) -> int:
@@ -124,7 +122,7 @@ def state_size(scene: Scene) -> int:
 
 def _robot_state(scene: Scene, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """Robot entries at joints ``q`` moving at ``qd`` (the command), held joints held."""
-    return builder_class(scene).state(scene, q, qd)
+    return _pybullet_robot.state(description_of(scene), q, qd)
 
 
 def _xyzw(q: tuple[float, float, float, float]) -> list[float]:
@@ -189,12 +187,12 @@ class _World:
     """
 
     def __init__(self, scene: Scene, params: WorldParams, *, render: bool = True) -> None:
-        builder = check_scene(scene)
+        check_scene(scene)
         self.scene = scene
         self.params = params
         self._pb = _pybullet()
         self._substeps = scene.task.substeps
-        self._nr = builder.state_size(scene)
+        self._nr = robot_state_size(scene)
         self._bodies: list[int] = []
         self._static = -1
         # The state as loaded, reported as it is until the world steps: Bullet stores a
@@ -215,7 +213,7 @@ class _World:
         try:
             if not render:
                 self._unload_renderer()
-            self._robot = builder(self._pb, self._kw, scene, render)  # the robot in this client
+            self._robot = PyBulletRobot(self._pb, self._kw, scene, render)  # in this client
             self.set_state(initial_state(scene, params))
         except BaseException:
             self.close()
@@ -417,9 +415,8 @@ class _World:
 
     @_engine("computing kinematics")
     def kinematics(self, joints: np.ndarray) -> GripperKinematics:
-        """G, the gripper frame and its Jacobians at ``joints`` (n,), where the robot's
-        builder provides them. Moves this world's robot there without stepping: use a world
-        kept for kinematics only."""
+        """G, the gripper frame and its Jacobians at ``joints`` (n,). Moves this world's
+        robot there without stepping: use a world kept for kinematics only."""
         k = self._robot.kinematics(np.asarray(joints, dtype=float))
         self._held = None
         return k

@@ -2,9 +2,8 @@
 ``mujoco.MjSpec``, one compiled model per world, batched rollouts on native threads
 (``mujoco.rollout``). The modelling choices (cone, integrator, velocity servos, friction
 priority, exact state, sensors for G) are in ``docs/design.md`` ("MuJoCo"); mesh objects
-are built by :mod:`ocl.backends._mujoco_mesh`, the robot by its type's builder
-(:mod:`ocl.backends._mujoco_robots`: the planar gripper's :mod:`~ocl.backends._mujoco_planar`,
-the Panda's :mod:`~ocl.backends._mujoco_arm`), which this module looks up by type.
+are built by :mod:`ocl.backends._mujoco_mesh`, the robot from its description by
+:mod:`ocl.backends._mujoco_robot` (this module knows no robot type).
 """
 
 from __future__ import annotations
@@ -29,14 +28,15 @@ from ocl.errors import BackendError
 from ocl.geometry import rotate, yaw_quaternion
 from ocl.scene import Box, Mesh, Scene
 
-from . import _mujoco_mesh, _mujoco_robots
+from . import _mujoco_mesh
+from ._mujoco_robot import MuJoCoRobot
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 MODEL_CACHE = 32
 """How many compiled worlds a backend keeps."""
 GRIPPER_SITE = "gripper_point"
-"""The site at G that every robot builder adds (its z axis is the forward axis)."""
+"""The site at G that the robot's builder adds (its z axis is the forward axis)."""
 
 
 class MuJoCoBackend(PhysicsBackend):
@@ -47,7 +47,7 @@ class MuJoCoBackend(PhysicsBackend):
     def __init__(self, scene: Scene, params: WorldParams | None = None, *,
                  workers: int | None = None) -> None:
         super().__init__(scene, params, workers=workers)
-        self._robot = _mujoco_robots.builder(scene)
+        self._robot = MuJoCoRobot(scene)
         for o in scene.objects:
             _mujoco_mesh.check_mesh(o)
         self._spec = self._build_spec()
@@ -90,7 +90,7 @@ class MuJoCoBackend(PhysicsBackend):
                             quat=list(yaw_quaternion(b.yaw)),
                             friction=[1.0, 0.005, 0.0001], rgba=[0.75, 0.62, 0.45, 1])
 
-        self._robot.build(spec, GRIPPER_SITE)  # first after the static body: see _mujoco_robots
+        self._robot.build(spec, GRIPPER_SITE)  # first after the static body: see _mujoco_robot
 
         self._object_bodies, self._object_geoms = [], []
         for o in scene.objects:
@@ -163,6 +163,10 @@ class MuJoCoBackend(PhysicsBackend):
         self._qvel0 = self._qpos0 + m.nq
         self._act0 = self._qvel0 + m.nv
         n_joints = self.scene.robot.n_joints
+        names = [m.joint(i).name for i in range(min(n_joints, m.njnt))]
+        if names != self._robot.joint_names():
+            raise BackendError(f"mujoco: the robot's driven joints {self._robot.joint_names()} "
+                               f"are not the model's first joints ({names})")
         self._obj_qpos = [m.jnt_qposadr[m.body_jntadr[m.body(f"obj_{o.name}").id]]
                           if o.movable else -1 for o in self.scene.objects]
         self._obj_qvel = [m.jnt_dofadr[m.body_jntadr[m.body(f"obj_{o.name}").id]]

@@ -62,7 +62,7 @@ class PyBulletBackend(PhysicsBackend):
         super().__init__(scene, params, workers=workers)
         if workers is not None and workers < 1:
             raise BackendError(f"pybullet: workers must be >= 1, got {workers}")
-        self._robot_builder = check_scene(scene)
+        check_scene(scene)
         self._world = _World(scene, self._params)
         self._rollout_world: _World | None = None  # in-process rollouts, never the live one
         self._kin_world: _World | None = None  # inverse kinematics, never stepped
@@ -109,8 +109,6 @@ class PyBulletBackend(PhysicsBackend):
         """Bullet's ``getLinkState`` and ``calculateJacobian`` of the gripper link with the
         arm at ``joints``, in a world of its own (the live world is not touched)."""
         self._check_open()
-        if not self._robot_builder.provides_kinematics:
-            return super().gripper_kinematics(joints)
         if self._kin_world is None:
             self._kin_world = _World(self.scene, self._params, render=False)
             self._clients.append(self._kin_world)

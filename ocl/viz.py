@@ -100,9 +100,7 @@ def _gripper_path(scene: Scene, joints: np.ndarray) -> np.ndarray:
 def setup_axes(ax: Axes, scene: Scene, title: str | None = None) -> None:
     sh = scene.shelf
     pad = 0.05
-    start = _gripper_path(scene, np.array(scene.robot.initial))
-    x0 = min(sh.x_min, float(start[0]) - 0.2 if scene.robot.is_arm
-             else scene.robot.initial[0] - 0.08) - pad
+    x0 = min(sh.x_min, robot_model(scene).drawing_x_min()) - pad
     ax.set_xlim(x0, sh.x_max + sh.wall_thickness + pad)
     ax.set_ylim(sh.y_min - sh.wall_thickness - pad, sh.y_max + sh.wall_thickness + pad)
     ax.set_aspect("equal")

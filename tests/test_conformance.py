@@ -9,12 +9,15 @@ from ocl.conformance import SIMPLE_CHECKS, check_backend, tolerance
 from ocl.conformance.robots import (
     CROSS_ENGINE_TRACKING,
     MEASURED,
-    ROBOT_CASES,
     ROBOT_TOLERANCES,
     cross_engine_tracking,
+    robot_case,
+    robot_tolerance,
 )
+from ocl.robots import available_robots, robot_type
 
 BACKENDS = available_backends()
+ROBOTS = [r for r in available_robots() if robot_type(r).conformance is not None]
 
 
 @pytest.fixture(scope="module", params=BACKENDS)
@@ -69,44 +72,47 @@ def test_report_counts_failures() -> None:
     assert "FAIL" in str(rep)
 
 
-# ----------------------------------------------------------------- robot types (arms)
+# ----------------------------------------------------------------- robot types
 
-ARM_ROBOTS = ["panda"]
-ARM_CHECKS = [*MEASURED, "gripper_frame", "push_moves_box", "static_contact_event",
-              "no_false_static_contact", "blow_up_marked"]
+ROBOT_CHECKS = [*MEASURED, "gripper_frame", "push_moves_box", "static_contact_event",
+                "no_false_static_contact", "blow_up_marked"]
 
 
-@pytest.fixture(scope="module", params=[(b, r) for b in BACKENDS for r in ARM_ROBOTS],
+def test_every_robot_type_of_ocl_has_a_case() -> None:
+    assert {"planar_gripper", "panda"} <= set(ROBOTS)
+
+
+@pytest.fixture(scope="module", params=[(b, r) for b in BACKENDS for r in ROBOTS],
                 ids=lambda p: f"{p[0]}-{p[1]}")
-def arm_report(request: pytest.FixtureRequest):
+def robot_report(request: pytest.FixtureRequest):
     backend, robot = request.param
     return check_backend(backend, robot=robot)
 
 
-@pytest.mark.parametrize("check", ARM_CHECKS)
-def test_arm_check(arm_report, check: str) -> None:
-    """The robot-dependent checks run for an arm as they do for the planar gripper."""
-    result = {r.name: r for r in arm_report.results}[check]
-    assert result.passed, str(arm_report)
-    assert arm_report.robot in ARM_ROBOTS
+@pytest.mark.parametrize("check", ROBOT_CHECKS)
+def test_robot_check(robot_report, check: str) -> None:
+    """Every robot type's checks, from its own case, in every engine."""
+    result = {r.name: r for r in robot_report.results}[check]
+    assert result.passed, str(robot_report)
+    assert robot_report.robot in ROBOTS
 
 
 def test_every_robot_tolerance_has_a_reason() -> None:
-    for (robot, _), tol in ROBOT_TOLERANCES.items():
-        assert robot in ROBOT_CASES
+    for tol in ROBOT_TOLERANCES.values():
         assert tol.value >= 0 and len(tol.reason) > 20
-    for robot in ARM_ROBOTS:
-        for check in [*MEASURED, "gripper_frame"]:
-            assert (robot, check) in ROBOT_TOLERANCES
+    for robot in ROBOTS:
+        for check in [*MEASURED, "gripper_frame", "push_moves_box"]:
+            tol = robot_tolerance(robot, check)
+            assert tol.value >= 0 and len(tol.reason) > 20
 
 
-@pytest.mark.parametrize("robot", ["planar_gripper", *ARM_ROBOTS])
+@pytest.mark.parametrize("robot", ROBOTS)
 def test_cross_engine_tracking(robot: str) -> None:
     """Both engines drive the robot case's free-space sequence with G within 2 mm."""
     if not {"mujoco", "pybullet"} <= set(BACKENDS):
         pytest.skip("needs both engines")
     t = cross_engine_tracking(robot=robot)
-    assert t.distance.shape == (len(ROBOT_CASES[robot].free),) and t.free_space
+    assert t.distance.shape == (len(robot_case(robot).free),) and t.free_space
     assert t.max_distance <= CROSS_ENGINE_TRACKING.value, t.distance
 
 

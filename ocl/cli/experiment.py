@@ -129,7 +129,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 def cmd_scene_generate(args: argparse.Namespace) -> int:
     """``ocl scene generate``: one random scene of a task from a seed, written to ``--out``."""
     from ocl.scene import save
-    from ocl.tasks import generate
+    from ocl.tasks import generate, task_type
 
     out = Path(args.out)
     if out.suffix not in (".yaml", ".yml", ".json"):
@@ -138,8 +138,18 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
         raise SceneError(f"--out {out}: is a folder; give a file name")
     if args.meshes:
         return _generate_from_meshes(args, out)
-    generated = generate(args.seed, task=args.task or "reach", objects=args.objects,
-                         difficulty=args.difficulty)
+    if args.robot is None:
+        generated = generate(args.seed, task=args.task or "reach", objects=args.objects,
+                             difficulty=args.difficulty)
+    else:  # the task type's generator places the robot (ocl.tasks.layout.with_robot)
+        from ocl.robots import robot_type
+
+        robot_type(args.robot)  # an unknown name is one line listing the registered ones
+        kind = task_type(args.task or "reach")
+        if kind.generate is None:
+            raise SceneError(f"task type {kind.name!r} has no scene generator")
+        generated = kind.generate(args.seed, objects=args.objects,
+                                  difficulty=args.difficulty, robot=args.robot)
     out.parent.mkdir(parents=True, exist_ok=True)
     save(generated.scene, out)
     print(f"wrote {out}: {generated.summary()}")
@@ -151,10 +161,11 @@ def _generate_from_meshes(args: argparse.Namespace, out: Path) -> int:
     target (:func:`ocl.meshes.importer.fill_shelf_with_meshes`)."""
     from ocl.meshes.importer import fill_shelf_with_meshes, save_scene
     from ocl.scene import load
+    from ocl.tasks.layout import with_robot
 
     count = args.objects if args.objects is not None else 6
-    scene = fill_shelf_with_meshes(load("default"), args.meshes, args.seed, out.parent,
-                                   count=count)
+    scene = fill_shelf_with_meshes(with_robot(load("default"), args.robot), args.meshes,
+                                   args.seed, out.parent, count=count)
     scene = scene.replace(name=f"meshes-{args.seed:04d}")
     save_scene(scene, out)
     from ocl.tasks import task_of
@@ -231,6 +242,11 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
                                                "(default: the difficulty's)")
     p.add_argument("--difficulty", choices=list(LEVELS), default="medium",
                    help=f"{LEVELS_HELP} (default: medium)")
+    p.add_argument("--robot", metavar="NAME",
+                   help="the robot (a registered robot type, ocl robots lists them; default: "
+                        "the task's shipped scene's, the planar gripper), standing where its "
+                        "type says in front of the shelf, with its type's timing and planner "
+                        "settings; the scene's name ends in -NAME")
     p.add_argument("--out", required=True, help="scene file to write (.yaml or .json)")
     p.add_argument("--meshes", metavar="DIR_OR_PATTERN",
                    help="fill the shelf with meshes from a folder or glob pattern instead "

@@ -1,5 +1,5 @@
-"""The inspection commands: ``ocl backends``, ``ocl tasks``, ``ocl scene show``,
-``ocl bench``."""
+"""The inspection commands: ``ocl backends``, ``ocl tasks``, ``ocl robots``, ``ocl scene
+show``, ``ocl bench``."""
 
 from __future__ import annotations
 
@@ -45,6 +45,30 @@ def _cmd_tasks(args: argparse.Namespace) -> int:
         mod = max(len(r["module"]) for r in rows)
         for r in rows:
             print(f"{r['name']:<{width}}  {r['module']:<{mod}}  {r['description']}")
+    return 0
+
+
+def _cmd_robots(args: argparse.Namespace) -> int:
+    from ocl.robots import available_robots, module_of, robot_type
+
+    rows: list[dict[str, Any]] = []
+    for name in available_robots():
+        try:
+            kind = robot_type(name)
+            rows.append({"name": name, "module": module_of(name), "joints": len(kind.joint_names),
+                         "description": kind.summary})
+        except Exception as e:  # noqa: BLE001 - a broken plugin is listed, not fatal
+            rows.append({"name": name, "module": module_of(name), "joints": None,
+                         "description": f"unavailable: {e}"})
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        width = max(len(r["name"]) for r in rows)
+        mod = max(len(r["module"]) for r in rows)
+        for r in rows:
+            joints = "-" if r["joints"] is None else str(r["joints"])
+            print(f"{r['name']:<{width}}  {r['module']:<{mod}}  {joints:>2} joints  "
+                  f"{r['description']}")
     return 0
 
 
@@ -163,8 +187,8 @@ def _cmd_bench_search(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: Any) -> Any:
-    """Register ``backends``, ``scene show`` and ``bench`` on ``sub``; return the ``scene``
-    subcommands (other modules add theirs)."""
+    """Register ``backends``, ``tasks``, ``robots``, ``scene show`` on ``sub``; return the
+    ``scene`` subcommands (other modules add theirs)."""
     p = sub.add_parser("backends", help="list the registered physics engines")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=_cmd_backends)
@@ -172,6 +196,10 @@ def add_commands(sub: Any) -> Any:
     p = sub.add_parser("tasks", help="list the registered tasks (OCL's own and plugins)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=_cmd_tasks)
+
+    p = sub.add_parser("robots", help="list the registered robot types (OCL's own and plugins)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(handler=_cmd_robots)
 
     scene = sub.add_parser("scene", help="inspect scenes").add_subparsers(
         dest="scene_command", metavar="SUBCOMMAND", required=True)

@@ -35,6 +35,7 @@ def _numbers(count: int | None, what: str) -> Any:
 def cmd_import_mjcf(args: argparse.Namespace) -> int:
     from ocl.mjcf.importer import import_mjcf_file
     from ocl.mjcf.world import count
+    from ocl.robots import robot_type
     from ocl.tasks import task_of
 
     result = import_mjcf_file(args.world, args.out, target=args.target, robot=args.robot,
@@ -52,8 +53,9 @@ def cmd_import_mjcf(args: argparse.Namespace) -> int:
     print(f"  shelf    {sh.depth:g} x {sh.width:g} m at x {sh.x_min:g}, surface z "
           f"{sh.surface_z:g} m, walls {', '.join(sh.walls) or 'none'}; "
           f"{len(scene.obstacles)} obstacles")
-    print(f"  robot    {scene.robot.type}, initial {list(scene.robot.initial)}"
-          + (f", base {list(scene.robot.base)}" if scene.robot.type == "panda" else ""))
+    own = robot_type(scene.robot.type).dump_params(scene.robot.params)
+    shown = "".join(f", {k} {v}" for k, v in own.items() if isinstance(v, list))
+    print(f"  robot    {scene.robot.type}, initial {list(scene.robot.initial)}{shown}")
     for note in result.notes:
         print(f"  note     {note}")
     for a in result.approximated:
@@ -94,20 +96,23 @@ def add_commands(scene_sub: Any) -> None:
     p.add_argument("--target", metavar="BODY",
                    help="the free body to reach (needed unless the world is an OCL export, "
                         "which records it)")
-    p.add_argument("--robot", choices=["planar_gripper", "panda"],
-                   help="the scene's robot (default: the one an OCL export recorded, else "
-                        "planar_gripper), with the task and planner settings of the shipped "
-                        "scene for it (default, panda_shelf)")
+    p.add_argument("--robot", metavar="NAME",
+                   help="the scene's robot, a registered robot type (ocl robots lists them; "
+                        "default: the one an OCL export recorded, else planar_gripper), "
+                        "standing where its type says in front of the shelf's open side, in "
+                        "line with the target, with the task and planner settings of its "
+                        "type's shipped scene (default, panda_shelf)")
     p.add_argument("--base", type=_numbers(4, "X,Y,Z,YAW (m, m, m, rad)"),
                    metavar="X,Y,Z,YAW",
-                   help="the Panda's base pose (default: 0.5 m in front of the shelf's open "
-                        "side and 0.5 m below its surface, in line with the target); write "
-                        "--base=-0.5,0,0,0 when X is negative")
+                   help="an arm's base pose (default: where its type puts it, e.g. the "
+                        "Panda 0.5 m in front of the shelf's open side and 0.5 m below its "
+                        "surface); write --base=-0.5,0,0,0 when X is negative")
     p.add_argument("--initial", type=_numbers(None, "comma-separated joint values"),
                    metavar="Q1,...",
                    help="initial joint values (planar gripper: X,Y,YAW, default 6 cm in "
-                        "front of the shelf in line with the target; Panda: 7 joints, "
-                        "default panda_shelf's); --initial=-0.1,... when the first is negative")
+                        "front of the shelf in line with the target; an arm: its joints, "
+                        "default its shipped scene's); --initial=-0.1,... when the first is "
+                        "negative")
     p.add_argument("--approximate", action="store_true",
                    help="bound each body OCL cannot represent by a box or cylinder (and leave "
                         "out tendons, constraints, flexes) instead of refusing it; prints "

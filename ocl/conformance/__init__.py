@@ -30,6 +30,7 @@ from ocl.conformance._common import (
     tiny_scene,
 )
 from ocl.conformance.robots import run_robot_checks
+from ocl.robots import DEFAULT
 from ocl.scene import Scene
 
 TOLERANCES: dict[str, Tolerance] = {**engine.TOLERANCES, **mesh.TOLERANCES}
@@ -46,17 +47,18 @@ def tolerance(backend: str, check: str) -> Tolerance:
     return ENGINE_TOLERANCES.get((backend, check), TOLERANCES[check])
 
 
-def check_backend(backend: str | type[PhysicsBackend], *, robot: str = "planar_gripper",
+def check_backend(backend: str | type[PhysicsBackend], *, robot: str | None = None,
                   **kwargs: Any) -> Report:
     """Run every conformance check on ``backend`` (a registered name or a class).
 
-    ``robot`` picks the robot type the robot-dependent checks run with
-    (:mod:`ocl.conformance.robots`): the planar gripper runs every check; an arm
-    (``"panda"``) runs the arm versions of the robot checks (state round trip, replay,
-    batched = sequential, velocity tracking at G, observation round trip, gripper frame,
-    push, static contact, blow-up), the robot-independent ones being the planar run's.
-    ``kwargs`` are passed to the backend's constructor (e.g. ``workers=2``). Never raises
-    for a failing check: read :attr:`Report.passed` and print the report.
+    Without ``robot``: the robot-independent checks (state, replay, batches, free fall,
+    rest, sliding, randomisation, events, meshes), on tiny scenes with the default robot
+    (the planar gripper, :data:`ocl.robots.DEFAULT`), and that robot's gripper frame. With
+    ``robot`` (a robot type's name): that type's robot checks, from its own conformance
+    case (:mod:`ocl.conformance.robots`: state round trip, replay, batched = sequential,
+    velocity tracking at G, observation round trip, gripper frame, push, static contact,
+    blow-up). ``kwargs`` are passed to the backend's constructor (e.g. ``workers=2``).
+    Never raises for a failing check: read :attr:`Report.passed` and print the report.
     """
     cls = backend_class(backend) if isinstance(backend, str) else backend
     name = cls.name
@@ -64,8 +66,8 @@ def check_backend(backend: str | type[PhysicsBackend], *, robot: str = "planar_g
     def make(scene: Scene, params: WorldParams | None = None, **kw: Any) -> PhysicsBackend:
         return cls(scene, params, **{**kwargs, **kw})
 
-    if robot != "planar_gripper":
-        rows = run_robot_checks(make, robot, arm_checks=True)
+    if robot is not None:
+        rows = run_robot_checks(make, robot, every=True)
         return Report(name, tuple(CheckResult(*r) for r in rows), robot)
     results = []
     for check, fn in SIMPLE_CHECKS.items():
@@ -83,8 +85,8 @@ def check_backend(backend: str | type[PhysicsBackend], *, robot: str = "planar_g
     except Exception as e:
         results.append(CheckResult("events", False, math.inf, 1.0,
                                    f"raised {type(e).__name__}: {e}"))
-    results += [CheckResult(*r) for r in run_robot_checks(make, robot, arm_checks=False)]
-    return Report(name, tuple(results), robot)
+    results += [CheckResult(*r) for r in run_robot_checks(make, DEFAULT, every=False)]
+    return Report(name, tuple(results), DEFAULT)
 
 
 __all__ = ["ENGINE_TOLERANCES", "SIMPLE_CHECKS", "TOLERANCES", "Check", "CheckResult",

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ocl.backend import Observation, PhysicsBackend, RolloutBatch, WorldParams, draw_world_params
+from ocl.robots import DEFAULT
 from ocl.scene import Scene, from_dict
 
 Factory = Callable[..., PhysicsBackend]
@@ -42,7 +43,7 @@ class CheckResult:
 class Report:
     backend: str
     results: tuple[CheckResult, ...] = field(default_factory=tuple)
-    robot: str = "planar_gripper"
+    robot: str = DEFAULT
 
     @property
     def passed(self) -> bool:

@@ -1,16 +1,18 @@
-"""Robot-dependent conformance checks, parametrised over robot types.
+"""Robot-dependent conformance checks, for any robot type, from the type's own case.
 
-:func:`ocl.conformance.check_backend` runs these for ``robot="planar_gripper"`` (next to the
-robot-independent checks: free fall, rest, sliding, randomisation, toppling, meshes) and for
-an arm (``robot="panda"``), where they replace the planar gripper's robot checks: state
-round trip, replay mid-push, batched rollouts equal the sequential reference, velocity
+:func:`ocl.conformance.check_backend` runs the gripper-frame check for the planar gripper
+next to the robot-independent checks (free fall, rest, sliding, randomisation, toppling,
+meshes, which its tiny scenes carry), and for ``robot=NAME`` the robot checks of that type:
+state round trip, replay mid-push, batched rollouts equal the sequential reference, velocity
 tracking at the gripper point, observation round trip, the engine's gripper frame against
 the robot model's engine-free kinematics, a push moves a box, static-contact events and
 blow-up marking. :func:`cross_engine_tracking` compares two engines driving the same
 joint-velocity sequence (free space: it says whether the sequence touched the shelf).
 
-Tolerances are data with their reasons (:data:`ROBOT_TOLERANCES`); each robot's tiny scene
-and control sequences are in its :class:`RobotCase` (:data:`ROBOT_CASES`).
+Each robot type brings its own tiny scene and control sequences
+(:class:`~ocl.robots.base.ConformanceCase`, the type's ``conformance``): nothing here
+names a robot. Tolerances are data with their reasons (:data:`ROBOT_TOLERANCES`; a case
+may hold its robot to another value, with its own reason).
 """
 
 from __future__ import annotations
@@ -29,38 +31,33 @@ from ocl.backend import (
     backend_class,
     draw_world_params,
 )
-from ocl.conformance._common import Factory, Tolerance, blow_up_check, obs_diff, roll, tiny_scene
-from ocl.robots import ik, robot_model
+from ocl.conformance._common import Factory, Tolerance, blow_up_check, obs_diff, roll
+from ocl.robots import robot_model, robot_type
+from ocl.robots.base import ConformanceCase
 from ocl.scene import Scene, from_dict, load, to_dict
 
-ROBOT_TOLERANCES: dict[tuple[str, str], Tolerance] = {
-    ("planar_gripper", "gripper_frame"): Tolerance(
-        1e-6, "the engines' G and forward axis (MuJoCo: a site; PyBullet: the gripper link's "
-              "frame) equal the analytic x, y, yaw kinematics (MuJoCo to 1e-16; PyBullet to "
-              "2e-7: its link transforms pass through single-precision quaternions)"),
-    ("panda", "gripper_frame"): Tolerance(
-        1e-6, "the engines' G and forward axis equal the URDF chain computed in numpy; MuJoCo "
-              "agrees to 1e-15, PyBullet to ~1e-8 (it composes the URDF's rpy in single-"
-              "precision quaternions)"),
-    ("panda", "state_round_trip"): Tolerance(
-        0.0, "get_state after set_state must return the same array"),
-    ("panda", "replay"): Tolerance(
-        0.0, "restore-then-replay of the arm pushing a box reproduces the trajectory"),
-    ("panda", "batch_matches_sequential"): Tolerance(
+ROBOT_TOLERANCES: dict[str, Tolerance] = {
+    "gripper_frame": Tolerance(
+        1e-6, "the engine's G and forward axis equal the robot model's engine-free kinematics "
+              "(engines compose link transforms in their own precision: PyBullet's pass "
+              "through single-precision quaternions)"),
+    "state_round_trip": Tolerance(0.0, "get_state after set_state must return the same array"),
+    "replay": Tolerance(
+        0.0, "restore-then-replay of the robot pushing a box reproduces the trajectory"),
+    "batch_matches_sequential": Tolerance(
         0.0, "a parallel rollout must equal the sequential reference built on the primitives "
              "(G and axis included)"),
-    ("panda", "velocity_tracking"): Tolerance(
+    "velocity_tracking": Tolerance(
         2e-3, "G follows the forward kinematics of the integrated joint-velocity command "
-              "within 2 mm in free space (measured: < 0.1 mm in both engines) when "
-              "consecutive controls differ by at most ~0.5 rad/s; larger steps saturate the "
-              "URDF's 12 N m wrist motors on its 0.1 kg m² links"),
-    ("panda", "observation_round_trip"): Tolerance(
-        1e-6, "set_from_observation then observe returns the observation (arm joints, "
+              "within 2 mm in free space, for the case's gentle sequence"),
+    "observation_round_trip": Tolerance(
+        1e-6, "set_from_observation then observe returns the observation (joints, "
               "velocities, objects)"),
-    ("panda", "push_moves_box"): Tolerance(
-        0.01, "a box in front of the hand moves by more than 1 cm when the arm reaches through it"),
+    "push_moves_box": Tolerance(
+        0.01, "a box in front of the gripper moves by more than 1 cm when the robot reaches "
+              "through it"),
 }
-"""Tolerances of the robot checks, per ``(robot type, check)``, with their reasons."""
+"""Tolerances of the robot checks, by check, with their reasons."""
 
 CROSS_ENGINE_TRACKING = Tolerance(
     2e-3, "two engines driving the same joint-velocity sequence in free space keep G within "
@@ -71,90 +68,86 @@ CROSS_ENGINE_TRACKING = Tolerance(
           "where the engines part by millimetres)")
 
 
+def robot_tolerance(robot: str, check: str) -> Tolerance:
+    """The tolerance ``check`` holds robot type ``robot`` to (its case's, if it gives one)."""
+    case = robot_type(robot).conformance
+    if case is not None and check in case.tolerances:
+        return Tolerance(*case.tolerances[check])
+    return ROBOT_TOLERANCES[check]
+
+
 # ------------------------------------------------------------------------------ robot cases
 
 
 @dataclass(frozen=True)
 class RobotCase:
-    """A robot type's tiny scenes and control sequences for the checks.
-
-    ``scene(objects, initial)`` builds a small shelf scene with this robot; ``free`` (T, m)
-    is a joint-velocity sequence that stays in free space from the initial joints; ``push``
-    is where to put a box the robot reaches through; ``wall`` a point inside a static
-    obstacle (for the Panda: under the shelf surface) to drive the gripper into.
-    """
+    """A robot type's :class:`~ocl.robots.base.ConformanceCase` with its scenes made:
+    :meth:`scene` builds the case's shelf and robot with the given objects (default: one
+    box in the back corner, out of the robot's way)."""
 
     robot: str
-    scene: Callable[..., Scene]
-    free: np.ndarray
-    push: tuple[float, float]
-    wall: tuple[float, float, float]
-    push_steps: int = 5
+    spec: ConformanceCase
 
+    @property
+    def free(self) -> np.ndarray:
+        return np.array(self.spec.free, dtype=float)
 
-def _planar_scene(objects: list[dict[str, Any]] | None = None,
-                  initial: Sequence[float] | None = None) -> Scene:
-    return tiny_scene(objects, initial=tuple(initial) if initial is not None else
-                      (-0.12, 0.0, 0.0))
+    @property
+    def push(self) -> tuple[float, float]:
+        return self.spec.push
 
+    @property
+    def wall(self) -> tuple[float, float, float]:
+        return self.spec.wall
 
-def _panda_scene(objects: list[dict[str, Any]] | None = None,
-                 initial: Sequence[float] | None = None) -> Scene:
-    """The shipped ``panda_shelf`` scene's robot and shelf with the given objects."""
-    d = to_dict(load("panda_shelf"))
-    objects = objects if objects is not None else [
-        {"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.04],
-         "pose": [0.35, 0.28, 0.0], "mass": 0.6, "friction": 0.3}]
-    robot = dict(d["robot"])
-    if initial is not None:
-        robot["initial"] = list(initial)
-    return from_dict({"name": "conformance_panda", "robot": robot, "static": d["static"],
-                      "objects": objects, "task": {**d["task"], "target": objects[0]["name"]}},
-                     source="<conformance scene>")
+    @property
+    def push_steps(self) -> int:
+        return self.spec.push_steps
 
-
-ROBOT_CASES: dict[str, RobotCase] = {
-    "planar_gripper": RobotCase(
-        "planar_gripper", _planar_scene,
-        np.array([[0.2, 0.1, 0.8], [0.2, -0.1, -0.4], [0.1, 0.0, 0.0]]),
-        (0.15, 0.0), (0.2, 0.32, 0.0)),
-    "panda": RobotCase(
-        "panda", _panda_scene,
-        # Lifts the hand back out of the shelf and swings it about: G moves 7-10 cm, no joint
-        # faster than 0.4 rad/s, consecutive controls at most 0.5 rad/s apart.
-        np.array([[0.2, -0.4, 0.2, -0.3, 0.3, -0.2, 0.4],
-                  [0.3, -0.3, 0.0, -0.4, 0.4, -0.3, 0.3],
-                  [-0.1, -0.2, -0.3, 0.1, -0.1, 0.2, -0.1],
-                  [-0.3, 0.1, -0.2, 0.3, -0.4, 0.2, -0.3],
-                  [0.1, 0.2, 0.2, 0.1, 0.1, -0.2, 0.2]]),
-        (0.1, 0.0), (0.1, 0.0, -0.08)),
-}
+    def scene(self, objects: list[dict[str, Any]] | None = None,
+              initial: Sequence[float] | None = None) -> Scene:
+        if self.spec.scene is not None:
+            d = to_dict(load(self.spec.scene))
+            robot, static = dict(d["robot"]), d["static"]
+            timing = {k: d["task"][k] for k in ("timestep", "dt", "horizon")}
+        else:
+            robot = {"type": self.robot}
+            if self.spec.initial is not None:
+                robot["initial"] = list(self.spec.initial)
+            static = {"shelf": {"x_min": 0.0, "depth": 0.4, "width": 0.6}}
+            timing = {"timestep": 0.005, "dt": 0.2, "horizon": 5}
+        if initial is not None:
+            robot["initial"] = list(initial)
+        if objects is None:
+            shelf = static["shelf"]
+            x_max = shelf.get("x_min", 0.0) + shelf["depth"]
+            y_max = shelf.get("y_center", 0.0) + shelf["width"] / 2
+            objects = [{"name": "box", "shape": "box", "half_extents": [0.03, 0.03, 0.04],
+                        "pose": [x_max - 0.07, y_max - 0.07, 0.0], "mass": 0.6,
+                        "friction": 0.3}]
+        return from_dict({"name": f"conformance_{self.robot}", "robot": robot,
+                          "static": static, "objects": objects,
+                          "task": {"type": "reach", "target": objects[0]["name"], **timing}},
+                         source="<conformance scene>")
 
 
 def robot_case(robot: str) -> RobotCase:
-    if robot not in ROBOT_CASES:
-        raise KeyError(f"no conformance case for robot type {robot!r}; known: "
-                       f"{', '.join(ROBOT_CASES)}")
-    return ROBOT_CASES[robot]
+    """The conformance case of robot type ``robot``; a KeyError if it gives none."""
+    spec = robot_type(robot).conformance
+    if spec is None:
+        raise KeyError(f"robot type {robot!r} gives no conformance case (its RobotType's "
+                       f"conformance)")
+    return RobotCase(robot, spec)
 
 
 # ----------------------------------------------------------------------------------- checks
 
 
-
 def _reach(be: PhysicsBackend, point: np.ndarray, steps: int) -> np.ndarray:
-    """(steps, m) constant joint velocities that bring G to ``point`` (an arm's
-    inverse kinematics on ``be``), within the velocity bounds."""
-    scene = be.scene
-    model: Any = robot_model(scene)
-    obs = be.observe()
-    here = be.gripper_kinematics(obs.joints)
-    rot = model.approach_rotation(here.point, point, here.rotation)
-    goal = ik.solve(be.gripper_kinematics, obs.joints, point, rot, model.lower,
-                    model.upper).joints
-    u = (goal - obs.joints) / (steps * scene.task.dt)
-    u = np.clip(u, scene.robot.velocity_lower, scene.robot.velocity_upper)
-    return np.tile(u, (steps, 1))
+    """(steps, m) the robot model's approach to ``point`` from where it stands: constant
+    joint velocities within the velocity bounds (an arm's inverse kinematics on ``be``)."""
+    return robot_model(be.scene).approach_candidate(be, be.observe(), np.asarray(point),
+                                                    steps)
 
 
 def _push_scene(case: RobotCase) -> Scene:
@@ -173,20 +166,24 @@ def _box_point(scene: Scene) -> np.ndarray:
 
 def check_gripper_frame(make: Factory, case: RobotCase) -> tuple[float, str]:
     """The observation's G and axis against :meth:`RobotModel.frame_from_joints` at random
-    joint values within the robot's joint limits (or near the start for the planar one)."""
+    joint values within the robot's joint limits (or the case's span around its start)."""
     scene = case.scene()
     model = robot_model(scene)
+    kind = robot_type(case.robot)
     rng = np.random.default_rng(3)
     worst = 0.0
     with make(scene) as be:
         obs = be.observe()
         q0 = np.asarray(obs.joints)
-        q: np.ndarray
+        if case.spec.frame_span is not None:
+            lo, hi = q0 + case.spec.frame_span[0], q0 + case.spec.frame_span[1]
+        elif kind.position_lower is not None and kind.position_upper is not None:
+            lo, hi = np.array(kind.position_lower), np.array(kind.position_upper)
+        else:
+            raise ValueError(f"robot type {case.robot!r} has no joint limits: its case needs "
+                             f"a frame_span")
         for _ in range(5):
-            if scene.robot.is_arm:
-                q = np.asarray(rng.uniform(model.lower, model.upper))  # type: ignore[attr-defined]
-            else:
-                q = q0 + rng.uniform([-0.05, -0.05, -math.pi], [0.05, 0.05, math.pi])
+            q = np.asarray(rng.uniform(lo, hi))
             be.set_from_observation(obs.replace(joints=q, gripper_point=None,
                                                 gripper_axis=None))
             got = be.observe()
@@ -278,19 +275,19 @@ MEASURED: dict[str, Callable[[Factory, RobotCase], tuple[float, str]]] = {
     "velocity_tracking": check_robot_velocity_tracking,
     "observation_round_trip": check_robot_observation_round_trip,
 }
-"""Arm versions of the planar gripper's measured robot checks (pass: measured <= tolerance)."""
+"""The measured robot checks (pass: measured <= tolerance)."""
 
 
 def boolean_checks(make: Factory, case: RobotCase) -> dict[str, tuple[bool, str]]:
-    """Yes/no robot checks of an arm: a push moves a box, static contact fires when the
-    gripper is driven into a wall and not in free space, blown-up rollouts are marked."""
+    """Yes/no robot checks: a push moves a box, static contact fires when the gripper is
+    driven into a wall and not in free space, blown-up rollouts are marked."""
     out: dict[str, tuple[bool, str]] = {}
     scene = _push_scene(case)
     with make(scene) as be:
         p0 = be.observe().positions[0]
         roll(be, _reach(be, _box_point(scene), case.push_steps))
         moved = float(np.linalg.norm(be.observe().positions[0] - p0))
-        tol = ROBOT_TOLERANCES[(case.robot, "push_moves_box")].value
+        tol = robot_tolerance(case.robot, "push_moves_box").value
         out["push_moves_box"] = (moved > tol, f"box moved {moved:.3f} m")
     with make(case.scene()) as be:
         hits = [be.step(u).static_contact for u in _reach(be, np.array(case.wall), 6)]
@@ -331,7 +328,7 @@ class Tracking:
         return float(self.distance.max())
 
 
-def cross_engine_tracking(controls: np.ndarray | None = None, *, robot: str = "panda",
+def cross_engine_tracking(controls: np.ndarray | None = None, *, robot: str,
                           scene: Scene | None = None,
                           backends: Sequence[str] = ("mujoco", "pybullet")) -> Tracking:
     """Drive ``controls`` (T, m) (default: the robot case's free-space sequence) in two
@@ -356,21 +353,21 @@ def cross_engine_tracking(controls: np.ndarray | None = None, *, robot: str = "p
                     np.array(contact, dtype=bool))
 
 
-def run_robot_checks(make: Factory, robot: str, *, arm_checks: bool
+def run_robot_checks(make: Factory, robot: str, *, every: bool
                      ) -> list[tuple[str, bool, float, float, str]]:
-    """``(name, passed, measured, tolerance, detail)`` of every robot check for ``robot``:
-    the gripper frame always, the arm versions of the robot checks when ``arm_checks``."""
+    """``(name, passed, measured, tolerance, detail)`` of the robot checks for ``robot``:
+    the gripper frame always, every other robot check when ``every``."""
     case = robot_case(robot)
     out = []
-    measured = {"gripper_frame": check_gripper_frame, **(MEASURED if arm_checks else {})}
+    measured = {"gripper_frame": check_gripper_frame, **(MEASURED if every else {})}
     for check, fn in measured.items():
-        tol = ROBOT_TOLERANCES[(robot, check)]
+        tol = robot_tolerance(robot, check)
         try:
             value, detail = fn(make, case)
             out.append((check, value <= tol.value, value, tol.value, detail))
         except Exception as e:  # a crashing check is a failed check, reported as such
             out.append((check, False, math.inf, tol.value, f"raised {type(e).__name__}: {e}"))
-    if arm_checks:
+    if every:
         try:
             for check, (ok, detail) in boolean_checks(make, case).items():
                 out.append((check, ok, float(ok), 1.0, detail))

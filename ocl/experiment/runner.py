@@ -73,6 +73,9 @@ class EpisodeTask:
     tasks: tuple[tuple[str, str], ...] = ()
     """Task types registered at run time by import path (:func:`ocl.tasks.register_task`),
     replayed in the worker that runs the episode."""
+    robots: tuple[tuple[str, str], ...] = ()
+    """Robot types registered at run time by import path
+    (:func:`ocl.robots.register_robot`), replayed there too."""
 
     @property
     def key(self) -> Key:
@@ -90,11 +93,13 @@ def run_task(task: EpisodeTask) -> EpisodeOutcome:
     """Run one episode; never raises for the episode's own failure (it becomes an error)."""
     started = time.time()
     try:
+        from ocl import robots
         from ocl.tasks import register_task, registrations
 
         for name, source in task.tasks:
             if registrations().get(name) != source:
                 register_task(name, source)
+        robots.replay(dict(task.robots))
         report = run_episode(task.scene, task.method, plan_backend=task.plan_backend,
                              exec_backend=task.exec_backend, seed=task.seed,
                              config=task.config, workers=1)
@@ -534,12 +539,14 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
             store.set_meta({**s, "created": old.get("created", time.time()),
                             "scene_set": spec or "given", "methods": list(methods),
                             "scenes": names, "seeds": seeds})
+            from ocl import robots
             from ocl.tasks import registrations
 
             runtime = tuple(sorted(registrations().items()))
+            bodies = tuple(sorted(robots.registrations().items()))
             tasks = [EpisodeTask(sc, m, seed, s["plan_backend"], s["exec_backend"],
                                  config if config is not None else PlannerConfig.for_scene(sc),
-                                 runtime)
+                                 runtime, bodies)
                      for seed in range(seeds) for sc in scene_list
                      for m in sorted(methods, key=_length_rank)]
             finished = store.keys("ok") if retry_errors else store.keys()

@@ -6,21 +6,25 @@ MuJoCo backend builds in memory (:mod:`ocl.backends.mujoco`), written out with t
 backend's numbers: the elliptic cone and ``implicitfast``, the scene's timestep, objects on
 free joints with the analytic solid's inertia (or a mesh's mass properties), object geoms
 of priority 1 so that their friction governs, the shelf and obstacles as static boxes, the
-robot with its servos (the planar gripper's slide-x / slide-y / hinge-yaw chain, or the
-Panda's URDF as MuJoCo reads it), and the mesh files copied beside the world. Why each
-choice: ``docs/design.md`` ("Scenes from and to MuJoCo worlds").
+robot with its servos, and the mesh files copied beside the world. Why each choice:
+``docs/design.md`` ("Scenes from and to MuJoCo worlds"). The robot is not written by this
+module: the MuJoCo backend's own builder (:mod:`ocl.backends._mujoco_robot`, from the
+robot's description) builds it into a spec, and MuJoCo writes that spec as it is written
+(``savecompiled="false"``: every number exact), so the exported robot is the simulated one
+whatever its type.
 
 Two things differ from the in-memory world so that the file starts where the scene does on
 its own: every robot joint's ``ref`` is its initial value (the model's reference
 configuration *is* the start, so a reset in the viewer returns there), and each
 integrated-velocity servo's bias is offset by ``kp × initial``, so that its activation starts
 at 0, as MuJoCo's always do, while its force ``kp (initial + act − q)`` is the backend's.
-Numbers are written with full precision (``repr``), so :mod:`ocl.mjcf.importer` reads the
-scene back exactly, and a ``<custom>`` element records the target and the sections MJCF has
-no place for (robot, uncertainty, task, planner, fixed objects).
+Numbers are written with full precision (``repr`` here, MuJoCo's exact writer for the robot),
+so :mod:`ocl.mjcf.importer` reads the scene back exactly, and a ``<custom>`` element records
+the target and the sections MJCF has no place for (robot, uncertainty, task, planner, fixed
+objects).
 
-MJCF is MuJoCo's own file format, so this module imports ``mujoco`` (inside the functions
-that need it: the Panda's URDF is read by MuJoCo's parser, and the written file is compiled
+MJCF is MuJoCo's own file format, so this module imports ``mujoco`` and the MuJoCo
+backend's robot builder (inside the functions that need them; the written file is compiled
 once as a check); ``import ocl.scene`` stays free of any engine.
 """
 
@@ -48,15 +52,12 @@ TEXT_SCENE = "ocl_scene"
 FRICTION_TAIL = (0.005, 0.0001)
 """Torsional and rolling friction of every geom (MuJoCo's defaults, as the backend keeps)."""
 STATIC_RGBA = (0.75, 0.62, 0.45, 1.0)
-PLANAR_RGBA = (0.3, 0.3, 0.35, 1.0)
-PANDA_RGBA = (0.85, 0.85, 0.88, 1.0)
 MESH_TIMECONST = 0.01
 """s: contact time constant of mesh part geoms (:data:`ocl.backends._mujoco_mesh.MESH_TIMECONST`;
 a test keeps the two equal)."""
-PANDA_PREFIX = "robot/"
-"""Prefix of the Panda's element names, as the backend attaches it."""
 MESH_FOLDER = "meshes"
-"""Mesh files go to this folder beside the world (``meshes/<object>/``, ``meshes/panda/``)."""
+"""Mesh files go to this folder beside the world (``meshes/<object>/``, the robot's in
+``meshes/<robot type>/``)."""
 
 
 def _num(v: float) -> str:
@@ -116,108 +117,23 @@ def _add(a: Iterable[float], b: Iterable[float]) -> tuple[float, ...]:
     return tuple(x + y for x, y in zip(a, b, strict=True))
 
 
-# ----------------------------------------------------------------------------- the robots
+# ------------------------------------------------------------------------------ the robot
 
 
-def _servos(actuators: ET.Element, joints: Sequence[tuple[str, float, float, float]]) -> None:
-    """For each ``(joint, initial, kp, kv)`` an integrated-velocity servo, its bias offset
-    to the initial value (see the module docstring), then after all servos a velocity
-    feed-forward: the backend's order (``ctrl[:n]`` servos, ``ctrl[n:]`` feed-forward, both
-    given the joint-velocity command)."""
-    for name, q0, kp, _ in joints:
-        _sub(actuators, "general", name=f"servo_{name}", joint=name, dyntype="integrator",
-             input="vel", gainprm=(kp,), biastype="affine", biasprm=(kp * q0, -kp, 0.0))
-    for name, _, _, kv in joints:
-        _sub(actuators, "general", name=f"feedforward_{name}", joint=name, input="vel",
-             gainprm=(kv,), biastype="affine", biasprm=(0.0, 0.0, -kv))
-
-
-def _planar(scene: Scene, world: ET.Element, actuators: ET.Element) -> None:
-    """The planar gripper as the backend builds it: two massive, shapeless carriages
-    sliding in x and y, and the gripper link (palm and fingers) turning about z."""
-    from ocl.robots.planar import (
-        CARRIAGE_INERTIA,
-        CARRIAGE_MASS,
-        SLIDE_FORCE_LIMIT,
-        SLIDE_KP,
-        SLIDE_KV,
-        YAW_KP,
-        YAW_KV,
-        YAW_TORQUE_LIMIT,
-        gripper_boxes,
-        gripper_height,
-        gripper_mass_properties,
-        gripper_point_offset,
-    )
-
-    g = scene.robot.gripper
-    x0, y0, yaw0 = scene.robot.initial
-    carriage: dict[str, Any] = {"pos": (0.0, 0.0, 0.0), "mass": CARRIAGE_MASS,
-                                "diaginertia": CARRIAGE_INERTIA}
-    slide = {"type": "slide", "actuatorfrclimited": True,
-             "actuatorfrcrange": (-SLIDE_FORCE_LIMIT, SLIDE_FORCE_LIMIT)}
-    height = gripper_height(scene)
-    bx = _sub(world, "body", name="robot_x", pos=(x0, 0.0, height))
-    # The backend's x carriage leaves its inertial position unset, and MuJoCo then puts the
-    # centre of mass at the body's own offset (0, 0, height): the same here, so that the
-    # two worlds are the same to round-off (it only shifts a sliding carriage's mass).
-    _sub(bx, "inertial", **{**carriage, "pos": (0.0, 0.0, height)})
-    _sub(bx, "joint", name="joint_robot_x", axis=(1.0, 0.0, 0.0), ref=x0, **slide)
-    by = _sub(bx, "body", name="robot_y", pos=(0.0, y0, 0.0))
-    _sub(by, "inertial", **carriage)
-    _sub(by, "joint", name="joint_robot_y", axis=(0.0, 1.0, 0.0), ref=y0, **slide)
-    bg = _sub(by, "body", name="gripper", quat=yaw_quaternion(yaw0))
-    mass, com, inertia = gripper_mass_properties(g)
-    _sub(bg, "inertial", pos=tuple(com), mass=mass, diaginertia=tuple(inertia))
-    _sub(bg, "joint", name="joint_gripper", type="hinge", axis=(0.0, 0.0, 1.0), ref=yaw0,
-         actuatorfrclimited=True, actuatorfrcrange=(-YAW_TORQUE_LIMIT, YAW_TORQUE_LIMIT))
-    # G's site: its z axis is the gripper's forward x (a turn of 90° about y), as the backend's
-    _sub(bg, "site", name="gripper_point", pos=(gripper_point_offset(g), 0.0, 0.0),
-         quat=(math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0))
-    for b in gripper_boxes(g):
-        _sub(bg, "geom", name=f"robot_{b.name}", type="box", pos=b.pos, size=b.half_extents,
-             friction=(1.0, *FRICTION_TAIL), rgba=PLANAR_RGBA)
-    _servos(actuators, [("joint_robot_x", x0, SLIDE_KP, SLIDE_KV),
-                        ("joint_robot_y", y0, SLIDE_KP, SLIDE_KV),
-                        ("joint_gripper", yaw0, YAW_KP, YAW_KV)])
-
-
-def _panda(scene: Scene, world: ET.Element, assets: ET.Element, actuators: ET.Element,
-           equalities: ET.Element, mesh_dir: str) -> dict[str, Path]:
-    """The Panda: the cleaned URDF read by MuJoCo's own URDF parser, as the backend reads it,
-    its body tree written under a frame at the scene's base with the backend's changes
-    (gravity compensation by the actuators, contact bits, servos, fingers held open).
-    Returns the mesh files to copy into ``mesh_dir``: file name -> source."""
+def _start_at_initial(spec: Any, joints: dict[str, float]) -> None:
+    """Put each robot joint's start value ``joints[name]`` into its body's pose and make it
+    the joint's ``ref`` (the reference configuration is then the scene's start; see the
+    module docstring); a held joint's equality then holds it at 0 from there."""
     import mujoco
 
-    from ocl.robots.panda import (
-        ARM_JOINTS,
-        FINGER_JOINTS,
-        GRIPPER_LINK,
-        SERVO_KP,
-        SERVO_KV,
-        panda_urdf,
-    )
-
-    urdf = panda_urdf()
-    child = mujoco.MjSpec.from_string(urdf.text())
-    start = dict(zip(ARM_JOINTS, scene.robot.initial, strict=True))
-    start.update(dict.fromkeys(FINGER_JOINTS, scene.robot.finger_opening / 2))
-    files: dict[str, Path] = {}
-    for m in child.meshes:
-        src = Path(m.file)
-        files[src.name] = src
-        scale = tuple(float(s) for s in m.scale)
-        _sub(assets, "mesh", name=PANDA_PREFIX + m.name, file=f"{mesh_dir}/{src.name}",
-             scale=scale if scale != (1.0, 1.0, 1.0) else None)
-
-    def body(sb: Any, parent: ET.Element) -> None:
-        pos, quat = tuple(float(v) for v in sb.pos), tuple(float(v) for v in sb.quat)
-        joints = list(sb.joints)
-        # Each joint's start value goes into the body's pose and becomes the joint's ref:
-        # the reference configuration is the scene's start (URDF links have one joint).
-        for j in joints:
-            q0 = start.get(j.name, 0.0)
+    for body in spec.bodies:
+        pos = tuple(float(v) for v in body.pos)
+        quat = tuple(float(v) for v in body.quat)
+        moved = False
+        for j in body.joints:
+            if j.name not in joints:
+                continue
+            q0 = joints[j.name]
             axis = tuple(float(a) for a in j.axis)
             if j.type == mujoco.mjtJoint.mjJNT_HINGE:
                 turn = _axis_angle(axis, q0)
@@ -226,44 +142,62 @@ def _panda(scene: Scene, world: ET.Element, assets: ET.Element, actuators: ET.El
                 quat = _quat_mul(quat, turn)
             else:
                 pos = _add(pos, _rotate(quat, tuple(q0 * a for a in axis)))
-        b = _sub(parent, "body", name=PANDA_PREFIX + sb.name, pos=pos, quat=quat, gravcomp=1.0)
-        if sb.explicitinertial:
-            full = tuple(float(v) for v in sb.fullinertia)
-            inertia = ({"diaginertia": tuple(sb.inertia)} if math.isnan(full[0])
-                       else {"fullinertia": full})
-            _sub(b, "inertial", pos=tuple(sb.ipos), quat=tuple(sb.iquat), mass=sb.mass,
-                 **inertia)
-        for j in joints:
-            effort = urdf.joint(j.name).effort
-            _sub(b, "joint", name=PANDA_PREFIX + j.name,
-                 type="hinge" if j.type == mujoco.mjtJoint.mjJNT_HINGE else "slide",
-                 pos=tuple(j.pos), axis=tuple(j.axis), range=tuple(j.range),
-                 ref=start.get(j.name, 0.0), damping=_nonzero(j.damping),
-                 armature=_nonzero(j.armature), frictionloss=_nonzero(j.frictionloss),
-                 actuatorfrclimited=True, actuatorfrcrange=(-effort, effort),
-                 actuatorgravcomp=True if j.name in ARM_JOINTS else None)
-        for k, g in enumerate(sb.geoms):
-            # the robot meets every other geom (contype 1) but not itself (PyBullet's URDF
-            # default): contype 2, conaffinity 1, as the backend sets them
-            _sub(b, "geom", name=f"{PANDA_PREFIX}{sb.name}_{k}", type="mesh",
-                 mesh=PANDA_PREFIX + g.meshname, pos=tuple(g.pos), quat=tuple(g.quat),
-                 contype=2, conaffinity=1, condim=3, friction=(1.0, *FRICTION_TAIL),
-                 rgba=PANDA_RGBA)
-        if sb.name == GRIPPER_LINK:
-            _sub(b, "site", name="gripper_point")
-        for c in sb.bodies:
-            body(c, b)
+            j.ref = q0
+            moved = True
+        if moved:
+            body.pos, body.quat = list(pos), list(quat)
 
-    x, y, z, yaw = scene.robot.base
-    frame = _sub(world, "frame", pos=(x, y, z), quat=yaw_quaternion(yaw))
-    for root in child.worldbody.bodies:
-        body(root, frame)
-    _servos(actuators, [(PANDA_PREFIX + n, q0, SERVO_KP, SERVO_KV)
-                        for n, q0 in zip(ARM_JOINTS, scene.robot.initial, strict=True)])
-    for n in FINGER_JOINTS:
-        # held at the start value, its ref: y = y0 + 0 (the backend holds 0 + opening / 2)
-        _sub(equalities, "joint", joint1=PANDA_PREFIX + n, polycoef=(0.0, 1.0, 0.0, 0.0, 0.0))
-    return files
+
+def _robot(scene: Scene, mesh_dir: str) -> tuple[ET.Element, dict[str, Path]]:
+    """The robot as the MuJoCo backend builds it (its own builder, :class:`~ocl.backends.
+    _mujoco_robot.MuJoCoRobot`, into an empty spec) and as MuJoCo writes it
+    (``MjSpec.to_xml`` of the spec as written, every number exact), started at the scene's
+    start: joint refs at the initial values, each servo's bias offset by ``kp × initial``.
+    Returns the written ``<mujoco>`` element, mesh files relative to ``mesh_dir``, and the
+    mesh files to copy there (file name -> source)."""
+    import mujoco
+
+    from ocl.backends._mujoco_robot import MuJoCoRobot
+    from ocl.backends.mujoco import GRIPPER_SITE
+
+    robot = MuJoCoRobot(scene)
+    spec = mujoco.MjSpec()
+    spec.compiler.savecompiled = False
+    robot.build(spec, GRIPPER_SITE)
+    start = dict(zip(robot.joint_names(), scene.robot.initial, strict=True))
+    held = robot.held_joints()
+    _start_at_initial(spec, {**start, **held})
+    for a in spec.actuators:
+        if a.name.startswith("servo_") and a.target in start:  # kp (initial + act - q)
+            a.biasprm[0] = a.gainprm[0] * start[a.target]
+    for eq in spec.equalities:
+        if eq.name1 in held:  # held at its ref
+            eq.data[0] = eq.data[0] - held[eq.name1]
+    root = ET.fromstring(spec.to_xml())
+    files: dict[str, Path] = {}
+    for m in root.iter("mesh"):
+        src = Path(m.get("file", ""))
+        name, k = src.name, 2
+        while name in files and files[name] != src:  # two files of one name
+            name, k = f"{src.stem}-{k}{src.suffix}", k + 1
+        files[name] = src
+        m.set("file", f"{mesh_dir}/{name}")
+    return root, files
+
+
+def _splice(robot: ET.Element, root: ET.Element, world: ET.Element) -> None:
+    """The robot's elements into the document ``root``: its default classes, assets,
+    bodies (into ``world``, after what is there), equalities, actuators, and any other
+    section, each in the document's own section of that name."""
+    sections = {el.tag: el for el in root}
+    for section in robot:
+        if section.tag in ("compiler", "size", "option", "statistic", "visual"):
+            continue  # the document's own settings (a URDF sets none that the robot needs)
+        target = world if section.tag == "worldbody" else sections.get(section.tag)
+        if target is None:
+            target = ET.SubElement(root, section.tag)
+            sections[section.tag] = target
+        target.extend(list(section))
 
 
 # ------------------------------------------------------------------------- the world
@@ -336,10 +270,11 @@ def _record(scene: Scene) -> str:
                        "fixed": [o.name for o in scene.objects if not o.movable]})
 
 
-def mjcf_document(scene: Scene, base: Path, panda_dir: str = f"{MESH_FOLDER}/panda"
+def mjcf_document(scene: Scene, base: Path, robot_dir: str | None = None
                   ) -> tuple[ET.ElementTree, dict[str, Path]]:
     """The MJCF document of ``scene`` (mesh files relative to the folder ``base``) and the
-    Panda's mesh files to copy into ``base / panda_dir`` (none for the planar gripper)."""
+    robot's mesh files to copy into ``base / robot_dir`` (default ``meshes/<robot type>``;
+    none for a robot of primitives)."""
     sh = scene.shelf
     root = ET.Element("mujoco", {"model": scene.name})
     _sub(root, "compiler", angle="radian", autolimits=True)
@@ -362,21 +297,12 @@ def mjcf_document(scene: Scene, base: Path, panda_dir: str = f"{MESH_FOLDER}/pan
     _sub(world, "light", name="fill", pos=(0.3, 0.0, 2.0), dir=(0.0, 0.0, -1.0),
          diffuse=(0.4, 0.4, 0.4))
     _static(scene, world)
-    actuators = ET.Element("actuator")
-    equalities = ET.Element("equality")
-    files: dict[str, Path] = {}
-    if scene.robot.type == "panda":
-        files = _panda(scene, world, assets, actuators, equalities, panda_dir)
-    elif scene.robot.type == "planar_gripper":
-        _planar(scene, world, actuators)
-    else:
-        raise SceneError(f"scene export: robot type {scene.robot.type!r} has no MJCF model")
+    robot, files = _robot(scene, robot_dir or f"{MESH_FOLDER}/{scene.robot.type}")
+    _splice(robot, root, world)
     _objects(scene, world, assets, base)
-    for el in (actuators, equalities):
-        if len(el):
-            root.append(el)
-    if not len(assets):
-        root.remove(assets)
+    for el in list(root):
+        if el.tag in ("asset", "default", "actuator", "equality") and not len(el):
+            root.remove(el)
     ET.indent(root)
     return ET.ElementTree(root), files
 
@@ -428,14 +354,14 @@ def export_mjcf(scene: Scene, out: str | Path) -> Path:
         placed, created = (place_meshes(scene, base)
                            if any(isinstance(o.shape, Mesh) for o in scene.objects)
                            else (scene, []))
-        panda_dir = f"{MESH_FOLDER}/panda"
-        if placed.robot.type == "panda":
-            _, files = mjcf_document(placed, base)
-            name, folder = _copy_files(files, base / MESH_FOLDER, "panda")
-            panda_dir = f"{MESH_FOLDER}/{name}"
+        robot_dir = None
+        _, files = mjcf_document(placed, base)
+        if files:
+            name, folder = _copy_files(files, base / MESH_FOLDER, placed.robot.type)
+            robot_dir = f"{MESH_FOLDER}/{name}"
             if folder is not None:
                 created.append(folder)
-        doc, _ = mjcf_document(placed, base, panda_dir)
+        doc, _ = mjcf_document(placed, base, robot_dir)
         doc.write(tmp, encoding="utf-8", xml_declaration=True)
         try:
             mujoco.MjModel.from_xml_path(str(tmp))

@@ -12,8 +12,9 @@ writes the OCL scene it describes; :func:`import_mjcf` builds it in memory. The 
   (:mod:`ocl.mjcf.static`), the world turned about z if its shelf is not open at -x;
 - every top-level subtree with hinge or slide joints is the world's robot: it is left out,
   with its actuators, tendons, equalities and contact pairs, and replaced by the scene's
-  robot (``--robot``, ``--base``, ``--initial``; by default the planar gripper in front of
-  the shelf's open side, facing the target);
+  robot (``--robot``, any registered type, ``--base``, ``--initial``; by default the planar
+  gripper), which stands where its type says in front of the shelf's open side, in line
+  with the target (:mod:`ocl.robots.placement`), with its type's task and planner settings;
 - anything else OCL cannot represent (flex, ball joints, tendons or equality constraints
   that touch objects, spheres, capsules, tilted bodies, ...) is one error naming the element;
   with ``approximate`` each such body becomes its bounding box or cylinder and the rest is
@@ -43,7 +44,6 @@ from typing import Any
 import numpy as np
 
 from ocl.errors import SceneError
-from ocl.scene import bounds
 from ocl.mjcf.bodies import classify, elements, free_joint_notes, inertia_notes
 from ocl.mjcf.export import TEXT_SCENE, TEXT_TARGET
 from ocl.mjcf.objects import (
@@ -68,14 +68,8 @@ from ocl.mjcf.static import (
     walls,
 )
 from ocl.mjcf.world import Geom, World, clean, count, twist_yaw
+from ocl.scene import bounds
 from ocl.scene.model import Scene
-
-BASE_SCENES = {"planar_gripper": "default", "panda": "panda_shelf"}
-"""The shipped scene whose robot, task and planner settings an imported world gets."""
-START_GAP = 0.01
-"""m: least clearance between the default robot start's footprint and any object."""
-BACK_OFF = (0.01, 0.5)
-"""m: step and most distance the default start moves back (-x) to reach that clearance."""
 
 
 @dataclass(frozen=True)
@@ -255,11 +249,12 @@ class _Import:
 
 def _settings(rtype: str, record: dict[str, Any] | None) -> tuple[dict[str, Any], bool]:
     """The robot, uncertainty, task and planner sections: an OCL export's own when it
-    recorded this robot type, else the shipped scene's for the type
-    (:data:`BASE_SCENES`); and whether the robot section is the recorded one."""
-    from ocl.scene.io import load, to_dict
+    recorded this robot type, else those of the robot type's own scene
+    (:func:`ocl.robots.placement.home_sections`); and whether the robot section is the
+    recorded one."""
+    from ocl.robots.placement import home_sections
 
-    base = to_dict(load(BASE_SCENES[rtype]))
+    base = home_sections(rtype)
     own = record is not None and isinstance(record.get("robot"), dict) \
         and record["robot"].get("type") == rtype
     src = record if own and record is not None else base
@@ -275,32 +270,6 @@ def _with_subject(task: dict[str, Any], name: str) -> dict[str, Any]:
 
     field = task_type(str(task.get("type", DEFAULT))).subject
     return {**task, field: name} if field is not None else dict(task)
-
-
-def _clear_start(data: dict[str, Any], source: str, shift: str) -> tuple[dict[str, Any], float]:
-    """Move the default start back along -x (``robot.initial[0]`` or ``robot.base[0]``) in
-    steps of :data:`BACK_OFF` until its footprint clears every object by :data:`START_GAP`
-    and passes the executor's start check (which counts every static box's footprint,
-    whatever its height: a shelf board above the objects too); the data and how far it
-    moved."""
-    from ocl.robots import robot_model
-    from ocl.scene.footprint import footprints_overlap
-    from ocl.scene.parse import from_dict
-
-    step, most = BACK_OFF
-    moved = 0.0
-    while True:
-        scene = from_dict(data, source=source)
-        model = robot_model(scene)
-        parts = model.footprint(np.asarray(scene.robot.initial, dtype=float))
-        clear = not any(footprints_overlap(p, o, START_GAP) for p in parts
-                        for o in scene.objects) and not model.start_overlaps()
-        if clear or moved >= most - 1e-9:
-            return data, moved
-        robot = dict(data["robot"])
-        robot[shift] = [clean(robot[shift][0] - step), *robot[shift][1:]]
-        data = {**data, "robot": robot}
-        moved += step
 
 
 MASS_SPREAD = (0.5 / 0.65, 0.8 / 0.65)
@@ -350,20 +319,21 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
     """The scene of the MJCF world ``path`` (see the module docstring).
 
     ``target``: the target's body name (default: what an OCL export recorded); ``robot``:
-    ``planar_gripper`` or ``panda`` (default: the recorded one, else the planar gripper);
-    ``base`` (the Panda's x, y, z, yaw) and ``initial`` (joint values) override the default
-    start in front of the shelf's open side; ``approximate``: bound what OCL cannot
+    a registered robot type (default: the recorded one, else the planar gripper); ``base``
+    (an arm's x, y, z, yaw) and ``initial`` (joint values) override the default start in
+    front of the shelf's open side; ``approximate``: bound what OCL cannot
     represent instead of refusing it; ``staging``: where mesh objects' files are written
     (default: a new temporary folder); ``name``: the scene's name (default: the file's
     stem). Raises :class:`~ocl.errors.SceneError` (one line) for every bad input.
     """
-    from ocl.robots import ROBOT_TYPES
+    from ocl.robots import DEFAULT, available_robots, robot_type
+    from ocl.robots.placement import clear_start, placed
     from ocl.scene.parse import from_dict
 
     path = Path(path)
-    if robot is not None and robot not in BASE_SCENES:
-        raise SceneError(f"{path}: robot {robot!r}: expected one of "
-                         f"{', '.join(map(repr, BASE_SCENES))}")
+    if robot is not None and robot not in available_robots():
+        raise SceneError(f"{path}: robot {robot!r}: expected a registered robot type "
+                         f"({', '.join(available_robots())}; ocl robots lists them)")
     world0 = load_world(path)
     recorded_target, record = _recorded(world0)
     listed = (record or {}).get("fixed")  # immovable objects an export recorded
@@ -462,10 +432,11 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
     imp.notes += notes
 
     # The robot and the sections MJCF has no place for.
-    rtype = robot or ((record or {}).get("robot") or {}).get("type") or "planar_gripper"
-    if rtype not in ROBOT_TYPES or rtype not in BASE_SCENES:
-        raise SceneError(f"{path}: recorded robot type {rtype!r} is not one of "
-                         f"{', '.join(map(repr, BASE_SCENES))}")
+    rtype = robot or ((record or {}).get("robot") or {}).get("type") or DEFAULT
+    if rtype not in available_robots():
+        raise SceneError(f"{path}: recorded robot type {rtype!r} is not a registered robot "
+                         f"type ({', '.join(available_robots())})")
+    kind = robot_type(rtype)
     sections, own = _settings(rtype, record)
     if bodies.robots:
         r0 = bodies.robots[0]
@@ -477,9 +448,9 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
                          f"constraints): the scene's robot is the {rtype}")
     robot_section = dict(sections["robot"])
     if base is not None:
-        if rtype != "panda":
-            raise SceneError(f"{path}: --base is the Panda's base pose; the planar gripper "
-                             f"starts at --initial X,Y,YAW")
+        if "base" not in kind.fields:
+            raise SceneError(f"{path}: --base is a robot's base pose; robot type {rtype!r} "
+                             f"has none (its start is --initial)")
         robot_section["base"] = [float(v) for v in base]
     if initial is not None:
         robot_section["initial"] = [float(v) for v in initial]
@@ -491,18 +462,15 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
     if default_start:  # in front of the open side, facing the target
         ty = min(max(target_entry["pose"][1], shelf["y_center"] - shelf["width"] / 2),
                  shelf["y_center"] + shelf["width"] / 2)
-        if rtype == "planar_gripper":
-            robot_section["initial"] = [clean(shelf["x_min"] - 0.06), clean(ty), 0.0]
-        else:
-            robot_section["base"] = [clean(shelf["x_min"] - 0.5), clean(ty),
-                                     clean(shelf["surface_z"] - 0.5), 0.0]
+        robot_section = placed(rtype, robot_section, shelf["x_min"], ty, shelf["surface_z"],
+                               clean)
     uncertainty = sections["uncertainty"]  # (a recorded one is validated by from_dict)
     if record is None:
         uncertainty = _model_bounds(uncertainty, entries)
         u = uncertainty
         imp.notes.append(f"randomised worlds draw masses in {u['mass']} kg and frictions in "
                          f"{u['friction']}: the world's objects' values, spread as OCL's "
-                         f"{BASE_SCENES[rtype]} scene spreads its own")
+                         f"{kind.scene or 'default'} scene spreads its own")
     per = uncertainty.get("per_object") if isinstance(uncertainty, dict) else None
     if isinstance(per, dict):  # an object edited out of the world takes its noise along
         kept = {e["name"] for e in entries}
@@ -514,8 +482,7 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
             "planner": sections["planner"]}
     try:
         if default_start:
-            data, back = _clear_start(data, str(path),
-                                      "initial" if rtype == "planar_gripper" else "base")
+            data, back = clear_start(data, str(path), clean)
             if back:
                 imp.notes.append(f"the {rtype}'s start moved back {100 * back:.0f} cm to "
                                  f"clear the objects and obstacles")
@@ -525,7 +492,7 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
     if record is None and abs(float(world.model.opt.timestep) - scene.task.timestep) > 1e-12:
         imp.notes.append(f"the world's timestep {float(world.model.opt.timestep):g} s is not "
                          f"kept: the scene steps at {scene.task.timestep:g} s (task.timestep), "
-                         f"as OCL's {BASE_SCENES[rtype]} scene")
+                         f"as OCL's {kind.scene or 'default'} scene")
     if world.model.nkey:
         imp.notes.append(f"{count(int(world.model.nkey), 'keyframe')} not read: the objects are "
                          f"where the world's bodies are defined")

@@ -14,21 +14,23 @@ joint values directly; they ask the scene's :class:`RobotModel` (:func:`robot_mo
   for drawing perturbed states that do not overlap the robot;
 - :meth:`~RobotModel.metric_entries`: the robot's entries of a metric state
   (``metric_joints``);
-- :attr:`~RobotModel.static_contact_links`: the links whose touching a static obstacle
-  counts as a collision (the backends sense exactly these);
 - :meth:`~RobotModel.visual_parts`: the robot's rigid parts, their shapes and their world
-  poses at joint values, for the 3-D view (:mod:`ocl.view.scene3d`).
+  poses at joint values, for the 3-D view (:mod:`ocl.view.scene3d`);
+- :meth:`~RobotModel.description`: the robot as both engines build it (its URDF and what the
+  URDF cannot say, :class:`~ocl.robots.description.RobotDescription`).
 
-Two implementations: :class:`ocl.robots.planar.PlanarGripperModel` and
-:class:`ocl.robots.panda.PandaModel`. :class:`RobotType` gathers a type's scene fields, their
-validation and its model; see :mod:`ocl.robots` for how a new type is added.
+Two kinds of implementation: :class:`ocl.robots.planar.PlanarGripperModel` (analytic) and
+:class:`ocl.robots.urdf_model.UrdfModel`, everything computed from the description (the
+Panda's model configures it). :class:`RobotType` gathers a type's scene fields,
+their validation, its model, where it stands in front of a shelf and its conformance case;
+see :mod:`ocl.robots` for how a type is found.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -39,6 +41,7 @@ from ocl.scene.parse import Field
 
 if TYPE_CHECKING:
     from ocl.backend import Observation, PhysicsBackend
+    from ocl.robots.description import RobotDescription
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,8 +97,6 @@ class RobotModel(ABC):
     type: ClassVar[str] = "abstract"
     goal_axes: ClassVar[tuple[int, ...]] = (0, 1, 2)
     """World components of ``r_GO`` and φ (the planar gripper moves in x-y only)."""
-    static_contact_links: ClassVar[tuple[str, ...]] = ()
-    """Links that count for robot–static-obstacle contact."""
     gripper_parts: ClassVar[tuple[str, ...] | None] = None
     """Names of the :meth:`footprint` parts that are the gripper (figures fill them and
     outline the rest); ``None``: every part."""
@@ -189,6 +190,13 @@ class RobotModel(ABC):
         """(..., d) the robot's part of a metric state (used with ``metric_joints``)."""
         return obs.joints
 
+    # -- the engines' robot ----------------------------------------------------------------
+
+    @abstractmethod
+    def description(self) -> RobotDescription:
+        """The robot as both engines build it: its URDF, driven and held joints, drive, G,
+        contact root, friction, colour (:mod:`ocl.robots.description`)."""
+
     # -- geometry --------------------------------------------------------------------------
 
     @abstractmethod
@@ -201,13 +209,26 @@ class RobotModel(ABC):
         """The robot's rigid parts at joint values ``joints`` (T, n_q), posed for drawing
         (no engine: the same kinematics as :meth:`frame_from_joints`)."""
 
-    def start_overlaps(self) -> list[str]:
-        """What the robot overlaps at its initial joints: ``"<part> overlaps object X"`` /
-        ``"<part> overlaps the static obstacle X"`` (empty when it starts free)."""
+    def reach_start(self) -> tuple[float, float]:
+        """x-y of the robot's front at its initial joints, where a straight reach starts
+        (generators put blockers between it and the goal): G."""
+        g = self.frame_from_joints(np.array(self.robot.initial, dtype=float)).point
+        return float(g[0]), float(g[1])
+
+    def drawing_x_min(self) -> float:
+        """The least x a top-down figure shows so that the robot's start is in it: 0.2 m
+        behind G (an arm's lower links reach back toward its base)."""
+        g = self.frame_from_joints(np.array(self.robot.initial, dtype=float)).point
+        return float(g[0]) - 0.2
+
+    def start_overlaps(self, objects: bool = True) -> list[str]:
+        """What the robot overlaps at its initial joints: ``"<part> overlaps object X"``
+        (with ``objects``) / ``"<part> overlaps the static obstacle X"`` (empty when it
+        starts free)."""
         scene = self.scene
         parts = self.footprint(np.array(self.robot.initial))
         out = []
-        for o in scene.objects:
+        for o in scene.objects if objects else ():
             out += [f"its {p.name} overlaps object {o.name!r}" for p in parts
                     if footprints_overlap(p, o)]
         for b in scene.static_boxes[1:]:  # the surface itself lies below the robot's parts
@@ -218,9 +239,35 @@ class RobotModel(ABC):
 
 
 @dataclass(frozen=True)
+class ConformanceCase:
+    """A robot type's tiny scenes and control sequences for the conformance suite's robot
+    checks (:mod:`ocl.conformance.robots`, ``check_backend(name, robot=TYPE)``).
+
+    ``scene``: a shipped scene's name (or a scene file) whose robot section, shelf and task
+    timing the checks use; ``None``: a small shelf (0.4 x 0.6 m, three walls) with the
+    type's default robot at ``initial`` (default: the type's). ``free`` (T, m): a
+    joint-velocity sequence that stays in free space from the initial joints; ``push``: x-y
+    of a box the robot reaches through in ``push_steps`` control steps; ``wall``: a point
+    inside a static obstacle to drive G into. ``frame_span``: offsets ``(low, high)`` from
+    the initial joints within which the gripper-frame check draws joint values (``None``:
+    within the joint position limits). ``tolerances``: check name -> ``(value, reason)``
+    where this robot is held to another tolerance than the suite's.
+    """
+
+    free: tuple[tuple[float, ...], ...]
+    push: tuple[float, float]
+    wall: tuple[float, float, float]
+    scene: str | None = None
+    initial: tuple[float, ...] | None = None
+    push_steps: int = 5
+    frame_span: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    tolerances: Mapping[str, tuple[float, str]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class RobotType:
-    """One robot type as the scene format and the core see it (one per module in
-    :mod:`ocl.robots`, as its ``ROBOT_TYPE``).
+    """One robot type as the scene format and the core see it (one per module, as its
+    ``ROBOT_TYPE``, registered by name in :mod:`ocl.robots`).
 
     ``joint_names`` and the defaults of ``initial`` and the velocity bounds come before any
     engine or URDF is read; arms also give their joint position and velocity limits, which
@@ -228,7 +275,17 @@ class RobotType:
     section, read by ``parse_params(section, field)`` into the frozen value that becomes
     :attr:`ocl.scene.model.Robot.params` and written back by ``dump_params``;
     ``fields_hint`` says in a few words which fields the type has (for the error on a field
-    of another type). ``model`` is the :class:`RobotModel` class.
+    of another type). ``model`` is the :class:`RobotModel` class; ``summary`` one line for
+    ``ocl robots``.
+
+    Where the robot stands in scenes OCL makes (``ocl scene import-mjcf``, ``ocl scene
+    generate --robot``): ``scene``, a shipped scene's name whose robot section, task timing
+    and planner section such a scene takes; ``place(x_min, y, surface_z)``, the robot
+    section's fields that stand it in front of a shelf whose open front edge is at
+    ``x = x_min``, in line with ``y``, its surface at ``surface_z`` (``None``: the robot
+    section as it is); ``retreat``, the field whose first value moves the robot back along
+    -x, in steps, while its start overlaps something. ``conformance``: its
+    :class:`ConformanceCase` (``None``: the suite has no robot checks for it).
     """
 
     name: str
@@ -244,6 +301,11 @@ class RobotType:
     position_lower: tuple[float, ...] | None = None
     position_upper: tuple[float, ...] | None = None
     velocity_limit: tuple[float, ...] | None = None
+    summary: str = ""
+    scene: str | None = None
+    place: Callable[[float, float, float], dict[str, Any]] | None = None
+    retreat: str = "initial"
+    conformance: ConformanceCase | None = None
 
     @property
     def is_arm(self) -> bool:

@@ -2,9 +2,11 @@
 initial candidate.
 
 The arm is ``pybullet_data/franka_panda/panda.urdf`` (shipped with PyBullet), cleaned once
-(:mod:`ocl.robots.urdf`) and built from the same text by both engines. Controls are the
-seven arm joints' velocities; the two finger joints are held at half the scene's
-``finger_opening`` each. The base is fixed at the scene's ``robot.base = (x, y, z, yaw)``.
+(:mod:`ocl.robots.urdf`); its description (:meth:`PandaModel.description`) is that file, the
+seven arm joints driven by the servo law below, the two finger joints held at half the
+scene's ``finger_opening`` each, the drives carrying the arm's weight, and the base fixed at
+the scene's ``robot.base = (x, y, z, yaw)``. Everything else is :class:`~ocl.robots.
+urdf_model.UrdfModel`'s, configured here:
 
 - G is the origin of the URDF's ``panda_grasptarget`` frame (0.105 m along the hand's z
   from ``panda_hand``, between the finger pads near their tips); the forward axis is that
@@ -28,23 +30,17 @@ seven arm joints' velocities; the two finger joints are held at half the scene's
 
 from __future__ import annotations
 
-import functools
-import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from ocl.geometry import matrix_quaternion
-from ocl.robots import ik
-from ocl.robots.base import GripperFrame, MeshFile, RobotModel, RobotType, VisualPart
-from ocl.robots.urdf import Urdf, load_urdf, mesh_vertices, pybullet_data_path, rpy_matrix
+from ocl.robots.base import ConformanceCase, RobotType
+from ocl.robots.description import RobotDescription, Servo
+from ocl.robots.urdf import Urdf, load_urdf, pybullet_data_path
+from ocl.robots.urdf_model import UrdfModel
 from ocl.scene import bounds
-from ocl.scene.model import Box, Pose2D, Scene, SceneObject
 from ocl.scene.parse import Field, number, vector
-
-if TYPE_CHECKING:
-    from ocl.backend import Observation, PhysicsBackend
 
 URDF_FILE = "franka_panda/panda.urdf"
 """The Panda's URDF inside ``pybullet_data``."""
@@ -61,13 +57,13 @@ SERVO_KP = 1.0e4
 SERVO_KV = 300.0
 """N m s/rad: its velocity gain. Both engines apply the same law — drive the joint velocity
 toward ``u + (SERVO_KP / SERVO_KV) (q_ref − q)``, ``q_ref`` the integrated command, within
-the URDF's effort limit: MuJoCo as an ``intvelocity`` servo (``SERVO_KP``) plus a velocity
-feed-forward (``SERVO_KV``), PyBullet as the target of its velocity motors. Measured: with
-the URDF's 0.1 kg m² link inertias the wrist's reflected inertia is about 0.4-0.8 kg m², the
-explicit spring is stable at 5 ms steps, and this ratio (33 /s) makes the engines agree best
-when a wrist motor saturates (10-20 gave up to 2x larger differences)."""
+the URDF's effort limit (:class:`~ocl.robots.description.Servo`). Measured: with the URDF's
+0.1 kg m² link inertias the wrist's reflected inertia is about 0.4-0.8 kg m², the explicit
+spring is stable at 5 ms steps, and this ratio (33 /s) makes the engines agree best when a
+wrist motor saturates (10-20 gave up to 2x larger differences)."""
 APPROACH_PITCH = 0.5
 """rad the approach's forward axis points below horizontal (see the module docstring)."""
+COLOR = (0.85, 0.85, 0.88, 1.0)
 # The joint limits are the URDF's (``<limit lower upper velocity>``); tests/test_panda.py
 # checks them against the file. The default initial pose is the Panda's usual "ready" pose.
 READY = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
@@ -77,8 +73,6 @@ POSITION_LOWER = (-2.9671, -1.8326, -2.9671, -3.1416, -2.9671, -0.0873, -2.9671)
 POSITION_UPPER = (2.9671, 1.8326, 2.9671, 0.0, 2.9671, 3.8223, 2.9671)
 FINGER_TRAVEL = 0.04
 """m: each finger joint's range is [0, 0.04], so the gap is at most 0.08 m."""
-FOOTPRINT_MARGIN = 0.01
-"""m above the tallest object or wall up to which arm parts count for footprints."""
 
 
 def panda_urdf() -> Urdf:
@@ -86,40 +80,25 @@ def panda_urdf() -> Urdf:
     return load_urdf(pybullet_data_path() / URDF_FILE)
 
 
-def base_transform(base: tuple[float, float, float, float]) -> np.ndarray:
-    """(4, 4) world pose of the robot's root link from ``(x, y, z, yaw)``."""
-    x, y, z, yaw = base
-    t = np.eye(4)
-    t[:3, :3] = rpy_matrix((0.0, 0.0, yaw))
-    t[:3, 3] = (x, y, z)
-    return t
-
-
-@functools.cache
-def _link_points(link: str) -> np.ndarray:
-    """(n, 4) homogeneous collision-mesh vertices of ``link`` in its link frame."""
-    pts = []
-    for c in panda_urdf().link(link).collisions:
-        v = mesh_vertices(c.mesh) @ rpy_matrix(c.rpy).T + np.asarray(c.xyz)
-        pts.append(v)
-    v = np.concatenate(pts) if pts else np.zeros((0, 3))
-    return np.hstack([v, np.ones((len(v), 1))])
-
-
-class PandaModel(RobotModel):
+class PandaModel(UrdfModel):
     """The Franka Panda on a fixed base, seven joint-velocity controls."""
 
     type = "panda"
-    goal_axes = (0, 1, 2)
-    static_contact_links = COLLISION_LINKS
-    gripper_parts = ("robot_panda_hand", "robot_panda_leftfinger", "robot_panda_rightfinger")
+    approach_pitch = APPROACH_PITCH
+    palm_link = HAND_LINK
+    gripper_links = (HAND_LINK, "panda_leftfinger", "panda_rightfinger")
 
-    def __init__(self, scene: Scene) -> None:
-        super().__init__(scene)
-        self.urdf = panda_urdf()
-        self.base = base_transform(self.robot.base)
-        self.lower = np.array(POSITION_LOWER)
-        self.upper = np.array(POSITION_UPPER)
+    def description(self) -> RobotDescription:
+        """The URDF; the arm joints driven (:data:`SERVO_KP`, :data:`SERVO_KV`, the URDF's
+        efforts, PyBullet tracking the integrated command); the fingers held at half the
+        opening; G at ``panda_grasptarget``; gravity carried by the drives."""
+        w = self.robot.finger_opening / 2
+        return RobotDescription(
+            urdf=panda_urdf(), joints=ARM_JOINTS,
+            servo=Servo((SERVO_KP,) * len(ARM_JOINTS), (SERVO_KV,) * len(ARM_JOINTS)),
+            gripper_link=GRIPPER_LINK, base=self.robot.base,
+            held=tuple((f, w) for f in FINGER_JOINTS), color=COLOR,
+            gravity_compensation=True)
 
     @property
     def finger_position(self) -> float:
@@ -134,115 +113,6 @@ class PandaModel(RobotModel):
     def palm_offset(self) -> float:
         j = next(j for j in self.urdf.joints if j.child == GRIPPER_LINK)
         return float(np.linalg.norm(j.xyz))
-
-    def link_frames(self, joints: np.ndarray) -> dict[str, np.ndarray]:
-        """World frames (..., 4, 4) of every link at arm joints (..., 7) (URDF chain)."""
-        joints = np.asarray(joints, dtype=float)
-        values = {n: joints[..., i] for i, n in enumerate(ARM_JOINTS)}
-        for n in FINGER_JOINTS:
-            values[n] = np.full(joints.shape[:-1], self.finger_position)
-        return self.urdf.link_frames(values, self.base)
-
-    def frame_from_joints(self, joints: np.ndarray) -> GripperFrame:
-        frames = self.link_frames(joints)
-        g = frames[GRIPPER_LINK]
-        return GripperFrame(g[..., :3, 3].copy(), g[..., :3, 2].copy(),
-                            frames[HAND_LINK][..., :3, 3].copy())
-
-    def metric_entries(self, obs: Observation) -> np.ndarray:
-        return self.gripper_frame(obs).point
-
-    # -- planning --------------------------------------------------------------------------
-
-    def approach_rotation(self, point: np.ndarray, toward: np.ndarray,
-                          current: np.ndarray | None = None) -> np.ndarray:
-        """(3, 3) gripper axes approaching ``toward`` from ``point``: forward (z) heading
-        from ``point`` toward ``toward``, :data:`APPROACH_PITCH` below horizontal; opening
-        axis (y) horizontal, on the side of ``current``'s y (no half turn of the hand)."""
-        heading = math.atan2(toward[1] - point[1], toward[0] - point[0])
-        return self._rotation(heading, current)
-
-    def _rotation(self, heading: float, current: np.ndarray | None) -> np.ndarray:
-        c = math.cos(APPROACH_PITCH)
-        z = np.array([c * math.cos(heading), c * math.sin(heading), -math.sin(APPROACH_PITCH)])
-        y = np.array([-math.sin(heading), math.cos(heading), 0.0])
-        if current is not None and float(current[:, 1] @ y) < 0:
-            y = -y
-        return np.column_stack([np.cross(y, z), y, z])
-
-    def approach_joints(self, backend: PhysicsBackend, obs: Observation,
-                        point: np.ndarray) -> ik.IKResult:
-        """Inverse kinematics from ``obs``'s joints to G on ``point`` (3,), approached as
-        :meth:`approach_rotation` says, on ``backend``'s kinematics."""
-        q0 = np.asarray(obs.joints, dtype=float)
-        here = backend.gripper_kinematics(q0)
-        goal = np.asarray(point, dtype=float)
-        rot = self.approach_rotation(here.point, goal, here.rotation)
-        return ik.solve(backend.gripper_kinematics, q0, goal, rot, self.lower, self.upper)
-
-    def approach_candidate(self, backend: PhysicsBackend, obs: Observation,
-                           point: np.ndarray, horizon: int) -> np.ndarray:
-        q0 = np.asarray(obs.joints, dtype=float)
-        goal = self.approach_joints(backend, obs, point).joints
-        u = (goal - q0) / (horizon * self.scene.task.dt)
-        u = np.clip(u, self.robot.velocity_lower, self.robot.velocity_upper)
-        return np.tile(u, (horizon, 1))
-
-    def pose_joints(self, backend: PhysicsBackend, joints: np.ndarray, point: np.ndarray,
-                    heading: np.ndarray) -> np.ndarray:
-        q0 = np.asarray(joints, dtype=float)
-        here = backend.gripper_kinematics(q0)
-        rot = self._rotation(math.atan2(float(heading[1]), float(heading[0])), here.rotation)
-        return ik.solve(backend.gripper_kinematics, q0, np.asarray(point, dtype=float), rot,
-                        self.lower, self.upper).joints
-
-    # -- geometry --------------------------------------------------------------------------
-
-    def footprint(self, joints: np.ndarray) -> list[SceneObject]:
-        """One box per link, around the link's collision-mesh vertices that lie between the
-        shelf surface and :data:`FOOTPRINT_MARGIN` above the tallest object or wall, in the
-        frame of the gripper's heading (the approach direction; links of a reaching arm
-        line up with it, so these boxes hug them)."""
-        scene = self.scene
-        frames = self.link_frames(np.asarray(joints, dtype=float))
-        axis = frames[GRIPPER_LINK][:3, 2]
-        heading = math.atan2(axis[1], axis[0]) if np.hypot(axis[0], axis[1]) > 1e-6 else 0.0
-        c, s = math.cos(heading), math.sin(heading)
-        surface = scene.shelf.surface_z
-        tallest = max([2 * o.shape.half_height for o in scene.objects]
-                      + [scene.shelf.wall_height])
-        out = []
-        for link in COLLISION_LINKS:
-            pts = (_link_points(link) @ frames[link].T)[:, :3]
-            low = pts[(pts[:, 2] > surface) & (pts[:, 2] < surface + tallest
-                                                + FOOTPRINT_MARGIN)]
-            if len(low) == 0:
-                continue
-            a = low[:, 0] * c + low[:, 1] * s  # along the heading
-            b = -low[:, 0] * s + low[:, 1] * c
-            ca, cb = (a.max() + a.min()) / 2, (b.max() + b.min()) / 2
-            half = (max((a.max() - a.min()) / 2, 1e-4), max((b.max() - b.min()) / 2, 1e-4),
-                    max((low[:, 2].max() - low[:, 2].min()) / 2, 1e-4))
-            out.append(SceneObject(f"robot_{link}", Box(half),
-                                   Pose2D(ca * c - cb * s, ca * s + cb * c, heading)))
-        return out
-
-
-    def visual_parts(self, joints: np.ndarray) -> list[VisualPart]:
-        """One part per link with collision meshes (:data:`COLLISION_LINKS`), drawn with those
-        meshes; the hand and the fingers are the gripper."""
-        frames = self.link_frames(joints)
-        out = []
-        for link in COLLISION_LINKS:
-            meshes = tuple(MeshFile(c.mesh, rpy_matrix(c.rpy), np.asarray(c.xyz))
-                           for c in self.urdf.link(link).collisions)
-            if not meshes:
-                continue
-            t = frames[link]
-            out.append(VisualPart(link, t[:, :3, 3].copy(), matrix_quaternion(t[:, :3, :3]),
-                                  gripper=f"robot_{link}" in (self.gripper_parts or ()),
-                                  meshes=meshes))
-        return out
 
 
 # ------------------------------------------------------------------------------ scene fields
@@ -277,10 +147,42 @@ def _dump_params(params: PandaParams) -> dict[str, Any]:
     return {"base": list(params.base), "finger_opening": params.finger_opening}
 
 
+def place(x_min: float, y: float, surface_z: float) -> dict[str, Any]:
+    """The base 0.5 m before the shelf's front edge and 0.5 m below its surface, facing +x
+    (``panda_shelf``'s: from there ``panda_shelf``'s initial joints put G above the front
+    edge at a target's pre-grasp height)."""
+    return {"base": [x_min - 0.5, y, surface_z - 0.5, 0.0]}
+
+
+CONFORMANCE = ConformanceCase(
+    # Lifts the hand back out of the shelf and swings it about: G moves 7-10 cm, no joint
+    # faster than 0.4 rad/s, consecutive controls at most 0.5 rad/s apart.
+    free=((0.2, -0.4, 0.2, -0.3, 0.3, -0.2, 0.4),
+          (0.3, -0.3, 0.0, -0.4, 0.4, -0.3, 0.3),
+          (-0.1, -0.2, -0.3, 0.1, -0.1, 0.2, -0.1),
+          (-0.3, 0.1, -0.2, 0.3, -0.4, 0.2, -0.3),
+          (0.1, 0.2, 0.2, 0.1, 0.1, -0.2, 0.2)),
+    push=(0.1, 0.0), wall=(0.1, 0.0, -0.08), scene="panda_shelf",
+    tolerances={
+        "gripper_frame": (1e-6, "the engines' G and forward axis equal the URDF chain "
+                                "computed in numpy; MuJoCo agrees to 1e-15, PyBullet to "
+                                "~1e-8 (it composes the URDF's rpy in single-precision "
+                                "quaternions)"),
+        "velocity_tracking": (2e-3, "G follows the forward kinematics of the integrated "
+                                    "joint-velocity command within 2 mm in free space "
+                                    "(measured: < 0.1 mm in both engines) when consecutive "
+                                    "controls differ by at most ~0.5 rad/s; larger steps "
+                                    "saturate the URDF's 12 N m wrist motors on its 0.1 kg m² "
+                                    "links"),
+    })
+"""The arm in ``panda_shelf``, a box in front of the hand, the wall under the surface."""
+
 ROBOT_TYPE = RobotType(
     name="panda", joint_names=ARM_JOINTS, initial=READY,
     velocity_lower=tuple(-v for v in VELOCITY_LIMIT), velocity_upper=VELOCITY_LIMIT,
-    fields=("base", "finger_opening"), fields_hint="arms have 'base' and 'finger_opening'",
+    fields=("base", "finger_opening"), fields_hint="the Panda has 'base' and 'finger_opening'",
     parse_params=_parse_params, dump_params=_dump_params, model=PandaModel,
     position_lower=POSITION_LOWER, position_upper=POSITION_UPPER,
-    velocity_limit=VELOCITY_LIMIT)
+    velocity_limit=VELOCITY_LIMIT,
+    summary="the Franka Panda of pybullet_data (7 joints, fingers held open)",
+    scene="panda_shelf", place=place, retreat="base", conformance=CONFORMANCE)

@@ -3,20 +3,27 @@
 Joints are slide-x, slide-y (metres, world axes) and hinge-yaw (radians), so the joint
 values are the gripper frame's world ``(x, y, yaw)`` and G, the forward axis and the palm
 centre follow from them analytically, identically in every engine. Both engines build the
-robot from the numbers here: a chain of two massive, shapeless carriages (``slide_x``,
-``slide_y``) and the ``gripper`` link (palm and two fingers) turning about z.
+robot from its description (:meth:`PlanarGripperModel.description`): URDF generated from
+the scene's gripper geometry (:func:`gripper_urdf`), a chain from the fixed ``world`` link
+at the gripper's height through two massive, shapeless carriages (joints ``slide_x``,
+``slide_y``, unlimited, within :data:`SLIDE_FORCE_LIMIT`) to the ``gripper`` link (palm and
+two fingers as boxes, joint ``yaw`` within :data:`YAW_TORQUE_LIMIT`), driven by the gains
+below; PyBullet's velocity motors hold the command itself (no integrated correction).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ocl.robots.base import GripperFrame, RobotModel, RobotType, VisualPart
+from ocl.robots.base import ConformanceCase, GripperFrame, RobotModel, RobotType, VisualPart
+from ocl.robots.description import RobotDescription, Servo, urdf_number
+from ocl.robots.urdf import Urdf, parse_urdf
 from ocl.scene import bounds
 from ocl.scene.model import Box, Pose2D, Scene, SceneObject
 from ocl.scene.parse import Field, parse_flat, ranged, vector
@@ -76,6 +83,8 @@ YAW_KP = 40.0
 """N m/rad stiffness of the yaw servo."""
 YAW_KV = 0.8
 """N m s/rad yaw feed-forward gain."""
+COLOR = (0.3, 0.3, 0.35, 1.0)
+JOINTS = ("slide_x", "slide_y", "yaw")
 
 
 @dataclass(frozen=True)
@@ -188,12 +197,74 @@ def gripper_footprint_objects(scene: Scene, joints: np.ndarray) -> list[SceneObj
     return out
 
 
+@functools.cache
+def gripper_urdf(g: GripperGeometry) -> Urdf:
+    """The planar gripper of geometry ``g`` as URDF (see the module docstring): the
+    carriages' inertials at their frames, the gripper link's at the centre of mass of its
+    boxes (:func:`gripper_mass_properties`), every number written to read back exactly."""
+    n = urdf_number
+
+    def triple(v: tuple[float, ...] | list[float] | np.ndarray) -> str:
+        return " ".join(n(float(x)) for x in v)
+
+    def inertial(mass: float, com: tuple[float, ...] | np.ndarray, diag: tuple[float, ...]
+                 | np.ndarray) -> str:
+        ixx, iyy, izz = (n(float(x)) for x in diag)
+        return (f'<inertial><origin xyz="{triple(com)}"/><mass value="{n(mass)}"/>'
+                f'<inertia ixx="{ixx}" iyy="{iyy}" izz="{izz}" ixy="0" ixz="0" iyz="0"/>'
+                f'</inertial>')
+
+    def joint(name: str, kind: str, parent: str, child: str, axis: str, effort: float,
+              velocity: float) -> str:
+        return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/>'
+                f'<child link="{child}"/><axis xyz="{axis}"/>'
+                f'<limit effort="{n(effort)}" velocity="{n(velocity)}"/></joint>')
+
+    mass, com, diag = gripper_mass_properties(g)
+    boxes = "".join(f'<collision name="{b.name}"><origin xyz="{triple(b.pos)}"/><geometry>'
+                    f'<box size="{triple([2 * h for h in b.half_extents])}"/></geometry>'
+                    f'</collision>' for b in gripper_boxes(g))
+    carriage = inertial(CARRIAGE_MASS, (0.0, 0.0, 0.0), CARRIAGE_INERTIA)
+    vx, vy, vyaw = bounds.PLANAR_VELOCITY_LIMIT
+    return parse_urdf(
+        f'<robot name="planar_gripper"><link name="world"/>'
+        f'<link name="carriage_x">{carriage}</link><link name="carriage_y">{carriage}</link>'
+        f'<link name="gripper">{inertial(mass, com, diag)}{boxes}</link>'
+        + joint("slide_x", "prismatic", "world", "carriage_x", "1 0 0", SLIDE_FORCE_LIMIT, vx)
+        + joint("slide_y", "prismatic", "carriage_x", "carriage_y", "0 1 0",
+                SLIDE_FORCE_LIMIT, vy)
+        + joint("yaw", "continuous", "carriage_y", "gripper", "0 0 1", YAW_TORQUE_LIMIT, vyaw)
+        + "</robot>")
+
+
 class PlanarGripperModel(RobotModel):
     """The parallel-jaw gripper moving at a fixed height (slide-x, slide-y, hinge-yaw)."""
 
     type = "planar_gripper"
     goal_axes = (0, 1)  # the gripper moves in a plane: r_GO and φ are measured in x-y
-    static_contact_links = ("gripper",)  # palm and both fingers (the carriages have no shape)
+
+    def description(self) -> RobotDescription:
+        """:func:`gripper_urdf` at the gripper's height; G ``grasp_depth`` in front of the
+        palm on the gripper link's x axis, the forward axis; the carriages' subtree counts
+        for static contact (palm and fingers: the carriages have no shape)."""
+        g = self.robot.gripper
+        return RobotDescription(
+            urdf=gripper_urdf(g), joints=JOINTS,
+            servo=Servo((SLIDE_KP, SLIDE_KP, YAW_KP), (SLIDE_KV, SLIDE_KV, YAW_KV),
+                        integrated=False),
+            gripper_link="gripper", gripper_offset=(gripper_point_offset(g), 0.0, 0.0),
+            forward=(1.0, 0.0, 0.0), base=(0.0, 0.0, gripper_height(self.scene), 0.0),
+            contact_root="carriage_x", color=COLOR)
+
+    def reach_start(self) -> tuple[float, float]:
+        """The finger tips' x-y at the initial joints (the palm sweeps what lies beyond)."""
+        g = self.robot.gripper
+        x0, y0, yaw0 = self.robot.initial[:3]
+        reach = g.palm_half_extents[0] + g.finger_length
+        return (x0 + reach * math.cos(yaw0), y0 + reach * math.sin(yaw0))
+
+    def drawing_x_min(self) -> float:
+        return float(self.robot.initial[0]) - 0.08
 
     def frame_from_joints(self, joints: np.ndarray) -> GripperFrame:
         joints = np.asarray(joints, dtype=float)
@@ -266,10 +337,30 @@ def _dump_params(params: PlanarParams) -> dict[str, Any]:
     return {"gripper": {k: list(v) if isinstance(v, tuple) else v for k, v in g.items()}}
 
 
+def place(x_min: float, y: float, surface_z: float) -> dict[str, Any]:
+    """The gripper frame (the palm's centre) 6 cm before the shelf's front edge, in line
+    with ``y``, facing into the shelf (with the default geometry the finger tips are then
+    4 cm inside the front edge)."""
+    return {"initial": [x_min - 0.06, y, 0.0]}
+
+
+CONFORMANCE = ConformanceCase(
+    free=((0.2, 0.1, 0.8), (0.2, -0.1, -0.4), (0.1, 0.0, 0.0)),
+    push=(0.15, 0.0), wall=(0.2, 0.32, 0.0), initial=(-0.12, 0.0, 0.0),
+    frame_span=((-0.05, -0.05, -math.pi), (0.05, 0.05, math.pi)),
+    tolerances={"gripper_frame": (
+        1e-6, "the engines' G and forward axis (MuJoCo: a site; PyBullet: the gripper link's "
+              "frame) equal the analytic x, y, yaw kinematics (MuJoCo to 1e-16; PyBullet to "
+              "2e-7: its link transforms pass through single-precision quaternions)")})
+"""The small shelf, a box ahead of the gripper, the left wall to drive into."""
+
 ROBOT_TYPE = RobotType(
-    name="planar_gripper", joint_names=("slide_x", "slide_y", "yaw"),
+    name="planar_gripper", joint_names=JOINTS,
     initial=(-0.12, 0.0, 0.0), velocity_lower=(-0.5, -0.5, -math.pi),
     velocity_upper=(0.5, 0.5, math.pi), fields=("gripper",),
     velocity_limit=bounds.PLANAR_VELOCITY_LIMIT,
     fields_hint="the planar gripper has 'gripper'", parse_params=_parse_params,
-    dump_params=_dump_params, model=PlanarGripperModel)
+    dump_params=_dump_params, model=PlanarGripperModel,
+    summary="the paper's planar parallel-jaw gripper (slide x, slide y, yaw; palm and "
+            "fingers from the scene's gripper fields)",
+    scene="default", place=place, retreat="initial", conformance=CONFORMANCE)

@@ -198,8 +198,9 @@ class TaskType:
     reads them (``scene``: the rest of the scene, already parsed, for names of objects) into
     the frozen value that becomes :attr:`ocl.scene.model.TaskSpec.params`, and
     ``dump_params`` writes it back. ``task`` is the :class:`Task` class (its ``Weights``
-    are the type's cost weights). ``generate(seed, difficulty=..., objects=..., base=...)``
-    draws a random scene of the task (or ``None``: the type has no generator). ``top_level``
+    are the type's cost weights). ``generate(seed, difficulty=..., objects=..., base=...,
+    robot=...)`` draws a random scene of the task (or ``None``: the type has no generator;
+    ``robot``, a robot type, is passed only when one is asked for). ``top_level``
     are fields a scene file may also give at its top level (the reach task's ``target``, as
     every file wrote it before the task section had a type).
     """

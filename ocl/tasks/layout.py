@@ -117,6 +117,35 @@ def rounded(v: float) -> float:
     return round(float(v), 4)
 
 
+def with_robot(base: Scene, robot: str | None) -> Scene:
+    """``base`` with robot type ``robot`` (``None`` or its own type: ``base`` as it is):
+    the type's own robot section, task timing and planner section
+    (:func:`ocl.robots.placement.home_sections`), standing where the type says in front of
+    the shelf's open side, in line with its centre, moved back while its start overlaps a
+    static box. The generators place their objects around it."""
+    if robot is None or robot == base.robot.type:
+        return base
+    from ocl.robots.placement import clear_start, home_sections, placed
+    from ocl.scene.io import to_dict
+    from ocl.scene.parse import from_dict
+
+    home = home_sections(robot)
+    sh = base.shelf
+    d = to_dict(base)
+    d["robot"] = placed(robot, home["robot"], sh.x_min, sh.y_center, sh.surface_z, rounded)
+    d["task"] = {**d["task"], **{k: home["task"][k] for k in ("timestep", "dt", "horizon")}}
+    d["planner"] = home["planner"]
+    where = f"<{base.name} with a {robot}>"
+    d, _ = clear_start(d, where, rounded, objects=False)
+    return from_dict(d, source=where).replace(source=base.source)
+
+
+def generated_name(name: str, base: Scene, robot: str | None) -> str:
+    """A generated scene's name: ``name``, and ``-<robot>`` when the robot is not the
+    base scene's own."""
+    return name if robot is None or robot == base.robot.type else f"{name}-{robot}"
+
+
 def check_request(seed: object, objects: object, difficulty: str,
                   what: str = "scene generator") -> tuple[Difficulty, int]:
     """The difficulty and clutter count of a generator call, or a one-line error."""

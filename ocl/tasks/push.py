@@ -36,7 +36,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ocl.backend import Observation, WorldParams, create_backend, draw_world_params
-from ocl.errors import SceneError
 from ocl.geometry import yaw_of
 from ocl.scene import Box, Cylinder, Pose2D, Scene, SceneObject, bounds, load
 from ocl.scene.model import TaskSpec
@@ -310,15 +309,14 @@ def _straight_push(scene: Scene, world: WorldParams, task: PushTask
 
 
 def generate(seed: int, *, objects: int | None = None, difficulty: str = "medium",
-             base: Scene | None = None) -> layout.GeneratedScene:
+             base: Scene | None = None, robot: str | None = None) -> layout.GeneratedScene:
     """Draw a push scene from ``seed`` on ``base``'s shelf (default: the shipped
-    ``push_default``); see the module docstring."""
+    ``push_default``), with robot type ``robot`` if given
+    (:func:`ocl.tasks.layout.with_robot`); see the module docstring."""
     level, n = layout.check_request(seed, objects, difficulty)
-    base = base if base is not None else load(BASE)
-    if base.robot.type != "planar_gripper":
-        raise SceneError(f"push scene generator: the base scene's robot must be the planar "
-                         f"gripper, got {base.robot.type!r}")
-    name = scene_name(int(seed), difficulty, n)
+    given = base if base is not None else load(BASE)
+    base = layout.with_robot(given, robot)
+    name = layout.generated_name(scene_name(int(seed), difficulty, n), given, robot)
     rng = np.random.default_rng(int(seed))
     own = base.task.params if base.task.type == "push" else PushParams()
 

@@ -29,14 +29,13 @@ hitting a static obstacle (paper Sec. VI-B, VII).
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ocl.config import number
-from ocl.errors import SceneError
+from ocl.robots import robot_model
 from ocl.scene import Cylinder, Pose2D, Scene, SceneObject, load
 from ocl.scene.model import TaskSpec
 from ocl.scene.parse import Field, mapping, string
@@ -213,12 +212,9 @@ def _draw(base: Scene, level: layout.Difficulty, objects: int,
     if not ok:
         return None
     tx, ty = place.objects[0].pose.x, place.objects[0].pose.y
-    # The straight line starts at the finger tips of the start pose; blockers sit between
-    # them and the target, so the palm sweeps through them on the way.
-    g = base.robot.gripper
-    x0, y0, yaw0 = base.robot.initial[:3]
-    reach = g.palm_half_extents[0] + g.finger_length
-    start = (x0 + reach * math.cos(yaw0), y0 + reach * math.sin(yaw0))
+    # The straight line starts at the robot's front (the planar gripper's finger tips, an
+    # arm's G) at its start; blockers sit between it and the target, in its way.
+    start = robot_model(base).reach_start()
     names = layout.place_clutter(place, level, objects, rng, start, (tx, ty), (tx, ty))
     if names is None:
         return None
@@ -226,17 +222,16 @@ def _draw(base: Scene, level: layout.Difficulty, objects: int,
 
 
 def generate(seed: int, *, objects: int | None = None, difficulty: str = "medium",
-             base: Scene | None = None) -> layout.GeneratedScene:
+             base: Scene | None = None, robot: str | None = None) -> layout.GeneratedScene:
     """Draw a blocked reaching scene from ``seed`` on ``base``'s shelf (default: the shipped
     ``default`` scene: its shelf, robot, uncertainty bounds, task timing and planner section
-    are kept; only the objects are new); see the module docstring."""
+    are kept; only the objects are new), with robot type ``robot`` if given
+    (:func:`ocl.tasks.layout.with_robot`; the name then ends in ``-<robot>``); see the module
+    docstring."""
     level, n = layout.check_request(seed, objects, difficulty)
-    base = base if base is not None else load("default")
-    if base.robot.type != "planar_gripper":
-        raise SceneError(f"scene generator: the base scene's robot must be the planar "
-                         f"gripper (its straight reach defines 'blocked'), got "
-                         f"{base.robot.type!r}")
-    name = scene_name(int(seed), difficulty, n)
+    given = base if base is not None else load("default")
+    base = layout.with_robot(given, robot)
+    name = layout.generated_name(scene_name(int(seed), difficulty, n), given, robot)
     rng = np.random.default_rng(int(seed))
     own = base.task.params if base.task.type == "reach" else ReachParams()
 

@@ -79,7 +79,7 @@ ROBOT_CHECKS = [*MEASURED, "gripper_frame", "push_moves_box", "static_contact_ev
 
 
 def test_every_robot_type_of_ocl_has_a_case() -> None:
-    assert {"planar_gripper", "panda"} <= set(ROBOTS)
+    assert {"planar_gripper", "panda", "kuka_iiwa"} <= set(ROBOTS)
 
 
 @pytest.fixture(scope="module", params=[(b, r) for b in BACKENDS for r in ROBOTS],

@@ -65,7 +65,7 @@ def _models(name: str, tmp_path: Path) -> tuple[S.Scene, mujoco.MjModel, object]
                                                                           workers=1)
 
 
-@pytest.mark.parametrize("name", ["default", "panda_shelf", "push_default"])
+@pytest.mark.parametrize("name", ["default", "panda_shelf", "push_default", "kuka_shelf"])
 def test_the_exported_world_is_the_backends(name: str, tmp_path: Path) -> None:
     """Field by field the compiled world the backend builds (but for the start put in the
     joints' ref and the servos' bias), and the same motion until the first contact."""
@@ -127,7 +127,8 @@ def _numbers(scene: S.Scene) -> dict[str, float]:
     return out
 
 
-@pytest.mark.parametrize("which", ["default", "panda_shelf", "push_default", "generated"])
+@pytest.mark.parametrize("which", ["default", "panda_shelf", "push_default", "kuka_shelf",
+                                   "generated"])
 def test_export_then_import_gives_the_scene_back(which: str, tmp_path: Path) -> None:
     if which == "generated":
         from ocl.tasks import generate_scene
@@ -228,7 +229,7 @@ def benchmark(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[S.Sce
     """The benchmark world imported with each robot through the CLI: scene and stdout."""
     folder = tmp_path_factory.mktemp("benchmark")
     out: dict[str, tuple[S.Scene, str]] = {}
-    for robot in ("planar_gripper", "panda"):
+    for robot in ("planar_gripper", "panda", "kuka_iiwa"):
         import contextlib
         import io
 
@@ -299,16 +300,19 @@ def test_the_benchmark_robot_starts_in_front_of_the_open_side(benchmark) -> None
     assert panda.robot.base[2] == pytest.approx(panda.shelf.surface_z - 0.5, abs=1e-12)
     assert panda.robot.base[0] <= panda.shelf.x_min - 0.5
     assert panda.robot.initial == S.load("panda_shelf").robot.initial
-    for scene, shipped in ((panda, "panda_shelf"), (planar, "default")):
+    kuka, _ = benchmark["kuka_iiwa"]  # where its type puts it: 0.35 m before, 0.75 m below
+    assert kuka.robot.base[2] == pytest.approx(kuka.shelf.surface_z - 0.75, abs=1e-12)
+    assert kuka.robot.base[0] <= kuka.shelf.x_min - 0.35
+    for scene, shipped in ((panda, "panda_shelf"), (planar, "default"), (kuka, "kuka_shelf")):
         # the shipped scene's task settings, the imported world's target
         own = S.load(shipped).task
         assert scene.task == dataclasses.replace(own, params=dataclasses.replace(
             own.params, target=scene.task.target)) and scene.task.target == "goal"
-    for scene in (planar, panda):
+    for scene in (planar, panda, kuka):
         assert robot_model(scene).start_overlaps() == []  # the executor's start check
 
 
-@pytest.mark.parametrize("robot", ["planar_gripper", "panda"])
+@pytest.mark.parametrize("robot", ["planar_gripper", "panda", "kuka_iiwa"])
 @pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
 def test_the_imported_benchmark_runs_in_both_engines(benchmark, robot: str,
                                                      engine: str) -> None:
@@ -323,7 +327,7 @@ def test_the_imported_benchmark_runs_in_both_engines(benchmark, robot: str,
     assert np.abs(after.positions - start.positions).max() < 5e-3
 
 
-@pytest.mark.parametrize("robot", ["planar_gripper", "panda"])
+@pytest.mark.parametrize("robot", ["planar_gripper", "panda", "kuka_iiwa"])
 def test_an_imported_world_exports_and_comes_back(benchmark, robot: str,
                                                   tmp_path: Path) -> None:
     """The imported benchmark (obstacles, no walls, a Panda at another base) exported,

@@ -1,5 +1,5 @@
 """Robots as plugins: the registry, one description that both engines build, a robot written
-outside the package run through ``ocl``, every robot in both generators."""
+outside the package run through ``ocl``, every robot in both generators, the KUKA."""
 
 from __future__ import annotations
 
@@ -17,13 +17,14 @@ from _cli import run_cli
 from ocl.backend import RolloutBatch, WorldParams, create_backend
 from ocl.config import PlannerConfig
 from ocl.errors import SceneError
-from ocl.execution.executor import check_robot_start
-from ocl.robots import available_robots, register_robot, robot_type
+from ocl.execution.executor import check_robot_start, run_episode
+from ocl.robots import available_robots, register_robot, robot_model, robot_type
+from ocl.robots.kuka import JOINTS, KukaModel, kuka_urdf
 from ocl.scene import from_dict, load, save, to_dict
 from ocl.tasks import task_type
 
 ROOT = Path(__file__).resolve().parent.parent
-OCL_ROBOTS = ["planar_gripper", "panda"]
+OCL_ROBOTS = ["planar_gripper", "panda", "kuka_iiwa"]
 
 
 def readme_robot() -> str:
@@ -74,22 +75,23 @@ TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, sto_s=2, sto_i_max=1, mpc_itera
 
 
 def test_the_registry_lists_ocls_robots_and_refuses_unknown_ones(capsys) -> None:
-    assert available_robots()[:2] == OCL_ROBOTS
+    assert available_robots()[:3] == OCL_ROBOTS
     assert run_cli(["robots", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
-    assert {r["name"]: r["module"] for r in rows}["panda"] == "ocl.robots.panda"
-    assert {r["name"]: r["joints"] for r in rows} == {"planar_gripper": 3, "panda": 7}
+    assert {r["name"]: r["module"] for r in rows}["kuka_iiwa"] == "ocl.robots.kuka"
+    assert {r["name"]: r["joints"] for r in rows} == {"planar_gripper": 3, "panda": 7,
+                                                       "kuka_iiwa": 7}
     assert run_cli(["robots"]) == 0
-    assert "panda" in capsys.readouterr().out
+    assert "kuka_iiwa" in capsys.readouterr().out
     with pytest.raises(SceneError, match="no robot type 'ur5'; registered: planar_gripper, "
-                                         "panda"):
+                                         "panda, kuka_iiwa"):
         robot_type("ur5")
     with pytest.raises(SceneError, match="must be an identifier"):
         register_robot("a robot", "x:ROBOT_TYPE")
     d = to_dict(load("default"))
     d["robot"]["type"] = "ur5"
     with pytest.raises(SceneError, match="robot.type: expected one of 'planar_gripper', "
-                                         "'panda'"):
+                                         "'panda', 'kuka_iiwa'"):
         from_dict(d, source="s.yaml")
 
 
@@ -193,9 +195,9 @@ def test_both_generators_accept_every_robot(robot: str, task: str, tmp_path: Pat
 
 def test_the_cli_generates_for_a_robot(tmp_path: Path, capsys) -> None:
     out = tmp_path / "k.yaml"
-    assert run_cli(["scene", "generate", "--seed", "4", "--robot", "panda", "--objects",
+    assert run_cli(["scene", "generate", "--seed", "4", "--robot", "kuka_iiwa", "--objects",
                     "3", "--out", str(out)]) == 0
-    assert load(out).robot.type == "panda" and "-panda" in capsys.readouterr().out
+    assert load(out).robot.type == "kuka_iiwa" and "-kuka_iiwa" in capsys.readouterr().out
     assert run_cli(["scene", "generate", "--seed", "4", "--robot", "ur5", "--out",
                     str(out)]) == 2
     assert "no robot type 'ur5'" in capsys.readouterr().err
@@ -278,3 +280,42 @@ def test_the_planar_gripper_from_its_urdf_is_the_hand_built_chain() -> None:
         assert np.array_equal(getattr(hand, f), getattr(built, f)[:6]), f
     assert np.array_equal(hand.body_ipos[2:4], built.body_ipos[3:5])  # but the x carriage's
     assert hand.body_ipos[1][2] == gripper_height(scene) and not built.body_ipos[2].any()
+
+
+# ------------------------------------------------------------------------------- the KUKA
+
+
+def test_the_kuka_limits_and_g_are_the_urdfs() -> None:
+    urdf = kuka_urdf()
+    kind = robot_type("kuka_iiwa")
+    assert kind.joint_names == JOINTS
+    for i, name in enumerate(JOINTS):
+        j = urdf.joint(name)
+        assert (kind.position_lower[i], kind.position_upper[i]) == (j.lower, j.upper)
+        assert kind.velocity_limit[i] == j.velocity and j.effort == 300
+    scene = load("kuka_shelf")
+    model: KukaModel = robot_model(scene)  # type: ignore[assignment]
+    q = np.array(scene.robot.initial)
+    frames = model.link_frames(q)
+    flange = frames["lbr_iiwa_link_7"]
+    g = model.frame_from_joints(q)
+    np.testing.assert_allclose(g.point, flange[:3, 3] + 0.08 * flange[:3, 2], atol=1e-12)
+    np.testing.assert_allclose(g.axis, flange[:3, 2], atol=1e-12)
+    np.testing.assert_allclose(g.point, [0.0, 0.0, 0.06], atol=1e-3)  # above the front edge
+    check_robot_start(scene)
+
+
+@pytest.mark.parametrize("direction", [("mujoco", "pybullet"), ("pybullet", "mujoco")])
+def test_a_tiny_kuka_episode_runs_in_each_direction(direction) -> None:
+    import dataclasses
+
+    scene = load("kuka_shelf")
+    scene = scene.replace(task=dataclasses.replace(scene.task, horizon=4))
+    plan, execute = direction
+    r = run_episode(scene, "ocl", plan_backend=plan, exec_backend=execute, seed=1,
+                    config=TINY)
+    assert (r.plan_backend, r.exec_backend) == direction
+    assert 4 <= r.actions <= 8 and len(r.executed_joints[0]) == 7
+    g = robot_model(scene).frame_from_joints(np.array(r.executed_joints)).point
+    target = scene.object(scene.task.target)
+    assert abs(g[-1, 0] - target.pose.x) < abs(g[0, 0] - target.pose.x)

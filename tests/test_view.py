@@ -138,6 +138,29 @@ def test_panda_links_are_meshes_at_the_urdf_frames() -> None:
     assert view.floor <= frames["panda_link0"][2, 3]
 
 
+def test_a_kuka_episode_is_drawn_with_its_links_at_every_step(tmp_path: Path) -> None:
+    """``ocl --scene kuka_shelf --out DIR`` then ``ocl view DIR --export``: the KUKA's STL
+    links, posed by the URDF chain at each executed step, G's path the model's."""
+    out = tmp_path / "kuka"
+    assert run_cli(["--scene", "kuka_shelf", "--method", "ol", "--set", "s=2", "--set",
+                    "i_max=1", "--set", "sto_s=2", "--set", "sto_i_max=1", "--set", "n_c=2",
+                    "--set", "n_w=1", "--out", str(out)]) == 0
+    scene, r = load_source(str(out))
+    assert scene.name == "kuka_shelf" and r is not None
+    view = build_view(scene, r)
+    model = robot_model(scene)
+    joints = np.array(r.executed_joints)
+    flange = view.body("robot/lbr_iiwa_link_7")
+    assert flange.geometry.kind == "mesh" and flange.moves
+    frames = model.link_frames(joints)
+    np.testing.assert_allclose(flange.positions, frames["lbr_iiwa_link_7"][:, :3, 3])
+    np.testing.assert_allclose(view.lines[-1].points, model.frame_from_joints(joints).point)
+    assert {f"robot/lbr_iiwa_link_{i}" for i in range(8)} <= {b.name for b in view.bodies}
+    html = tmp_path / "kuka.html"
+    assert run_cli(["view", str(out), "--export", str(html)]) == 0
+    assert html.stat().st_size > 10_000
+
+
 def test_matrix_quaternion_inverts_yaw_turns() -> None:
     for yaw in (0.0, 0.3, -2.0, np.pi, 3.0):
         c, s = np.cos(yaw), np.sin(yaw)

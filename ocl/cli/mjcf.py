@@ -101,7 +101,7 @@ def add_commands(scene_sub: Any) -> None:
                         "default: the one an OCL export recorded, else planar_gripper), "
                         "standing where its type says in front of the shelf's open side, in "
                         "line with the target, with the task and planner settings of its "
-                        "type's shipped scene (default, panda_shelf)")
+                        "type's shipped scene (default, panda_shelf, kuka_shelf)")
     p.add_argument("--base", type=_numbers(4, "X,Y,Z,YAW (m, m, m, rad)"),
                    metavar="X,Y,Z,YAW",
                    help="an arm's base pose (default: where its type puts it, e.g. the "

@@ -8,7 +8,8 @@ how), all gathered in one :class:`~ocl.robots.base.RobotType` exposed as ``ROBOT
 Types are found, in this order:
 
 1. OCL's own, :data:`BUILTIN`: ``planar_gripper`` (the paper's planar parallel-jaw
-   gripper), ``panda`` (the Franka Panda of ``pybullet_data``);
+   gripper), ``panda`` (the Franka Panda of ``pybullet_data``), ``kuka_iiwa`` (the KUKA
+   LBR iiwa of ``pybullet_data``);
 2. the entry-point group ``ocl.robots`` of installed packages
    (``name = "package.module:ROBOT_TYPE"``);
 3. :func:`register_robot` at run time (``register_robot("myrobot", "my_module:ROBOT_TYPE")``,
@@ -40,6 +41,7 @@ ENTRY_POINT_GROUP = "ocl.robots"
 BUILTIN: dict[str, str] = {
     "planar_gripper": "ocl.robots.planar:ROBOT_TYPE",
     "panda": "ocl.robots.panda:ROBOT_TYPE",
+    "kuka_iiwa": "ocl.robots.kuka:ROBOT_TYPE",
 }
 """OCL's own robot types: name -> ``module:attribute``."""
 DEFAULT = "planar_gripper"

@@ -21,7 +21,7 @@ joint values directly; they ask the scene's :class:`RobotModel` (:func:`robot_mo
 
 Two kinds of implementation: :class:`ocl.robots.planar.PlanarGripperModel` (analytic) and
 :class:`ocl.robots.urdf_model.UrdfModel`, everything computed from the description (the
-Panda's model configures it). :class:`RobotType` gathers a type's scene fields,
+Panda's and the KUKA's models configure it). :class:`RobotType` gathers a type's scene fields,
 their validation, its model, where it stands in front of a shelf and its conformance case;
 see :mod:`ocl.robots` for how a type is found.
 """

@@ -365,8 +365,8 @@ def parse_urdf(text: str, folder: str | Path | None = None) -> Urdf:
 
 
 def pybullet_data_path() -> Path:
-    """The ``pybullet_data`` folder installed with PyBullet (the Panda's URDF and
-    meshes). Only the data package is located; the engine is not imported."""
+    """The ``pybullet_data`` folder installed with PyBullet (the Panda's and the KUKA's URDF
+    and meshes). Only the data package is located; the engine is not imported."""
     import importlib.util
 
     spec = importlib.util.find_spec("pybullet_data")

@@ -2,7 +2,7 @@
 
 Everything the core asks of a robot (:class:`~ocl.robots.base.RobotModel`) follows from its
 :class:`~ocl.robots.description.RobotDescription` and a few choices a subclass sets as class
-attributes, so that a robot on a fixed base (an arm such as the Panda, or a
+attributes, so that a robot on a fixed base (an arm such as the Panda or the KUKA, or a
 gantry) is its URDF, its description and a handful of constants:
 
 - kinematics: the URDF chain in numpy (:meth:`link_frames`, held joints at their values,

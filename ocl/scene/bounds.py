@@ -16,7 +16,7 @@ import math
 Range = tuple[float, float]
 
 POSITION: Range = (-10.0, 10.0)
-"""m: shelf ``x_min``, ``y_center``, ``surface_z``; obstacle ``pos``; the Panda's base
+"""m: shelf ``x_min``, ``y_center``, ``surface_z``; obstacle ``pos``; an arm's base
 x, y, z; a mesh's ``com``; a non-arm robot's initial joint values (m or rad)."""
 SHELF_SIZE: Range = (0.05, 10.0)
 """m: shelf ``depth`` and ``width``."""
@@ -29,7 +29,7 @@ OBJECT_SIZE_MIN = 0.001
 OBSTACLE_SIZE: Range = (0.001, 10.0)
 """m: an obstacle's half extents."""
 ANGLE: Range = (-2 * math.pi, 2 * math.pi)
-"""rad: every yaw (objects, obstacles, the Panda's base)."""
+"""rad: every yaw (objects, obstacles, an arm's base)."""
 MASS: Range = (0.001, 100.0)
 """kg: object masses, the gripper's mass, the uncertainty's mass bounds."""
 FRICTION: Range = (0.001, 5.0)
@@ -86,7 +86,7 @@ def table() -> list[tuple[str, str]]:
     """(fields, range) rows of the bounds: the table in docs/design.md (a test keeps the
     two equal)."""
     return [
-        ("shelf x_min, y_center, surface_z; obstacle pos; Panda base x, y, z; mesh com",
+        ("shelf x_min, y_center, surface_z; obstacle pos; an arm's base x, y, z; mesh com",
          show(POSITION, "m")),
         ("shelf depth, width", show(SHELF_SIZE, "m")),
         ("shelf thickness, wall_thickness", show(SLAB, "m")),
@@ -110,7 +110,8 @@ def table() -> list[tuple[str, str]]:
          f"{show(GOAL_ALPHA)} / {show(TOPPLE_ANGLE, 'rad')} / {show(DROP_MARGIN, 'm')}"),
         ("planar velocity bounds", "lower < 0 < upper, each within 5 m/s (x, y), 4π rad/s "
                                    "(yaw)"),
-        ("Panda velocity bounds", "lower < 0 < upper, each within the URDF's joint limit"),
+        ("an arm's velocity bounds (the Panda, the KUKA)",
+         "lower < 0 < upper, each within the URDF's joint limit"),
         ("non-arm initial joints", show(POSITION, "m or rad")),
         ("gripper palm half extents, finger length, opening", show(GRIPPER_SIZE, "m")),
         ("gripper finger_half_thickness", show(FINGER_THICKNESS, "m")),

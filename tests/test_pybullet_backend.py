@@ -24,7 +24,7 @@ import pytest
 from ocl.backends.pybullet import PyBulletBackend, full_state_of
 
 from ocl.backend import Observation, PhysicsBackend, RolloutBatch, WorldParams
-from ocl.errors import BackendError
+from ocl.errors import BackendError, SceneError
 from ocl.scene import Mesh, Scene, from_dict, load
 
 G = 9.81
@@ -459,7 +459,8 @@ def test_workers_exit_when_their_parent_dies(tmp_path: Path) -> None:
 def test_unsupported_robot_and_mesh_are_clear_errors(tmp_path: Path) -> None:
     scene = tiny()
     arm = scene.replace(robot=dataclasses.replace(scene.robot, type="franka_panda"))
-    with pytest.raises(BackendError, match="robot type 'franka_panda'"):
+    # Every engine builds every registered robot type; an unknown one is a scene error.
+    with pytest.raises(SceneError, match="no robot type 'franka_panda'; registered: "):
         PyBulletBackend(arm)
     mesh = dataclasses.replace(scene.objects[0], shape=Mesh(str(tmp_path / "m.obj"), 1.0,
                                                             0.04, 0.04))

@@ -14,9 +14,12 @@ and limits, masses, the URDF's diagonal inertias in their inertial frames, joint
 each link's collision shapes (box, cylinder, sphere, mesh; several make a compound) in its
 link frame. A mesh's hull is computed once per client (Bullet's own reduction of the file,
 e.g. 900 -> 152 points for the Panda's ``link4``) and later worlds are built from its
-vertices. Measured on the Panda: link frames equal ``loadURDF``'s bit for bit, contact
-distances within 5e-6 m, a rebuild ~2.6 ms. Links slide with the description's friction,
-no restitution, no spinning or rolling friction; URDF ``<mimic>`` is not modelled.
+vertices; everything else a build hands Bullet but the new shapes' ids (link frames,
+masses, the shapes' arguments, the dynamics) is worked out once per client too, so that a
+rebuild is Bullet's work and the same calls as ever. Measured on the Panda: link frames
+equal ``loadURDF``'s bit for bit, contact distances within 5e-6 m, a rebuild ~2.6 ms.
+Links slide with the description's friction, no restitution, no spinning or rolling
+friction; URDF ``<mimic>`` is not modelled.
 
 Driving (:class:`~ocl.robots.description.Servo`). The driven joints use ``VELOCITY_CONTROL``
 within their efforts. With ``integrated`` the target of every physics step is
@@ -116,6 +119,41 @@ class PyBulletRobot:
                 self.hulls[(c.mesh, c.scale)] = [list(v) for v in
                                                  pb.getMeshData(body, -1, **kw)[1]]
                 pb.removeBody(body, **kw)
+        # What every build hands Bullet but the shape ids, worked out once per client (a
+        # build is a state load: the same calls with the same arguments, less Python).
+        self.shape_args = {k.name: [self._shape_args(k.name, render=False),
+                                    self._shape_args(k.name, render=True) if render else None]
+                           for k in urdf.links}
+        self.links: dict[str, list[Any]] = {
+            "linkMasses": [], "linkPositions": [], "linkOrientations": [],
+            "linkInertialFramePositions": [], "linkInertialFrameOrientations": [],
+            "linkParentIndices": [], "linkJointTypes": [], "linkJointAxis": []}
+        for j in urdf.joints:
+            link = urdf.link(j.child)
+            self.links["linkMasses"].append(link.inertial.mass)
+            self.links["linkPositions"].append(list(j.xyz))
+            self.links["linkOrientations"].append(_quat(pb, j.rpy))
+            self.links["linkInertialFramePositions"].append(list(link.inertial.xyz))
+            self.links["linkInertialFrameOrientations"].append(_quat(pb, link.inertial.rpy))
+            self.links["linkParentIndices"].append(0 if j.parent == urdf.root
+                                                   else self.index[j.parent] + 1)
+            self.links["linkJointTypes"].append(getattr(pb, JOINT_TYPES[j.type]))
+            self.links["linkJointAxis"].append(list(j.axis))
+        root = urdf.link(urdf.root)
+        x, y, z, yaw = d.base
+        self.base = ([x, y, z], _quat(pb, (0.0, 0.0, yaw)),
+                     {"baseInertialFramePosition": list(root.inertial.xyz),
+                      "baseInertialFrameOrientation": _quat(pb, root.inertial.rpy)})
+        self.surface = {"lateralFriction": d.friction, "restitution": 0.0,
+                        "spinningFriction": 0.0, "rollingFriction": 0.0}
+        self.dynamics = []
+        for j in urdf.joints:
+            link = urdf.link(j.child)
+            dyn: dict[str, Any] = {"mass": link.inertial.mass,
+                                   "localInertiaDiagonal": list(link.inertial.inertia[:3])}
+            if j.limited:
+                dyn.update(jointLowerLimit=j.lower, jointUpperLimit=j.upper)
+            self.dynamics.append({**self.surface, "jointDamping": j.damping, **dyn})
 
     # -- building --------------------------------------------------------------------------
 
@@ -130,37 +168,36 @@ class PyBulletRobot:
             return {"shapeType": pb.GEOM_SPHERE, "radius": c.size[0]}
         return {"shapeType": pb.GEOM_MESH, "vertices": self.hulls[(c.mesh, c.scale)]}
 
-    def _shapes(self, link: str) -> tuple[int, int]:
-        """Collision and (when rendering) visual shape of ``link``; -1 for none."""
-        pb, kw = self.pb, self.kw
+    def _shape_args(self, link: str, render: bool) -> tuple[str, dict[str, Any]] | None:
+        """``link``'s collision (or, with ``render``, visual) shape as the Bullet call that
+        makes it and its arguments; ``None`` for a link without shapes."""
+        pb = self.pb
         shapes = self.desc.urdf.link(link).collisions
         if not shapes:
-            return -1, -1
+            return None
         color = list(self.desc.color)
-        if len(shapes) == 1:
-            c = shapes[0]
-            frame = {"collisionFramePosition": list(c.xyz),
-                     "collisionFrameOrientation": _quat(pb, c.rpy)}
-            col = pb.createCollisionShape(**self._geometry(c), **frame, **kw)
-            vis = -1
-            if self.render:
-                geom = self._geometry(c)
-                if c.shape == "mesh":  # drawn from the file, not the hull
-                    geom = {"shapeType": pb.GEOM_MESH, "fileName": c.mesh,
-                            **({} if c.scale == (1.0, 1.0, 1.0) else
-                               {"meshScale": list(c.scale)})}
-                elif c.shape == "cylinder":  # visual shapes call the height "length"
-                    geom = {"shapeType": pb.GEOM_CYLINDER, "radius": c.size[0],
-                            "length": 2 * c.size[1]}
-                vis = pb.createVisualShape(**geom, rgbaColor=color,
-                                           visualFramePosition=list(c.xyz),
-                                           visualFrameOrientation=_quat(pb, c.rpy), **kw)
-            return col, vis
-        return self._compound(shapes, color)
+        if len(shapes) > 1:
+            return self._compound_args(shapes, color, render)
+        c = shapes[0]
+        if not render:
+            return "createCollisionShape", {**self._geometry(c),
+                                            "collisionFramePosition": list(c.xyz),
+                                            "collisionFrameOrientation": _quat(pb, c.rpy)}
+        geom = self._geometry(c)
+        if c.shape == "mesh":  # drawn from the file, not the hull
+            geom = {"shapeType": pb.GEOM_MESH, "fileName": c.mesh,
+                    **({} if c.scale == (1.0, 1.0, 1.0) else {"meshScale": list(c.scale)})}
+        elif c.shape == "cylinder":  # visual shapes call the height "length"
+            geom = {"shapeType": pb.GEOM_CYLINDER, "radius": c.size[0],
+                    "length": 2 * c.size[1]}
+        return "createVisualShape", {**geom, "rgbaColor": color,
+                                     "visualFramePosition": list(c.xyz),
+                                     "visualFrameOrientation": _quat(pb, c.rpy)}
 
-    def _compound(self, shapes: tuple[Collision, ...], color: list[float]) -> tuple[int, int]:
+    def _compound_args(self, shapes: tuple[Collision, ...], color: list[float], render: bool
+                       ) -> tuple[str, dict[str, Any]]:
         """A link of several shapes: one compound (meshes are read from their files)."""
-        pb, kw = self.pb, self.kw
+        pb = self.pb
         kinds = {c.shape for c in shapes}
         args: dict[str, Any] = {"shapeTypes": [getattr(pb, GEOMETRY[c.shape]) for c in shapes]}
         if "box" in kinds:
@@ -179,62 +216,45 @@ class PyBulletRobot:
         # createMultiBody places a link's collision shapes in the *link* frame (measured:
         # they do not move with linkInertialFramePositions), so the shapes keep their
         # link-frame poses while the inertial frame sits at the COM.
-        col = pb.createCollisionShapeArray(
-            **args, collisionFramePositions=[list(c.xyz) for c in shapes],
-            **({"collisionFrameOrientations": orientations} if turned else {}), **kw)
-        vis = -1
-        if self.render:
-            vis = pb.createVisualShapeArray(
-                **args, visualFramePositions=[list(c.xyz) for c in shapes],
-                **({"visualFrameOrientations": orientations} if turned else {}),
-                rgbaColors=[color] * len(shapes), **kw)
-        return col, vis
+        if not render:
+            return "createCollisionShapeArray", {
+                **args, "collisionFramePositions": [list(c.xyz) for c in shapes],
+                **({"collisionFrameOrientations": orientations} if turned else {})}
+        return "createVisualShapeArray", {
+            **args, "visualFramePositions": [list(c.xyz) for c in shapes],
+            **({"visualFrameOrientations": orientations} if turned else {}),
+            "rgbaColors": [color] * len(shapes)}
+
+    def _shapes(self, link: str) -> tuple[int, int]:
+        """Collision and (when rendering) visual shape of ``link``; -1 for none."""
+        col, vis = self.shape_args[link]
+        if col is None:
+            return -1, -1
+        make = getattr(self.pb, col[0])
+        shape = make(**col[1], **self.kw)
+        if vis is None:
+            return shape, -1
+        return shape, getattr(self.pb, vis[0])(**vis[1], **self.kw)
 
     def build(self, s: np.ndarray) -> int:
         """Create the robot in robot state ``s`` (:func:`state_size`,) in a world just reset;
         return its body id. The command in ``s`` is in force."""
         pb, kw, d = self.pb, self.kw, self.desc
         urdf = d.urdf
-        links: dict[str, list[Any]] = {k: [] for k in (
-            "linkMasses", "linkCollisionShapeIndices", "linkVisualShapeIndices",
-            "linkPositions", "linkOrientations", "linkInertialFramePositions",
-            "linkInertialFrameOrientations", "linkParentIndices", "linkJointTypes",
-            "linkJointAxis")}
-        for j in urdf.joints:
-            link = urdf.link(j.child)
-            col, vis = self._shapes(link.name)
-            links["linkMasses"].append(link.inertial.mass)
-            links["linkCollisionShapeIndices"].append(col)
-            links["linkVisualShapeIndices"].append(vis)
-            links["linkPositions"].append(list(j.xyz))
-            links["linkOrientations"].append(_quat(pb, j.rpy))
-            links["linkInertialFramePositions"].append(list(link.inertial.xyz))
-            links["linkInertialFrameOrientations"].append(_quat(pb, link.inertial.rpy))
-            links["linkParentIndices"].append(0 if j.parent == urdf.root
-                                              else self.index[j.parent] + 1)
-            links["linkJointTypes"].append(getattr(pb, JOINT_TYPES[j.type]))
-            links["linkJointAxis"].append(list(j.axis))
-        root = urdf.link(urdf.root)
-        col, vis = self._shapes(root.name)
-        x, y, z, yaw = d.base
-        robot = pb.createMultiBody(0.0, col, vis, [x, y, z], _quat(pb, (0.0, 0.0, yaw)),
-                                   baseInertialFramePosition=list(root.inertial.xyz),
-                                   baseInertialFrameOrientation=_quat(pb, root.inertial.rpy),
-                                   **links, **kw)
-        surface = {"lateralFriction": d.friction, "restitution": 0.0,
-                   "spinningFriction": 0.0, "rollingFriction": 0.0}
+        shapes = [self._shapes(j.child) for j in urdf.joints]
+        col, vis = self._shapes(urdf.root)
+        position, orientation, inertial = self.base
+        robot = pb.createMultiBody(0.0, col, vis, position, orientation, **inertial,
+                                   linkCollisionShapeIndices=[c for c, _ in shapes],
+                                   linkVisualShapeIndices=[v for _, v in shapes],
+                                   **self.links, **kw)
         # Body-wide settings go in a call of their own: PyBullet 3.2.7 applies a link's
         # ``mass`` to the *base* when damping or activationState come in the same call.
         pb.changeDynamics(robot, -1, linearDamping=0.0, angularDamping=0.0,
                           activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
-                          **(surface if col >= 0 else {}), **kw)
-        for i, j in enumerate(urdf.joints):
-            link = urdf.link(j.child)
-            dyn: dict[str, Any] = {"mass": link.inertial.mass,
-                                   "localInertiaDiagonal": list(link.inertial.inertia[:3])}
-            if j.limited:
-                dyn.update(jointLowerLimit=j.lower, jointUpperLimit=j.upper)
-            pb.changeDynamics(robot, i, **surface, jointDamping=j.damping, **dyn, **kw)
+                          **(self.surface if col >= 0 else {}), **kw)
+        for i, dyn in enumerate(self.dynamics):
+            pb.changeDynamics(robot, i, **dyn, **kw)
         movable = self.driven + self.held
         # Joints come with a braking default motor: switch it off before driving them.
         pb.setJointMotorControlArray(robot, movable, pb.VELOCITY_CONTROL,

@@ -15,6 +15,7 @@ import functools
 import math
 import os
 import sys
+from collections import OrderedDict
 from collections.abc import Callable, Iterator
 from types import ModuleType
 from typing import Any, ParamSpec, TypeVar
@@ -41,6 +42,8 @@ STATIC_FRICTION = 1.0
 """lateralFriction of the shelf and obstacles (and of the robots, in their builders): 1, so
 that products give each object's own coefficient (see ``docs/design.md``)."""
 STATIC_COLOR = (0.72, 0.6, 0.45, 1.0)
+PREPARED_WORLDS = 16
+"""Worlds whose objects' build arguments a client keeps (a plan uses N_w + 1)."""
 
 _P = ParamSpec("_P")
 _R = TypeVar("_R")
@@ -193,6 +196,10 @@ class _World:
         self._pb = _pybullet()
         self._substeps = scene.task.substeps
         self._nr = robot_state_size(scene)
+        # What every build hands Bullet, worked out once (the static body) or once per world
+        # (the objects): a build is a state load, the same calls with less Python.
+        self._prepared: OrderedDict[WorldParams, tuple[list[Any], list[Any]]] = OrderedDict()
+        self._static_args = self._prepare_static()
         self._bodies: list[int] = []
         self._static = -1
         # The state as loaded, reported as it is until the world steps: Bullet stores a
@@ -238,8 +245,11 @@ class _World:
         the broadphase's incremental bookkeeping (which stale pair it drops when). All of it
         changes what follows. Measured on the default scene: teleporting bodies apart to
         drop pairs left 7e-3 m differences after 0.6 s; re-creating the dynamic bodies left
-        differences once contacts separated. A ``resetSimulation`` and a full rebuild (about
-        2.5 ms, the cost of 25-30 physics steps) is the one load that is bit-exact.
+        differences once contacts separated; restoring Bullet's own snapshot after another
+        rollout, or removing every body and building again without a reset, is not exact
+        either (``docs/design.md``, "PyBullet"). A ``resetSimulation`` and a full rebuild
+        (about 2.5 ms, the cost of 25-30 physics steps) is the one load that is bit-exact;
+        its arguments are prepared once (:meth:`_world_args`), so a load is Bullet's work.
         """
         pb, kw = self._pb, self._kw
         pb.resetSimulation(**kw)
@@ -249,31 +259,31 @@ class _World:
         pb.setPhysicsEngineParameter(fixedTimeStep=self.scene.task.timestep, numSubSteps=0,
                                      deterministicOverlappingPairs=1, **kw)
         self._static = self._build_static()
-        # Mesh objects' Bullet frame is their principal frame (see _pybullet_mesh).
-        self._frames = [_pybullet_mesh.frame_of(o.shape.scaled(self.params.size_scale[k]))
-                        for k, o in enumerate(self.scene.objects)]
-        self._bodies = [self._build_object(k, s[self._slot(k)])
-                        for k in range(len(self.scene.objects))]
+        self._frames, objects = self._world_args()
+        self._bodies = [self._build_object(k, s[self._slot(k)], args)
+                        for k, args in enumerate(objects)]
         self._robot.build(s[0:self._nr])
         pb.performCollisionDetection(**kw)  # contacts are stale until a collision pass
 
+    def _prepare_static(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+        """The static compound's shape arguments and its collision and visual frames."""
+        pb, boxes = self._pb, self.scene.static_boxes
+        args: dict[str, Any] = {"shapeTypes": [pb.GEOM_BOX] * len(boxes),
+                                "halfExtents": [list(b.half_extents) for b in boxes]}
+        positions = [list(b.pos) for b in boxes]
+        orientations = [_xyzw(yaw_quaternion(b.yaw)) for b in boxes]
+        return (args, {"collisionFramePositions": positions,
+                       "collisionFrameOrientations": orientations},
+                {"visualFramePositions": positions, "visualFrameOrientations": orientations,
+                 "rgbaColors": [list(STATIC_COLOR)] * len(boxes)})
+
     def _build_static(self) -> int:
         pb, kw = self._pb, self._kw
-        boxes = self.scene.static_boxes
-        n = len(boxes)
-        args: dict[str, Any] = {
-            "shapeTypes": [pb.GEOM_BOX] * n,
-            "halfExtents": [list(b.half_extents) for b in boxes],
-        }
-        frames = {"Positions": [list(b.pos) for b in boxes],
-                  "Orientations": [_xyzw(yaw_quaternion(b.yaw)) for b in boxes]}
-        col = pb.createCollisionShapeArray(
-            **args, **{f"collisionFrame{k}": v for k, v in frames.items()}, **kw)
+        args, collision, visual = self._static_args
+        col = pb.createCollisionShapeArray(**args, **collision, **kw)
         vis = -1
         if self._render:
-            vis = pb.createVisualShapeArray(
-                **args, **{f"visualFrame{k}": v for k, v in frames.items()},
-                rgbaColors=[list(STATIC_COLOR)] * n, **kw)
+            vis = pb.createVisualShapeArray(**args, **visual, **kw)
         body = pb.createMultiBody(0.0, col, vis, [0, 0, 0], [0, 0, 0, 1], **kw)
         pb.changeDynamics(body, -1, lateralFriction=STATIC_FRICTION, restitution=0.0,
                           spinningFriction=0.0, rollingFriction=0.0, **kw)
@@ -283,15 +293,30 @@ class _World:
         b = self._nr + OBJECT_STATE * k
         return slice(b, b + OBJECT_STATE)
 
-    def _build_object(self, k: int, s: np.ndarray) -> int:
-        """Create object ``k``'s body in object state ``s`` (13,)."""
-        pb, kw = self._pb, self._kw
-        obj = self.scene.objects[k]
-        shape = obj.shape.scaled(self.params.size_scale[k])
+    def _world_args(self) -> tuple[list[Any], list[Any]]:
+        """For the current world parameters: each object's Bullet frame (a mesh's is its
+        principal frame, see _pybullet_mesh; ``None`` for a primitive) and its build
+        arguments (``None`` for a mesh, which _pybullet_mesh builds); kept for a few
+        worlds."""
+        got = self._prepared.get(self.params)
+        if got is not None:
+            self._prepared.move_to_end(self.params)
+            return got
+        shapes = [o.shape.scaled(self.params.size_scale[k])
+                  for k, o in enumerate(self.scene.objects)]
+        got = ([_pybullet_mesh.frame_of(shape) for shape in shapes],
+               [self._object_args(k, shape) for k, shape in enumerate(shapes)])
+        self._prepared[self.params] = got
+        if len(self._prepared) > PREPARED_WORLDS:
+            self._prepared.popitem(last=False)
+        return got
+
+    def _object_args(self, k: int, shape: Any) -> Any:
+        """Object ``k``'s collision and visual shape arguments, mass, surface and
+        dynamics in the current world (``None`` for a mesh)."""
+        pb, obj, params = self._pb, self.scene.objects[k], self.params
         if isinstance(shape, Mesh):
-            return _pybullet_mesh.build_object(
-                pb, kw, obj, shape, self.params.mass[k] if obj.movable else 0.0,
-                self.params.friction[k], s, self._render)
+            return None
         if isinstance(shape, Box):
             geom = {"shapeType": pb.GEOM_BOX, "halfExtents": list(shape.half_extents)}
             vgeom = geom
@@ -304,25 +329,38 @@ class _World:
                      "length": 2 * shape.half_height}
         else:
             raise BackendError(f"pybullet: object {obj.name!r}: unknown shape {shape.kind!r}")
+        mass = params.mass[k] if obj.movable else 0.0
+        dyn: dict[str, Any] = {"lateralFriction": params.friction[k], "restitution": 0.0,
+                               "spinningFriction": 0.0, "rollingFriction": 0.0}
+        if obj.movable:
+            # Bullet derives an inertia from the collision shape; the analytic one of the
+            # solid primitive replaces it, identically in every world.
+            dyn.update(mass=mass, localInertiaDiagonal=shape.solid_inertia(mass),
+                       linearDamping=0.0, angularDamping=0.0,
+                       activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING)
+        return geom, {**vgeom, "rgbaColor": list(obj.color)}, mass, dyn
+
+    def _build_object(self, k: int, s: np.ndarray, args: Any) -> int:
+        """Create object ``k``'s body in object state ``s`` (13,) from its prepared
+        ``args`` (:meth:`_object_args`)."""
+        pb, kw = self._pb, self._kw
+        obj = self.scene.objects[k]
+        if args is None:
+            shape = obj.shape.scaled(self.params.size_scale[k])
+            if not isinstance(shape, Mesh):
+                raise BackendError(f"pybullet: object {obj.name!r} has no build arguments")
+            return _pybullet_mesh.build_object(
+                pb, kw, obj, shape, self.params.mass[k] if obj.movable else 0.0,
+                self.params.friction[k], s, self._render)
+        geom, visual, mass, dyn = args
         col = pb.createCollisionShape(**geom, **kw)
-        vis = -1
-        if self._render:
-            vis = pb.createVisualShape(**vgeom, rgbaColor=list(obj.color), **kw)
-        mass = self.params.mass[k] if obj.movable else 0.0
+        vis = pb.createVisualShape(**visual, **kw) if self._render else -1
         w, x, y, z = s[3:7]
         # Maximal coordinates (a plain rigid body rather than a one-link multibody) step
         # about 20% faster here, with the same contact model and combination rules.
         body = pb.createMultiBody(mass, col, vis, s[0:3], [x, y, z, w],
                                   useMaximalCoordinates=True, **kw)
-        dyn: dict[str, Any] = {}
-        if obj.movable:
-            # Bullet derives an inertia from the collision shape; the analytic one of the
-            # solid primitive replaces it, identically in every world.
-            dyn = {"mass": mass, "localInertiaDiagonal": shape.solid_inertia(mass),
-                   "linearDamping": 0.0, "angularDamping": 0.0,
-                   "activationState": pb.ACTIVATION_STATE_DISABLE_SLEEPING}
-        pb.changeDynamics(body, -1, lateralFriction=self.params.friction[k], restitution=0.0,
-                          spinningFriction=0.0, rollingFriction=0.0, **dyn, **kw)
+        pb.changeDynamics(body, -1, **dyn, **kw)
         if obj.movable:
             pb.resetBaseVelocity(body, s[7:10], s[10:13], **kw)
         return body

@@ -11,3 +11,8 @@ def run_cli(argv: list[str]) -> int:
         return cli.main(argv)
     except SystemExit as e:
         return int(e.code or 0)
+
+
+TINY_SET = ["--set", "n_c=2", "--set", "n_w=1", "--set", "s=2", "--set", "i_max=1",
+            "--set", "sto_s=2", "--set", "sto_i_max=1", "--set", "mpc_iterations=1"]
+"""``--set`` flags of the smallest planner: every stage runs, in a second."""

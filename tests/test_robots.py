@@ -4,15 +4,14 @@ outside the package run through ``ocl``, every robot in both generators, the KUK
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
-from _cli import run_cli
+from _cli import TINY_SET, run_cli
+from _plugins import ocl_in, plugin_package
 
 from ocl.backend import RolloutBatch, WorldParams, create_backend
 from ocl.config import PlannerConfig
@@ -48,26 +47,11 @@ def gantry_scene_dict() -> dict:
 
 @pytest.fixture
 def gantry_package(tmp_path: Path) -> Path:
-    """The README's module, installed the way an entry point is found: a folder on the path
-    holding the module and a distribution's metadata with its ``ocl.robots`` entry point."""
-    pkg = tmp_path / "site"
-    pkg.mkdir()
-    (pkg / "gantry.py").write_text(readme_robot())
-    info = pkg / "gantry_robot-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: gantry-robot\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[ocl.robots]\ngantry = gantry:ROBOT_TYPE\n")
-    return pkg
+    """The README's module, installed the way an entry point is found."""
+    return plugin_package(tmp_path, "gantry", readme_robot(), "ocl.robots",
+                          "gantry = gantry:ROBOT_TYPE")
 
 
-def _ocl(args: list[str], pkg: Path, cwd: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(pkg)}
-    return subprocess.run([sys.executable, "-m", "ocl.cli", *args], capture_output=True,
-                          text=True, env=env, cwd=cwd, timeout=600)
-
-
-TINY_SET = ["--set", "n_c=2", "--set", "n_w=1", "--set", "s=2", "--set", "i_max=1",
-            "--set", "sto_s=2", "--set", "sto_i_max=1", "--set", "mpc_iterations=1"]
 TINY = PlannerConfig(n_c=2, n_w=1, s=2, i_max=1, sto_s=2, sto_i_max=1, mpc_iterations=1)
 
 
@@ -111,20 +95,20 @@ def test_a_robot_registered_at_run_time_must_be_one(tmp_path: Path) -> None:
 # ------------------------------------------------------------ a robot outside the package
 
 
-def test_a_robot_from_another_package_runs_through_ocl(tmp_path: Path,
+def test_a_robot_from_another_package_runs_throughocl_in(tmp_path: Path,
                                                         gantry_package: Path) -> None:
-    out = _ocl(["robots"], gantry_package, tmp_path)
+    out = ocl_in(["robots"], gantry_package, tmp_path)
     assert out.returncode == 0, out.stderr
     row = next(line for line in out.stdout.splitlines() if line.startswith("gantry"))
     assert "2 joints" in row and "a paddle on an x-y gantry" in row
     scene = tmp_path / "gantry.yaml"
     scene.write_text(json.dumps(gantry_scene_dict()))
 
-    out = _ocl(["plan", "--scene", str(scene), "--backend", "pybullet", "--method", "ol",
+    out = ocl_in(["plan", "--scene", str(scene), "--backend", "pybullet", "--method", "ol",
                 "--json", *TINY_SET], gantry_package, tmp_path)
     assert out.returncode == 0, out.stderr
     assert len(json.loads(out.stdout)["controls"][0]) == 2
-    out = _ocl(["--scene", str(scene), "--method", "ocl", "--json", *TINY_SET],
+    out = ocl_in(["--scene", str(scene), "--method", "ocl", "--json", *TINY_SET],
                gantry_package, tmp_path)
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
@@ -134,13 +118,13 @@ def test_a_robot_from_another_package_runs_through_ocl(tmp_path: Path,
     assert np.linalg.norm(q[-1] + [0.05, 0] - [0.25, 0]) < np.linalg.norm(q[0] + [0.05, 0]
                                                                            - [0.25, 0])
 
-    out = _ocl(["scene", "generate", "--seed", "1", "--task", "push", "--objects", "3",
+    out = ocl_in(["scene", "generate", "--seed", "1", "--task", "push", "--objects", "3",
                 "--robot", "gantry", "--out", str(tmp_path / "gen.yaml")], gantry_package,
                tmp_path)
     assert out.returncode == 0, out.stderr
     assert "gen-push-medium-0001-k3-gantry" in out.stdout
     world = tmp_path / "gantry.xml"
-    out = _ocl(["scene", "export", str(scene), "--mjcf", str(world)], gantry_package, tmp_path)
+    out = ocl_in(["scene", "export", str(scene), "--mjcf", str(world)], gantry_package, tmp_path)
     assert out.returncode == 0, out.stderr
     m = mujoco.MjModel.from_xml_path(str(world))
     assert m.nu == 4 and m.joint(0).name == "robot/x"

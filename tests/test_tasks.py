@@ -5,15 +5,14 @@ with the planner's own batch sizes."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from _cli import run_cli
+from _cli import TINY_SET, run_cli
+from _plugins import ocl_in, plugin_package
 from _scenes import reach_scene
 
 from ocl import viz
@@ -46,38 +45,23 @@ def touch_scene_dict() -> dict:
 
 @pytest.fixture
 def touch_package(tmp_path: Path) -> Path:
-    """The README's module, installed the way an entry point is found: a folder on the path
-    holding the module and a distribution's metadata with its ``ocl.tasks`` entry point."""
-    pkg = tmp_path / "site"
-    pkg.mkdir()
-    (pkg / "touch.py").write_text(readme_task())
-    info = pkg / "touch_task-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: touch-task\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[ocl.tasks]\ntouch = touch:TASK_TYPE\n")
-    return pkg
+    """The README's module, installed the way an entry point is found."""
+    return plugin_package(tmp_path, "touch", readme_task(), "ocl.tasks",
+                          "touch = touch:TASK_TYPE")
 
 
-def _ocl(args: list[str], pkg: Path, cwd: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(pkg)}
-    return subprocess.run([sys.executable, "-m", "ocl.cli", *args], capture_output=True,
-                          text=True, env=env, cwd=cwd, timeout=600)
-
-
-TINY_SET = ["--set", "n_c=2", "--set", "n_w=1", "--set", "s=2", "--set", "i_max=1",
-            "--set", "sto_s=2", "--set", "sto_i_max=1", "--set", "mpc_iterations=1"]
 
 
 def test_a_task_from_another_package_runs_through_ocl_experiment_and_view(
         tmp_path: Path, touch_package: Path) -> None:
-    out = _ocl(["tasks"], touch_package, tmp_path)
+    out = ocl_in(["tasks"], touch_package, tmp_path)
     assert out.returncode == 0
     row = next(line for line in out.stdout.splitlines() if line.startswith("touch"))
     assert " touch " in row and "touch a point on the shelf with G" in row
     scene = tmp_path / "touch.yaml"
     scene.write_text(json.dumps(touch_scene_dict()))
 
-    out = _ocl(["--scene", str(scene), "--method", "ocl", "--json", *TINY_SET],
+    out = ocl_in(["--scene", str(scene), "--method", "ocl", "--json", *TINY_SET],
                touch_package, tmp_path)
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
@@ -86,14 +70,14 @@ def test_a_task_from_another_package_runs_through_ocl_experiment_and_view(
     g = np.array(report["executed_joints"])[:, :2]
     assert np.linalg.norm(g[-1] - [0.2 - 0.065, 0.12]) < np.linalg.norm(g[0] - [0.2, 0.12])
 
-    out = _ocl(["experiment", "--scenes", str(scene), "--methods", "ol,cc", "--out",
+    out = ocl_in(["experiment", "--scenes", str(scene), "--methods", "ol,cc", "--out",
                 str(tmp_path / "exp"), "--workers", "2", "--no-progress", *TINY_SET],
                touch_package, tmp_path)
     assert out.returncode == 0, out.stderr
     assert "2 episodes (2 run now, 0 already stored, 0 errors now)" in out.stdout
 
     html = tmp_path / "view.html"
-    out = _ocl(["view", str(tmp_path / "exp"), "--episode", "touch/cc/0", "--export",
+    out = ocl_in(["view", str(tmp_path / "exp"), "--episode", "touch/cc/0", "--export",
                 str(html)], touch_package, tmp_path)
     assert out.returncode == 0, out.stderr
     assert html.stat().st_size > 10_000

@@ -26,49 +26,47 @@ def _cmd_backends(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_tasks(args: argparse.Namespace) -> int:
-    from ocl.tasks import available_tasks, module_of, task_type
-
+def _plugin_rows(names: list[str], module_of: Any, describe: Any) -> list[dict[str, Any]]:
+    """One row per registered plugin: its name, module and ``describe(name)``'s fields (a
+    plugin that cannot be loaded is listed as unavailable, not fatal)."""
     rows = []
-    for name in available_tasks():
+    for name in names:
         try:
-            kind = task_type(name)
-            rows.append({"name": name, "module": module_of(name),
-                         "description": kind.description})
+            rows.append({"name": name, "module": module_of(name), **describe(name)})
         except Exception as e:  # noqa: BLE001 - a broken plugin is listed, not fatal
             rows.append({"name": name, "module": module_of(name),
                          "description": f"unavailable: {e}"})
-    if args.json:
+    return rows
+
+
+def _print_rows(rows: list[dict[str, Any]], as_json: bool, middle: Any = None) -> None:
+    """``rows`` as JSON, or one aligned line each: name, module, ``middle(row)``, what."""
+    if as_json:
         print(json.dumps(rows, indent=2))
-    else:
-        width = max(len(r["name"]) for r in rows)
-        mod = max(len(r["module"]) for r in rows)
-        for r in rows:
-            print(f"{r['name']:<{width}}  {r['module']:<{mod}}  {r['description']}")
+        return
+    width = max(len(r["name"]) for r in rows)
+    mod = max(len(r["module"]) for r in rows)
+    for r in rows:
+        extra = f"{middle(r)}  " if middle is not None else ""
+        print(f"{r['name']:<{width}}  {r['module']:<{mod}}  {extra}{r['description']}")
+
+
+def _cmd_tasks(args: argparse.Namespace) -> int:
+    from ocl.tasks import available_tasks, module_of, task_type
+
+    rows = _plugin_rows(available_tasks(), module_of,
+                        lambda n: {"description": task_type(n).description})
+    _print_rows(rows, args.json)
     return 0
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
     from ocl.robots import available_robots, module_of, robot_type
 
-    rows: list[dict[str, Any]] = []
-    for name in available_robots():
-        try:
-            kind = robot_type(name)
-            rows.append({"name": name, "module": module_of(name), "joints": len(kind.joint_names),
-                         "description": kind.summary})
-        except Exception as e:  # noqa: BLE001 - a broken plugin is listed, not fatal
-            rows.append({"name": name, "module": module_of(name), "joints": None,
-                         "description": f"unavailable: {e}"})
-    if args.json:
-        print(json.dumps(rows, indent=2))
-    else:
-        width = max(len(r["name"]) for r in rows)
-        mod = max(len(r["module"]) for r in rows)
-        for r in rows:
-            joints = "-" if r["joints"] is None else str(r["joints"])
-            print(f"{r['name']:<{width}}  {r['module']:<{mod}}  {joints:>2} joints  "
-                  f"{r['description']}")
+    rows = _plugin_rows(available_robots(), module_of,
+                        lambda n: {"joints": len(robot_type(n).joint_names),
+                                   "description": robot_type(n).summary})
+    _print_rows(rows, args.json, lambda r: f"{r.get('joints', '-'):>2} joints")
     return 0
 
 

@@ -45,6 +45,9 @@ _EXPORTS: dict[str, str] = {
     # robots
     "RobotType": "ocl.robots.base", "RobotModel": "ocl.robots.base",
     "GripperFrame": "ocl.robots.base", "VisualPart": "ocl.robots.base",
+    "ConformanceCase": "ocl.robots.base", "RobotDescription": "ocl.robots.description",
+    "Servo": "ocl.robots.description", "UrdfModel": "ocl.robots.urdf_model",
+    "parse_urdf": "ocl.robots.urdf", "register_robot": "ocl.robots",
     # optimisers
     "Optimizer": "ocl.optimizers.base", "Scores": "ocl.optimizers.base",
     "Space": "ocl.optimizers.base", "register_optimizer": "ocl.optimizers",
@@ -72,17 +75,18 @@ _EXPORTS: dict[str, str] = {
 _ALIASES = {"load_scene": "load", "save_scene": "save", "scene_from_dict": "from_dict"}
 
 __all__ = ["BackendError", "ClutterParams", "ClutterTask", "ClutterWeights", "ConfigError",
-           "Costs", "Episode", "EpisodeReport", "ExecutionError", "Field", "GripperFrame",
-           "GripperKinematics", "METHODS", "Marker", "MetricsError", "OCLError", "Observation",
-           "Optimizer", "Params", "PhysicsBackend", "PlanResult", "Planner", "PlannerConfig",
-           "PlanningError", "RobotModel", "RobotType", "RolloutBatch", "RolloutResult", "Scene",
-           "SceneError", "Scores", "Segment", "Space", "StepInfo", "Task", "TaskType",
-           "TaskWeights", "VisualPart", "WorldCombination", "WorldParams", "available_backends",
-           "backend_class", "check_backend", "create_backend", "default_exec_backend",
-           "expected_metric", "generate_scene", "get_combination", "get_segments", "load_scene",
-           "maximal_metric", "metric_states", "param", "real_world_metric", "register_optimizer",
-           "register_risk_measure", "register_task", "run_episode", "run_experiment", "save_scene",
-           "scene_from_dict", "segment_metrics"]
+           "ConformanceCase", "Costs", "Episode", "EpisodeReport", "ExecutionError", "Field",
+           "GripperFrame", "GripperKinematics", "METHODS", "Marker", "MetricsError", "OCLError",
+           "Observation", "Optimizer", "Params", "PhysicsBackend", "PlanResult", "Planner",
+           "PlannerConfig", "PlanningError", "RobotDescription", "RobotModel", "RobotType",
+           "RolloutBatch", "RolloutResult", "Scene", "SceneError", "Scores", "Segment", "Servo",
+           "Space", "StepInfo", "Task", "TaskType", "TaskWeights", "UrdfModel", "VisualPart",
+           "WorldCombination", "WorldParams", "available_backends", "backend_class",
+           "check_backend", "create_backend", "default_exec_backend", "expected_metric",
+           "generate_scene", "get_combination", "get_segments", "load_scene", "maximal_metric",
+           "metric_states", "param", "parse_urdf", "real_world_metric", "register_optimizer",
+           "register_risk_measure", "register_robot", "register_task", "run_episode",
+           "run_experiment", "save_scene", "scene_from_dict", "segment_metrics"]
 
 
 def __getattr__(name: str) -> Any:
@@ -142,7 +146,11 @@ if TYPE_CHECKING:
     )
     from ocl.planning.planner import Planner, PlanResult
     from ocl.risk import WorldCombination, get_combination, register_risk_measure
-    from ocl.robots.base import GripperFrame, RobotModel, RobotType, VisualPart
+    from ocl.robots import register_robot
+    from ocl.robots.base import ConformanceCase, GripperFrame, RobotModel, RobotType, VisualPart
+    from ocl.robots.description import RobotDescription, Servo
+    from ocl.robots.urdf import parse_urdf
+    from ocl.robots.urdf_model import UrdfModel
     from ocl.scene import Scene
     from ocl.tasks import register_task
     from ocl.tasks.base import Costs, Marker, Task, TaskType

@@ -8,8 +8,10 @@ sections (:class:`RegisteredTypes`), so that it sits above :mod:`ocl.robots` and
 
 - :func:`load` (a file or a shipped scene's bare name), :func:`from_dict`, :func:`to_dict`,
   :func:`dumps`, :func:`save` (atomic);
+- where a robot stands in the scenes OCL makes (:func:`placed`, :func:`clear_start`,
+  :func:`with_robot`, :func:`home_sections`), for the MJCF importer and the generators;
 - :func:`generate_scene` / :func:`generate`: a random scene of a task type from a seed, on
-  the type's shipped base scene unless another is given;
+  the type's shipped base scene unless another is given, with any robot type;
 - scene sets (:func:`parse_scene_set`): ``"20"`` — generated scenes of seeds 0..19;
   ``"100:150"`` — seeds 100..149; anything else is a scene file, a folder of scene files
   (``*.yaml``, ``*.yml``, ``*.json``) or a glob of them.
@@ -17,6 +19,7 @@ sections (:class:`RegisteredTypes`), so that it sits above :mod:`ocl.robots` and
 
 from __future__ import annotations
 
+import dataclasses
 import glob
 import json
 import re
@@ -25,12 +28,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import yaml
 
 from ocl import robots, tasks
 from ocl.errors import ConfigError, SceneError
 from ocl.fields import read_data_file
+from ocl.robots import robot_model, robot_type
 from ocl.scene import io, parse
+from ocl.scene.footprint import footprints_overlap
 from ocl.scene.io import resolve, shipped_scenes_dir
 from ocl.scene.model import Scene
 
@@ -100,13 +106,108 @@ def save(scene: Scene, path: str | Path) -> Path:
     return path
 
 
+# ------------------------------------------------------------------- where robots stand
+# Each robot type says where it stands in the scenes OCL makes (imported MJCF worlds,
+# generated scenes; :class:`~ocl.robots.base.RobotType`): ``scene``, the shipped scene whose
+# robot section, task timing and planner section such a scene takes, ``place``, the robot
+# fields that stand it in front of a shelf's open side, and ``retreat``, the field that
+# moves it back. These functions apply that for any type; nothing tests a robot type.
+
+START_GAP = 0.01
+"""m: least clearance between a placed robot's start footprint and any object."""
+BACK_OFF = (0.01, 0.5)
+"""m: step and most distance a placed start moves back (-x) to reach that clearance."""
+
+
+def home_sections(rtype: str) -> dict[str, Any]:
+    """The ``robot``, ``task``, ``planner`` and ``uncertainty`` sections (as a scene file
+    writes them) of robot type ``rtype``'s own scene; a type without one gets its defaults
+    (``{"type": rtype}``) and the default robot's scene's other sections."""
+    kind = robot_type(rtype)
+    d = to_dict(load(kind.scene or robot_type(robots.DEFAULT).scene or "default"))
+    robot = d["robot"] if kind.scene is not None else {"type": rtype}
+    return {"robot": robot, "task": d["task"], "planner": d["planner"],
+            "uncertainty": d["uncertainty"]}
+
+
+def placed(rtype: str, robot: dict[str, Any], x_min: float, y: float, surface_z: float,
+           rounding: Callable[[float], float]) -> dict[str, Any]:
+    """``robot`` (a robot section) with the fields robot type ``rtype`` gives to stand in
+    front of a shelf whose open front edge is at ``x_min``, in line with ``y``, its surface
+    at ``surface_z`` (every number through ``rounding``); unchanged for a type that says
+    nothing (``place`` is ``None``)."""
+    kind = robot_type(rtype)
+    if kind.place is None:
+        return dict(robot)
+    fields = kind.place(x_min, y, surface_z)
+    return {**robot, **{k: [rounding(float(v)) for v in val] if isinstance(val, list | tuple)
+                        else val for k, val in fields.items()}}
+
+
+def clear_start(data: dict[str, Any], source: str, rounding: Callable[[float], float], *,
+                objects: bool = True) -> tuple[dict[str, Any], float]:
+    """Move the robot of scene ``data`` (a scene file's mapping) back along -x (the first
+    value of its type's ``retreat`` field) in steps of :data:`BACK_OFF` until its start
+    footprint passes the executor's start check (which counts every static box, a board
+    above the objects too) and, with ``objects``, clears every object by
+    :data:`START_GAP`; the data and how far it moved."""
+    step, most = BACK_OFF
+    moved = 0.0
+    while True:
+        scene = from_dict(data, source=source)
+        model = robot_model(scene)
+        parts = model.footprint(np.asarray(scene.robot.initial, dtype=float))
+        clear = not model.start_overlaps(objects=objects) and not (objects and any(
+            footprints_overlap(p, o, START_GAP) for p in parts for o in scene.objects))
+        if clear or moved >= most - 1e-9:
+            return data, moved
+        shift = robot_type(scene.robot.type).retreat
+        robot = dict(data["robot"])
+        first = robot.get(shift, getattr(scene.robot, shift))
+        robot[shift] = [rounding(float(first[0]) - step), *first[1:]]
+        data = {**data, "robot": robot}
+        moved += step
+
+
+def _rounded(v: float) -> float:
+    return round(float(v), 4)
+
+
+def with_robot(base: Scene, robot: str | None) -> Scene:
+    """``base`` with robot type ``robot`` (``None`` or its own type: ``base`` as it is):
+    the type's own robot section, task timing and planner section
+    (:func:`home_sections`), standing where the type says in front of
+    the shelf's open side, in line with its centre, moved back while its start overlaps a
+    static box. The generators place their objects around it."""
+    if robot is None or robot == base.robot.type:
+        return base
+    home = home_sections(robot)
+    sh = base.shelf
+    d = to_dict(base)
+    d["robot"] = placed(robot, home["robot"], sh.x_min, sh.y_center, sh.surface_z, _rounded)
+    d["task"] = {**d["task"], **{k: home["task"][k] for k in ("timestep", "dt", "horizon")}}
+    d["planner"] = home["planner"]
+    where = f"<{base.name} with a {robot}>"
+    d, _ = clear_start(d, where, _rounded, objects=False)
+    return from_dict(d, source=where).replace(source=base.source)
+
+
+def generated_name(name: str, base: Scene, robot: str | None) -> str:
+    """A generated scene's name: ``name``, and ``-<robot>`` when the robot is not the
+    base scene's own."""
+    return name if robot is None or robot == base.robot.type else f"{name}-{robot}"
+
+
 # -------------------------------------------------------------------------- generation
 
 
 def generate(seed: int, *, task: str = tasks.DEFAULT, objects: int | None = None,
-             difficulty: str = "medium", base: Scene | None = None) -> Any:
+             difficulty: str = "medium", base: Scene | None = None,
+             robot: str | None = None) -> Any:
     """The task type's generator's result (its ``.scene`` and what its checks found), on
-    ``base`` (default: the type's shipped base scene, :attr:`ocl.tasks.base.TaskType.base`)."""
+    ``base`` (default: the type's shipped base scene, :attr:`ocl.tasks.base.TaskType.base`)
+    with robot type ``robot`` placed in it if given (:func:`with_robot`; the scene's name
+    then ends in ``-<robot>``)."""
     kind = tasks.task_type(task)
     if kind.generate is None:
         raise SceneError(f"task type {task!r} has no scene generator")
@@ -115,14 +216,23 @@ def generate(seed: int, *, task: str = tasks.DEFAULT, objects: int | None = None
             raise SceneError(f"task type {task!r} names no base scene for its generator; "
                              f"give one")
         base = load(kind.base)
-    return kind.generate(seed, objects=objects, difficulty=difficulty, base=base)
+    if robot is not None:
+        robots.robot_type(robot)  # an unknown type is one line naming the registered ones
+    given = base
+    result = kind.generate(seed, objects=objects, difficulty=difficulty,
+                           base=with_robot(base, robot))
+    name = generated_name(result.scene.name, given, robot)
+    if name != result.scene.name:
+        result = dataclasses.replace(result, scene=result.scene.replace(name=name))
+    return result
 
 
 def generate_scene(seed: int, *, task: str = tasks.DEFAULT, objects: int | None = None,
-                   difficulty: str = "medium", base: Scene | None = None) -> Scene:
+                   difficulty: str = "medium", base: Scene | None = None,
+                   robot: str | None = None) -> Scene:
     """A random scene of task type ``task`` from ``seed`` (see :func:`generate`)."""
     scene: Scene = generate(seed, task=task, objects=objects, difficulty=difficulty,
-                            base=base).scene
+                            base=base, robot=robot).scene
     return scene
 
 

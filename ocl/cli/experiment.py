@@ -139,7 +139,7 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
     if args.meshes:
         return _generate_from_meshes(args, out)
     generated = generate(args.seed, task=args.task or "reach", objects=args.objects,
-                         difficulty=args.difficulty)
+                         difficulty=args.difficulty, robot=args.robot)
     out.parent.mkdir(parents=True, exist_ok=True)
     save(generated.scene, out)
     print(f"wrote {out}: {generated.summary(task_of(generated.scene).describe())}")
@@ -149,12 +149,12 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
 def _generate_from_meshes(args: argparse.Namespace, out: Path) -> int:
     """``--meshes``: the default shelf filled with imported meshes; the deepest is the
     target (:func:`ocl.meshes.importer.fill_shelf_with_meshes`)."""
-    from ocl.catalog import load
+    from ocl.catalog import load, with_robot
     from ocl.meshes.importer import fill_shelf_with_meshes, save_scene
 
     count = args.objects if args.objects is not None else 6
-    scene = fill_shelf_with_meshes(load("default"), args.meshes, args.seed, out.parent,
-                                   count=count)
+    scene = fill_shelf_with_meshes(with_robot(load("default"), args.robot), args.meshes,
+                                   args.seed, out.parent, count=count)
     scene = scene.replace(name=f"meshes-{args.seed:04d}")
     save_scene(scene, out)
     from ocl.tasks import task_of
@@ -231,6 +231,11 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
                                                "(default: the difficulty's)")
     p.add_argument("--difficulty", choices=list(LEVELS), default="medium",
                    help=f"{LEVELS_HELP} (default: medium)")
+    p.add_argument("--robot", metavar="NAME",
+                   help="the robot (a registered robot type, ocl robots lists them; default: "
+                        "the task's shipped scene's, the planar gripper), standing where its "
+                        "type says in front of the shelf, with its type's timing and planner "
+                        "settings; the scene's name ends in -NAME")
     p.add_argument("--out", required=True, help="scene file to write (.yaml or .json)")
     p.add_argument("--meshes", metavar="DIR_OR_PATTERN",
                    help="fill the shelf with meshes from a folder or glob pattern instead "

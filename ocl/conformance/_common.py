@@ -16,6 +16,7 @@ import numpy as np
 
 from ocl.backend import Observation, PhysicsBackend, RolloutBatch, WorldParams, draw_world_params
 from ocl.catalog import from_dict
+from ocl.robots import DEFAULT
 from ocl.scene import Scene
 
 Factory = Callable[..., PhysicsBackend]
@@ -43,7 +44,7 @@ class CheckResult:
 class Report:
     backend: str
     results: tuple[CheckResult, ...] = field(default_factory=tuple)
-    robot: str = "planar_gripper"
+    robot: str = DEFAULT
 
     @property
     def passed(self) -> bool:

@@ -247,8 +247,14 @@ class Robot:
     params: Any = None
     joint_names: tuple[str, ...] = ()
     """The type's joint names, in control order (set by the parser from the type)."""
-    is_arm: bool = False
-    """Whether the robot is an arm on a fixed base (its type has joint position limits)."""
+    position_lower: tuple[float, ...] | None = None
+    position_upper: tuple[float, ...] | None = None
+    """The type's joint position limits, where it declares them (set by the parser)."""
+
+    @property
+    def is_arm(self) -> bool:
+        """Whether the robot is an arm on a fixed base (its type has joint position limits)."""
+        return self.position_lower is not None
 
     @property
     def n_joints(self) -> int:

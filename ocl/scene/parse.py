@@ -19,6 +19,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
+from ocl.errors import SceneError
 from ocl.fields import (
     Field,
     Range,
@@ -151,7 +152,12 @@ _ROBOT_KEYS = ("type", "initial", "velocity_bounds")
 
 def _parse_robot(v: Any, f: Field, owners: SectionOwners) -> Robot:
     names_known = list(owners.robot_names())
-    types = [owners.robot_type(n) for n in names_known]
+    types = []
+    for known in names_known:  # a registered type that cannot load says so when named
+        try:
+            types.append(owners.robot_type(known))
+        except SceneError:
+            continue
     own = tuple(k for t in types for k in t.fields)
     d = mapping(v if v is not None else {}, f, _ROBOT_KEYS + own)
     rtype = d.get("type", owners.default_robot)
@@ -188,7 +194,7 @@ def _parse_robot(v: Any, f: Field, owners: SectionOwners) -> Robot:
                     f"bounds within the velocity limit of joint {names[i]} of a "
                     f"{rtype} (+-{kind.velocity_limit[i]:.4g}), got lower={lo}, upper={hi}")
     return Robot(rtype, initial, lower, upper, kind.parse_params(d, f), tuple(names),
-                 kind.position_lower is not None)
+                 kind.position_lower, kind.position_upper)
 
 
 def _parse_walls(v: Any, f: Field) -> tuple[str, ...]:

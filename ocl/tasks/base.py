@@ -200,9 +200,10 @@ class TaskType:
     ``dump_params`` writes it back. ``task`` is the :class:`Task` class (its ``Weights``
     are the type's cost weights). ``generate(seed, difficulty=..., objects=..., base=...)``
     draws a random scene of the task on the scene ``base`` (or ``None``: the type has no
-    generator; :func:`ocl.catalog.generate` passes the shipped scene :attr:`base` names).
-    ``top_level`` are fields a scene file may also give at its top level (the reach task's
-    ``target``, as every file wrote it before the task section had a type).
+    generator; :func:`ocl.catalog.generate` passes the shipped scene :attr:`base` names,
+    with the robot asked for placed in it). ``top_level`` are fields a scene file may also
+    give at its top level (the reach task's ``target``, as every file wrote it before the
+    task section had a type).
     """
 
     name: str

@@ -37,7 +37,6 @@ import numpy as np
 
 from ocl.backend import Observation, WorldParams, draw_world_params
 from ocl.engines import create_backend
-from ocl.errors import SceneError
 from ocl.fields import Field, mapping, number, string, vector
 from ocl.geometry import yaw_of
 from ocl.scene import Box, Cylinder, Pose2D, Scene, SceneObject, bounds
@@ -312,12 +311,10 @@ def _straight_push(scene: Scene, world: WorldParams, task: PushTask
 
 def generate(seed: int, *, base: Scene, objects: int | None = None,
              difficulty: str = "medium") -> layout.GeneratedScene:
-    """Draw a push scene from ``seed`` on ``base``'s shelf (default: the shipped
-    ``push_default``); see the module docstring."""
+    """Draw a push scene from ``seed`` on ``base``'s shelf (:func:`ocl.catalog.generate`
+    gives the shipped ``push_default``, with another robot when one is asked for); see the
+    module docstring."""
     level, n = layout.check_request(seed, objects, difficulty)
-    if base.robot.type != "planar_gripper":
-        raise SceneError(f"push scene generator: the base scene's robot must be the planar "
-                         f"gripper, got {base.robot.type!r}")
     name = scene_name(int(seed), difficulty, n)
     rng = np.random.default_rng(int(seed))
     own = base.task.params if base.task.type == "push" else PushParams()

@@ -55,6 +55,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "mppi+extend2": {"optimizer": "mppi", "extend_infeasible": 2.0},
     "mppi-t0.03": {"optimizer": "mppi", "temperature": 0.03},
     "mppi-t0.3": {"optimizer": "mppi", "temperature": 0.3},
+    "mixture-g0.75": {"optimizer": "mixture", "greedy_share": 0.75},
+    "default+portfolio": {"portfolio": "mppi"},
+    "default+portfolio2": {"portfolio": "mppi,mixture"},
 }
 """Named variants; any registered optimiser's name is a variant too (the default search
 with that optimiser)."""

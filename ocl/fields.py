@@ -237,10 +237,22 @@ class Rule:
     """What a declared parameter may be: ``check(value, field)`` returns it (converted
     where a type has one form, e.g. an ``int`` given for a float) or raises through
     ``field``; ``text`` is true when the value is read from text as it stands (a name),
-    not as YAML."""
+    not as YAML. The rest describes the rule as data, for what builds a control for it (the
+    workbench): ``kind`` (``count``, ``number``, ``choice``, ``flag``, ``numbers`` or
+    ``custom``), the closed range ``lo``..``hi`` (``None``: unbounded), whether ``lo`` is
+    excluded (``open_lo``), ``options`` of a choice, and whether null is allowed."""
 
     check: Callable[[Any, Field], Any]
     text: bool = False
+    kind: str = "custom"
+    lo: float | None = None
+    hi: float | None = None
+    open_lo: bool = False
+    options: tuple[str, ...] = ()
+    optional: bool = False
+    choices: Callable[[], Sequence[str]] | None = None
+    """For a ``custom`` rule whose values are names looked up elsewhere (a registry): the
+    names it accepts now."""
 
 
 def _declare(default: Any, rule: Rule, name: str | None = None,
@@ -273,7 +285,8 @@ class param:  # noqa: N801 - a namespace of declarations, read as ``param.count(
                 raise f.fail(f"an integer in [{lo}, {hi}]" + (" or null" if optional else ""),
                              v)
             return v
-        return _declare(default, Rule(check), name)
+        return _declare(default, Rule(check, kind="count", lo=lo, hi=hi, optional=optional),
+                        name)
 
     @staticmethod
     def number(default: float | None, *, positive: bool = False, hi: float | None = None,
@@ -290,17 +303,21 @@ class param:  # noqa: N801 - a namespace of declarations, read as ``param.count(
                 return _float(v)
             return number(v, f, positive=positive, nonneg=not positive, maximum=hi,
                           fraction=fraction)
-        return _declare(default, Rule(check), name)
+        rule = (Rule(check, kind="number", lo=0.0, hi=1.0, open_lo=True) if fraction else
+                Rule(check, kind="number", lo=0.0, hi=hi, open_lo=positive or optional,
+                     optional=optional))
+        return _declare(default, rule, name)
 
     @staticmethod
     def choice(default: str, options: tuple[str, ...], *, name: str | None = None) -> Any:
         """One of ``options``."""
-        return _declare(default, Rule(lambda v, f: one_of(v, f, options), text=True), name)
+        return _declare(default, Rule(lambda v, f: one_of(v, f, options), text=True,
+                                      kind="choice", options=options), name)
 
     @staticmethod
     def flag(default: bool, *, name: str | None = None) -> Any:
         """True or false."""
-        return _declare(default, Rule(boolean), name)
+        return _declare(default, Rule(boolean, kind="flag"), name)
 
     @staticmethod
     def numbers(default: tuple[float, ...] | None, *, name: str | None = None) -> Any:
@@ -315,14 +332,17 @@ class param:  # noqa: N801 - a namespace of declarations, read as ``param.count(
                 raise f.fail("a list of positive finite numbers, one per joint, or null",
                              list(v) if isinstance(v, tuple) else v)
             return tuple(float(x) for x in v)
-        return _declare(default, Rule(check), name)
+        return _declare(default, Rule(check, kind="numbers", lo=0.0, open_lo=True,
+                                      optional=True), name)
 
     @staticmethod
     def custom(default: Any, check: Callable[[Any, Field], Any], *, text: bool = False,
-               name: str | None = None) -> Any:
+               name: str | None = None,
+               choices: Callable[[], Sequence[str]] | None = None) -> Any:
         """A field checked by ``check(value, field)`` (``text``: read from text as it
-        stands, not as YAML)."""
-        return _declare(default, Rule(check, text), name)
+        stands, not as YAML; ``choices``: the names it accepts, when it is one of a
+        registry's)."""
+        return _declare(default, Rule(check, text, choices=choices), name)
 
 
 _FLAT: dict[type, dict[str, str]] = {}

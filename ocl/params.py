@@ -23,7 +23,7 @@ from typing import Any, ClassVar, Literal
 from ocl import optimizers
 from ocl.errors import ConfigError
 from ocl.fields import Field, Params, param
-from ocl.risk import WorldCombination, get_combination
+from ocl.risk import WorldCombination, get_combination, risk_measures
 
 
 def _risk_measure(v: Any, f: Field) -> Any:
@@ -37,6 +37,21 @@ def _risk_measure(v: Any, f: Field) -> Any:
     except ConfigError as e:  # the registry's message, said of this field
         raise f.fail(str(e)) from None
     return v
+
+
+def _optimizer_names(v: Any, f: Field) -> str:
+    """Registered optimisers' names, comma-separated (or nothing)."""
+    if not isinstance(v, str):
+        raise f.fail("optimiser names separated by commas (or nothing)", v)
+    names = optimizers.available_optimizers()
+    bad = [n for n in _split(v) if n not in names]
+    if bad:
+        raise f.fail(f"registered optimisers ({', '.join(names)}), separated by commas", v)
+    return ",".join(_split(v))
+
+
+def _split(text: str) -> list[str]:
+    return [n.strip() for n in text.split(",") if n.strip()]
 
 
 def _optimizer_name(v: Any, f: Field) -> str:
@@ -74,7 +89,8 @@ class MetricParams(Params):
 
     n_c: int = param.count(4, 1, 256)
     n_w: int = param.count(4, 0, 64)
-    combine: str | WorldCombination = param.custom("worst", _risk_measure, text=True)
+    combine: str | WorldCombination = param.custom("worst", _risk_measure, text=True,
+                                                   choices=risk_measures)
     world_nominal: str = param.choice("per_world", ("per_world", "shared"))
 
 
@@ -109,9 +125,11 @@ class SearchParams(Params):
     feasible with ``L_N <= goal_margin · alpha``); ``optimizer`` (the registered optimiser
     that proposes the samples, :mod:`ocl.optimizers`: ``greedy`` by default; its own
     parameters are a concern of their own, :attr:`ocl.config.PlannerConfig.optimizer`);
-    ``extend_infeasible`` (a first plan's search whose best plan is still infeasible when
-    its iterations run out goes on, up to this many times its iteration budget; 1: no
-    extension; MPC re-plans never extend); ``detours`` and ``detour_scale`` (the first
+    ``portfolio`` (optimisers, comma-separated, that a first plan's STO search tries in
+    turn, each from the same first batch, while its best plan is still infeasible; the best
+    of them is kept); ``extend_infeasible`` (a first plan's search whose best plan is still
+    infeasible when its iterations run out goes on, up to this many times its iteration
+    budget; 1: no extension; MPC re-plans never extend); ``detours`` and ``detour_scale`` (the first
     batch adds, per joint and sign,
     ``detours`` swings out and back of up to ``detour_scale`` × the velocity bound);
     ``robust_sampling_ratio`` (RobustSTO's ν as a share of STO's); ``racing`` (a RobustSTO
@@ -131,12 +149,19 @@ class SearchParams(Params):
     sto_stage: bool = param.flag(True)
     acceptance: str = param.choice("feasible_first", ("cost", "feasible_first"))
     goal_margin: float = param.number(0.5, fraction=True)
-    optimizer: str = param.custom("greedy", _optimizer_name, text=True)
+    optimizer: str = param.custom("greedy", _optimizer_name, text=True,
+                                  choices=optimizers.available_optimizers)
+    portfolio: str = param.custom("", _optimizer_names, text=True)
     extend_infeasible: float = param.number(1.0, positive=True, hi=100.0)
     detours: int = param.count(1, 0, 64)
     detour_scale: float = param.number(0.5, positive=True, hi=10.0)
     robust_sampling_ratio: float = param.number(0.5, positive=True, hi=1.0)
     racing: bool = param.flag(True)
+
+    @property
+    def portfolio_names(self) -> tuple[str, ...]:
+        """The ``portfolio``'s optimisers, in order."""
+        return tuple(_split(self.portfolio))
 
     @property
     def sto_samples(self) -> int:

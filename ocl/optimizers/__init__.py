@@ -6,7 +6,8 @@ controls and learns from their scores without touching physics (the planning sea
 the rollouts and the scoring for every optimiser alike). Types are found, in this order:
 
 1. OCL's own, :data:`BUILTIN`: ``greedy`` (the default search's), ``paper`` (the paper's STO,
-   Alg. 2, selected by the paper preset), ``cem`` and ``mppi``;
+   Alg. 2, selected by the paper preset), ``cem``, ``mppi`` and ``mixture`` (greedy and MPPI
+   sharing each batch);
 2. the entry-point group ``ocl.optimizers`` of installed packages
    (``name = "package.module:Class"``);
 3. :func:`register_optimizer` at run time (``register_optimizer("mine", "my_module:Mine")``
@@ -35,6 +36,7 @@ BUILTIN: dict[str, str] = {
     "paper": "ocl.optimizers.greedy:PaperSTO",
     "cem": "ocl.optimizers.cem:CEM",
     "mppi": "ocl.optimizers.mppi:MPPI",
+    "mixture": "ocl.optimizers.mixture:Mixture",
 }
 """OCL's own optimisers: name -> ``module:Class``."""
 DEFAULT = "greedy"

@@ -159,9 +159,10 @@ def plan_rollouts(config: PlannerConfig, kind: PlannerKind, n_joints: int, horiz
     """The rollouts of one :meth:`Planner.plan` call that runs every iteration: its first
     batch (a warm start alone, or the task's ``candidates`` and the first's detours), then
     ``S`` samples an iteration (a first plan's searches up to ``extend_infeasible`` times
-    their budget); for RobustSTO each sample's :func:`rollouts_per_sample`, and before it
-    the STO stage, whose ``s`` best distinct plans (at most) start it. ``iterations``: the
-    main search's count, as :meth:`Planner.plan` takes it."""
+    their budget, and its STO search once more per ``portfolio`` optimiser); for RobustSTO
+    each sample's :func:`rollouts_per_sample`, and before it the STO stage, whose ``s`` best
+    distinct plans (at most) start it. ``iterations``: the main search's count, as
+    :meth:`Planner.plan` takes it."""
     search_params = config.search
     spec = PLANNERS[kind]
     first = 1 if warm else candidates + (
@@ -172,14 +173,18 @@ def plan_rollouts(config: PlannerConfig, kind: PlannerKind, n_joints: int, horiz
             return iterations
         return max(budget, int(round(search_params.extend_infeasible * budget)))
 
+    # A first plan's STO search may be followed by one search per portfolio optimiser.
+    searches = 1 + (len(search_params.portfolio_names) if iterations is None and not warm
+                    else 0)
     if not spec.robust:
-        return first + search_params.sto_samples * capped(search_params.sto_iterations)
+        return searches * (first + search_params.sto_samples
+                           * capped(search_params.sto_iterations))
     stage = 0
     if search_params.sto_stage:
-        stage = first + search_params.sto_samples * (
+        stage = searches * (first + search_params.sto_samples * (
             max(search_params.sto_iterations, int(round(
                 search_params.extend_infeasible * search_params.sto_iterations)))
-            if iterations is None else search_params.sto_iterations)
+            if iterations is None else search_params.sto_iterations))
         first = search_params.s
     per = rollouts_per_sample(config.metrics, spec.randomised)
     return stage + per * (first + search_params.s * capped(search_params.i_max))
@@ -230,11 +235,40 @@ class Planner:
     def _run(self, scorer: Scorer, ranking: Ranking, starts: np.ndarray, noise: np.ndarray,
              batch: int, rng: np.random.Generator, iterations: int, stage: str,
              patience: int, progress: Progress | None, deadline: float | None,
-             extend: float) -> SearchResult:
+             extend: float, optimizer: str | None = None) -> SearchResult:
         space = Space(self.lower, self.upper, noise, batch)
-        optimizer = self.optimizer(self.config.optimizer_params, space)
-        return search(optimizer, scorer, ranking, starts, rng, iterations, stage=stage,
+        if optimizer is None or optimizer == self.config.search.optimizer:
+            opt = self.optimizer(self.config.optimizer_params, space)
+        else:
+            kind = optimizer_type(optimizer)
+            opt = kind(kind.params_type(), space)
+        return search(opt, scorer, ranking, starts, rng, iterations, stage=stage,
                       patience=patience, progress=progress, deadline=deadline, extend=extend)
+
+    def _sto(self, scorer: Scorer, ranking: Ranking, starts: np.ndarray,
+             rng: np.random.Generator, iterations: int, stage: str, patience: int,
+             progress: Progress | None, deadline: float | None, extend: float,
+             first_plan: bool) -> SearchResult:
+        """An STO search with the config's optimiser; for a first plan whose best plan is
+        infeasible, the ``portfolio``'s optimisers in turn, each from the same first batch,
+        until one finds a feasible plan: the best plan of them all, every batch and every
+        iteration (the later searches' stages named ``<stage>:<optimiser>``)."""
+        params = self.config.search
+        result = self._run(scorer, ranking, starts, self.nu, params.sto_samples, rng,
+                           iterations, stage, patience, progress, deadline, extend)
+        if not first_plan:
+            return result
+        for name in params.portfolio_names:
+            if result.best.feasible or (deadline is not None and time.perf_counter() >= deadline):
+                break
+            more = self._run(scorer, ranking, starts, self.nu, params.sto_samples, rng,
+                             iterations, f"{stage}:{name}", patience, progress, deadline,
+                             extend, optimizer=name)
+            best = more.best if ranking.key(more.best) < ranking.key(result.best) \
+                else result.best
+            result = SearchResult(best, result.evaluations + more.evaluations,
+                                  result.stats + more.stats)
+        return result
 
     # ------------------------------------------------------------------------------- plan
 
@@ -285,17 +319,18 @@ class Planner:
                          Layout.nominal(self.backend, obs0, worlds[0]), worlds[:1], u_prev,
                          desired, robust=False, key_of=sto_ranking.key_of)
         stats: list[IterationStats] = []
+        first_plan = iterations is None and initial is None
         if not self.spec.robust:
-            result = self._run(nominal, sto_ranking, starts, self.nu, params.sto_samples, rng,
+            result = self._sto(nominal, sto_ranking, starts, rng,
                                params.sto_iterations if iterations is None else iterations,
-                               "main", patience, progress, until, extend)
+                               "main", patience, progress, until, extend, first_plan)
         else:
             layout = Layout.robust(self.backend, cfg, obs0, worlds, rng)
             if params.sto_stage:
                 # Feasibility first, cheaply: STO on the nominal model, then its best
                 # distinct plans start the robust search.
-                sto = self._run(nominal, sto_ranking, starts, self.nu, params.sto_samples, rng,
-                                params.sto_iterations, "sto", 0, progress, until, extend)
+                sto = self._sto(nominal, sto_ranking, starts, rng, params.sto_iterations, "sto",
+                                0, progress, until, extend, first_plan)
                 stats += sto.stats
                 starts = sto.seeds(sto_ranking, params.s)
             ranking = self.ranking(True)

@@ -217,3 +217,36 @@ def test_an_optimiser_registered_at_run_time_reaches_worker_processes(
         assert (r.ran, r.errors) == (2, 0)
     finally:
         sys.path.remove(str(shooting_package))
+
+
+def _unreachable():
+    """A target beyond what one control step can reach: every first plan is infeasible."""
+    d = to_dict(reach_scene())
+    d["task"] = {**d["task"], "horizon": 1}
+    from ocl.catalog import from_dict
+
+    return from_dict(d)
+
+
+@pytest.mark.parametrize("kind", ["sto", "robust"])
+def test_a_portfolio_is_tried_while_the_first_plan_is_infeasible(kind: str) -> None:
+    from ocl.execution.budget import plan_steps
+
+    cfg = PlannerConfig(**QUICK, portfolio="mppi,mixture", racing=False)
+    scene = _unreachable()
+    with create_backend("mujoco", scene) as be:
+        be.settle()
+        obs = be.observe()
+        plan = Planner(be, cfg, kind).plan(obs)  # type: ignore[arg-type]
+        warm = Planner(be, cfg, kind).plan(obs, plan.controls, iterations=1)
+    first = "main" if kind == "sto" else "sto"
+    stages = list(dict.fromkeys(s.stage for s in plan.iterations))
+    assert stages[:3] == [first, f"{first}:mppi", f"{first}:mixture"]
+    assert not plan.feasible
+    method = "ol" if kind == "sto" else "rol"
+    assert plan.physics_steps == plan_steps(scene, cfg, method)  # every search ran out
+    assert all(":" not in s.stage for s in warm.iterations)  # re-plans never try more
+    with create_backend("mujoco", reach_scene()) as be:
+        be.settle()
+        easy = Planner(be, cfg, kind).plan(be.observe())  # type: ignore[arg-type]
+    assert easy.feasible and all(":" not in s.stage for s in easy.iterations)

@@ -23,8 +23,8 @@ from ocl import scene as S
 from ocl.backend import create_backend
 from ocl.cli import main
 from ocl.errors import SceneError
-from ocl.mjcf.importer import import_mjcf, import_mjcf_file
 from ocl.mjcf.export import export_mjcf
+from ocl.mjcf.importer import import_mjcf, import_mjcf_file
 
 DATA = Path(__file__).parent / "data" / "mjcf"
 BENCHMARK = DATA / "benchmark" / "shelf_clutter.xml"

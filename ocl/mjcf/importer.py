@@ -43,7 +43,6 @@ from typing import Any
 import numpy as np
 
 from ocl.errors import SceneError
-from ocl.scene import bounds
 from ocl.mjcf.bodies import classify, elements, free_joint_notes, inertia_notes
 from ocl.mjcf.export import TEXT_SCENE, TEXT_TARGET
 from ocl.mjcf.objects import (
@@ -68,6 +67,7 @@ from ocl.mjcf.static import (
     walls,
 )
 from ocl.mjcf.world import Geom, World, clean, count, twist_yaw
+from ocl.scene import bounds
 from ocl.scene.model import Scene
 
 BASE_SCENES = {"planar_gripper": "default", "panda": "panda_shelf"}
@@ -133,19 +133,57 @@ def load_world(path: Path) -> World:
     return World(path, model, data, spec)
 
 
+RECORD_FIELDS: dict[str, tuple[type, str]] = {
+    "format": (int, "an integer"), "name": (str, "a name"), "robot": (dict, "a mapping"),
+    "uncertainty": (dict, "a mapping"), "task": (dict, "a mapping"),
+    "planner": (dict, "a mapping"), "fixed": (list, "a list of object names")}
+"""The fields of the record an OCL export writes (:data:`TEXT_SCENE`), and their types."""
+
+
 def _recorded(world: World) -> tuple[str | None, dict[str, Any] | None]:
-    """The target and the scene sections an OCL export recorded, if any."""
+    """The target and the scene sections an OCL export recorded, if any, their shape
+    checked (the values are the scene parser's to check, which names the file)."""
     texts = {t.name: t.data for t in world.spec.texts}
     record = None
+    where = f"{world.path}: custom text {TEXT_SCENE!r}"
     if TEXT_SCENE in texts:
         try:
             record = json.loads(texts[TEXT_SCENE])
+        except RecursionError:
+            raise SceneError(f"{where} is nested too deeply; not the JSON an OCL export "
+                             f"writes") from None
         except ValueError:
-            raise SceneError(f"{world.path}: custom text {TEXT_SCENE!r} is not the JSON an OCL "
-                             f"export writes") from None
+            raise SceneError(f"{where} is not the JSON an OCL export writes") from None
         if not isinstance(record, dict):
-            raise SceneError(f"{world.path}: custom text {TEXT_SCENE!r} is not a JSON object")
-    return texts.get(TEXT_TARGET), record
+            raise SceneError(f"{where} is not a JSON object")
+        _check_record(record, where)
+    target = texts.get(TEXT_TARGET)
+    return target or None, record
+
+
+def _check_record(record: dict[str, Any], where: str) -> None:
+    """One error naming the field of a malformed record (a hand-edited export)."""
+    from ocl.tasks import available_tasks
+
+    def bad(field: str, expected: str, value: Any) -> SceneError:
+        shown = json.dumps(value)
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        return SceneError(f"{where}: {field}: expected {expected}, got {shown}")
+
+    for key, (kind, expected) in RECORD_FIELDS.items():
+        value = record.get(key)
+        if value is not None and (not isinstance(value, kind) or isinstance(value, bool)):
+            raise bad(key, expected, value)
+    for key in ("robot", "task"):
+        name = (record.get(key) or {}).get("type")
+        if name is not None and not isinstance(name, str):
+            raise bad(f"{key}.type", f"a {key} type's name", name)
+    name = (record.get("task") or {}).get("type")
+    if name is not None and name not in available_tasks():
+        raise bad("task.type", f"a registered task type ({', '.join(available_tasks())})",
+                  name)
+    if not all(isinstance(n, str) for n in record.get("fixed") or ()):
+        raise bad("fixed", RECORD_FIELDS["fixed"][1], record["fixed"])
 
 
 # ------------------------------------------------------------------------------ mapping
@@ -366,8 +404,7 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
                          f"{', '.join(map(repr, BASE_SCENES))}")
     world0 = load_world(path)
     recorded_target, record = _recorded(world0)
-    listed = (record or {}).get("fixed")  # immovable objects an export recorded
-    fixed = {n for n in listed if isinstance(n, str)} if isinstance(listed, list) else set()
+    fixed = set((record or {}).get("fixed") or ())  # immovable objects an export recorded
     bodies = classify(world0, fixed)
     folder = Path(staging) if staging is not None else Path(tempfile.mkdtemp(prefix="ocl-mjcf-"))
     imp = _Import(path, approximate, folder)

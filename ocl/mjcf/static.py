@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from ocl.scene import bounds
 from ocl.mjcf.world import Geom, World, clean, count, rot_z, twist_yaw
+from ocl.scene import bounds
 
 REST_TOLERANCE = 0.005
 """m: an object whose lowest point is this far into a static top, or less, rests on it."""

@@ -4,7 +4,8 @@
 them (a scene's ``task:`` section through its task type, :mod:`ocl.tasks`),
 :mod:`~ocl.scene.io` reads and writes files (and finds the shipped scenes by name), and
 :mod:`~ocl.scene.footprint` tests footprints for overlap. MuJoCo's MJCF worlds are read
-and written by :mod:`ocl.mjcf`, above this layer. Random scenes are each task's own (:func:`ocl.tasks.generate_scene`).
+and written by :mod:`ocl.mjcf`, above this layer. Random scenes are each task's own
+(:func:`ocl.tasks.generate_scene`).
 """
 
 from __future__ import annotations

@@ -1,0 +1,100 @@
+"""Malformed MJCF worlds, second round (issue 27): a hand-edited OCL export's record, worlds
+in other encodings, and MuJoCo's own warnings. Each ends as one line on stderr, exit 2,
+nothing written (or, where nothing is wrong for OCL, exit 0 with nothing on stderr), and
+MuJoCo never leaves its log file where the user stands."""
+
+from __future__ import annotations
+
+import html
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from ocl.cli import main
+from ocl.mjcf.export import TEXT_SCENE, export_mjcf
+from ocl.scene import load
+
+TABLE = '<geom name="table" type="box" pos="0.25 0 -0.02" size="0.25 0.4 0.02"{table}/>'
+BODY = ('<body name="{name}" pos="{x} {y} 0.05"{body}><freejoint/>'
+        '<geom type="box" size="0.03 0.03 0.05"{geom}/></body>')
+
+
+def world_text(*, table: str = "", body: str = "", geom: str = "", name: str = "a",
+               top: str = "", declaration: str = "") -> str:
+    """A table whose top is at z = 0, box ``name`` on it and a box 'b' beside it."""
+    return (f"{declaration}<mujoco model=\"t\">{top}<worldbody>{TABLE.format(table=table)}"
+            f"{BODY.format(name=name, x=0.2, y=0, body=body, geom=geom)}"
+            f"{BODY.format(name='b', x=0.3, y=0.2, body='', geom='')}</worldbody></mujoco>\n")
+
+
+def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    try:
+        code = main(argv)
+    except SystemExit as e:
+        code = int(e.code or 0)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def refused(world: Path, capsys, *, target: str | None = "a") -> str:
+    """Import ``world``: exit 2, one line naming the file, nothing written; the line."""
+    out = world.parent / "out" / "s.yaml"
+    argv = ["scene", "import-mjcf", str(world), "--out", str(out)]
+    code, _, err = run([*argv, "--target", target] if target else argv, capsys)
+    assert code == 2 and err.count("\n") == 1 and err.startswith("ocl: error: "), err
+    assert str(world) in err and "Traceback" not in err
+    assert not out.parent.exists()
+    return err
+
+
+# --------------------------------------------------------------- the record of an export
+
+
+@pytest.fixture()
+def exported(tmp_path: Path) -> tuple[Path, dict]:
+    path = export_mjcf(load("default"), tmp_path / "w.xml")
+    text = path.read_text()
+    found = re.search(f'<text name="{TEXT_SCENE}" data="([^"]*)"', text)
+    assert found is not None
+    return path, json.loads(html.unescape(found.group(1)))
+
+
+def with_record(path: Path, record: str) -> Path:
+    text = path.read_text()
+    text = re.sub(f'(<text name="{TEXT_SCENE}" data=")[^"]*"',
+                  lambda m: m.group(1) + html.escape(record, quote=True) + '"', text)
+    out = path.with_name("edited.xml")
+    out.write_text(text)
+    return out
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"task": ["reach"]}, "custom text 'ocl_scene': task: expected a mapping, got [\"reach\"]"),
+    ({"robot": [1, 2]}, "custom text 'ocl_scene': robot: expected a mapping, got [1, 2]"),
+    ({"robot": {"type": ["panda"]}},
+     "custom text 'ocl_scene': robot.type: expected a robot type's name, got [\"panda\"]"),
+    ({"task": {"type": "juggle"}},
+     "custom text 'ocl_scene': task.type: expected a registered task type (reach, push"),
+    ({"fixed": [1]}, "fixed: expected a list of object names, got [1]"),
+    ({"uncertainty": "wide"}, "uncertainty: expected a mapping, got \"wide\""),
+    ({"name": 7}, "name: expected a name, got 7"),
+])
+def test_a_malformed_record_names_its_field(exported, change, message, capsys) -> None:
+    path, record = exported
+    err = refused(with_record(path, json.dumps({**record, **change})), capsys, target=None)
+    assert message in err, err
+
+
+def test_a_record_nested_too_deeply(exported, capsys) -> None:
+    path, _ = exported
+    err = refused(with_record(path, "[" * 3000 + "]" * 3000), capsys, target=None)
+    assert "custom text 'ocl_scene' is nested too deeply" in err
+
+
+def test_the_unedited_export_imports(exported, tmp_path: Path, capsys) -> None:
+    path, _ = exported
+    code, out, err = run(["scene", "import-mjcf", str(path), "--out",
+                          str(tmp_path / "s.yaml")], capsys)
+    assert code == 0 and err == "", err

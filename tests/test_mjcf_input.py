@@ -98,3 +98,47 @@ def test_the_unedited_export_imports(exported, tmp_path: Path, capsys) -> None:
     code, out, err = run(["scene", "import-mjcf", str(path), "--out",
                           str(tmp_path / "s.yaml")], capsys)
     assert code == 0 and err == "", err
+
+
+# ------------------------------------------------------------------------------ encodings
+
+LATIN = '<?xml version="1.0" encoding="latin-1"?>\n'
+
+
+@pytest.mark.parametrize("where", ["body", "geom"])
+def test_a_latin1_world_with_a_non_ascii_name_says_to_save_it_as_utf8(
+        where: str, tmp_path: Path, capsys) -> None:
+    text = world_text(declaration=LATIN, name="caf\xe9" if where == "body" else "a",
+                      geom=' name="g\xe9om"' if where == "geom" else "")
+    world = tmp_path / "latin.xml"
+    world.write_bytes(text.encode("latin-1"))
+    err = refused(world, capsys, target="b")
+    assert "declares encoding 'latin-1', but MuJoCo reads every MJCF file as UTF-8" in err
+    assert "save it as UTF-8" in err
+
+
+def test_the_same_name_in_utf8_imports(tmp_path: Path, capsys) -> None:
+    world = tmp_path / "utf8.xml"
+    world.write_bytes(world_text(name="caf\xe9").encode("utf-8"))
+    code, out, err = run(["scene", "import-mjcf", str(world), "--out",
+                          str(tmp_path / "s.yaml"), "--target", "caf\xe9"], capsys)
+    assert code == 0 and err == "", err
+    assert load(tmp_path / "s.yaml").object("caf\xe9").name == "caf\xe9"
+
+
+def test_latin1_bytes_in_an_included_file(tmp_path: Path, capsys) -> None:
+    body = BODY.format(name="caf\xe9", x=0.2, y=0, body="", geom="")
+    (tmp_path / "part.xml").write_bytes(f"<mujoco><worldbody>{body}</worldbody></mujoco>"
+                                        .encode("latin-1"))
+    world = tmp_path / "main.xml"
+    world.write_text(f'<mujoco><worldbody>{TABLE.format(table="")}'
+                     f'{BODY.format(name="a", x=0.3, y=0.2, body="", geom="")}</worldbody>'
+                     f'<include file="part.xml"/></mujoco>')
+    err = refused(world, capsys)
+    assert "(in it or in a file it includes) is not UTF-8" in err
+
+
+def test_an_unknown_declared_encoding(tmp_path: Path, capsys) -> None:
+    world = tmp_path / "w.xml"
+    world.write_text(world_text(declaration='<?xml version="1.0" encoding="klingon"?>\n'))
+    assert "unknown encoding: klingon" in refused(world, capsys)

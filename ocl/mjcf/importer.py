@@ -117,6 +117,9 @@ def load_world(path: Path) -> World:
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
         raise SceneError(f"{path}: not an XML file ({e})") from None
+    except LookupError as e:  # an encoding Python does not know
+        raise SceneError(f"{path}: not an XML file MuJoCo can read ({e}); MuJoCo reads "
+                         f"MJCF files as UTF-8") from None
     except (OSError, RecursionError, ValueError) as e:
         raise SceneError(f"{path}: cannot read the file ({e})") from None
     if root.tag != "mujoco":
@@ -128,9 +131,36 @@ def load_world(path: Path) -> World:
         model = spec.compile()
     except Exception as e:  # MuJoCo's parser and compiler report ValueError
         raise SceneError(f"{path}: MuJoCo cannot load the world: {_first_line(e)}") from None
+    _check_text(path, model)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     return World(path, model, data, spec)
+
+
+def _check_text(path: Path, model: Any) -> None:
+    """Every name, path and text of the compiled world must be UTF-8: MuJoCo reads each
+    MJCF file's bytes as UTF-8 whatever its XML declaration says, so a Latin-1 ``café``
+    arrives as bytes no reader of the model can decode."""
+    for what, raw in (("name", model.names), ("file name", model.paths),
+                      ("custom text", model.text_data)):
+        for item in bytes(raw).split(b"\0"):
+            try:
+                item.decode("utf-8")
+            except UnicodeDecodeError:
+                shown = item.decode("utf-8", errors="backslashreplace")
+                found = re.search(rb"""<\?xml[^>]*encoding\s*=\s*["']([^"']+)["']""",
+                                  path.read_bytes()[:200])
+                declared = found.group(1).decode("ascii", "replace") if found else None
+                fix = (f"save it as UTF-8 (e.g. iconv -f {declared or 'latin-1'} -t utf-8) "
+                       f"and declare encoding=\"utf-8\"")
+                if declared and declared.lower().replace("-", "") not in ("utf8", "ascii",
+                                                                           "usascii"):
+                    raise SceneError(f"{path}: declares encoding {declared!r}, but MuJoCo "
+                                     f"reads every MJCF file as UTF-8 and the {what} "
+                                     f"'{shown}' is not UTF-8: {fix}") from None
+                raise SceneError(f"{path}: the {what} '{shown}' (in it or in a file it "
+                                 f"includes) is not UTF-8, as MuJoCo reads every MJCF file: "
+                                 f"{fix}") from None
 
 
 RECORD_FIELDS: dict[str, tuple[type, str]] = {

@@ -17,6 +17,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
+from ocl import mujoco_log
 from ocl.backend import (
     GripperKinematics,
     Observation,
@@ -47,6 +48,8 @@ class MuJoCoBackend(PhysicsBackend):
     def __init__(self, scene: Scene, params: WorldParams | None = None, *,
                  workers: int | None = None) -> None:
         super().__init__(scene, params, workers=workers)
+        # MuJoCo's warnings (a rollout that blows up) neither print nor write MUJOCO_LOG.TXT
+        mujoco_log.route()
         self._robot = _mujoco_robots.builder(scene)
         for o in scene.objects:
             _mujoco_mesh.check_mesh(o)

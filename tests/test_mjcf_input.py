@@ -142,3 +142,85 @@ def test_an_unknown_declared_encoding(tmp_path: Path, capsys) -> None:
     world = tmp_path / "w.xml"
     world.write_text(world_text(declaration='<?xml version="1.0" encoding="klingon"?>\n'))
     assert "unknown encoding: klingon" in refused(world, capsys)
+
+
+# ------------------------------------------------------------------ MuJoCo's own messages
+
+
+def refused_fd(world: Path, capfd, *, target: str = "a") -> str:
+    """As :func:`refused`, with the C-level stderr captured too (where MuJoCo prints), and
+    no MUJOCO_LOG.TXT left in the working folder (the test's own)."""
+    out = world.parent / "out" / "s.yaml"
+    try:
+        code = main(["scene", "import-mjcf", str(world), "--out", str(out), "--target", target])
+    except SystemExit as e:
+        code = int(e.code or 0)
+    err = capfd.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and err.startswith("ocl: error: "), err
+    assert str(world) in err and not out.parent.exists()
+    assert not Path("MUJOCO_LOG.TXT").exists()
+    return err
+
+
+@pytest.fixture()
+def here(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """The test's folder as the working folder: where MuJoCo would write its log file."""
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"geom": ' mass="nan"'}, "a <geom> in body 'a': mass=\"nan\" holds NaN"),
+    ({"table": ' friction="nan 0.005 0.0001"'},
+     "geom 'table': friction=\"nan 0.005 0.0001\" holds NaN"),
+    ({"body": ' quat="nan 0 0 1"'}, "body 'a': quat=\"nan 0 0 1\" holds NaN"),
+    ({"body": ' quat="inf 0 0 1"'}, "body 'a': quat is not finite (nan 0 0 0)"),
+])
+def test_a_nan_anywhere_is_one_error_naming_where(here: Path, change, message, capfd) -> None:
+    world = here / "w.xml"
+    world.write_text(world_text(**change))
+    assert message in refused_fd(world, capfd)
+
+
+def test_a_nan_in_an_included_file(here: Path, capfd) -> None:
+    (here / "part.xml").write_text('<mujoco><worldbody><geom name="wall" type="box" '
+                                   'pos="0.6 0 0.1" size="0.02 0.4 0.1" friction="1 nan 0"/>'
+                                   '</worldbody></mujoco>')
+    world = here / "w.xml"
+    world.write_text(world_text(top='<include file="part.xml"/>'))
+    err = refused_fd(world, capfd)
+    assert "geom 'wall': friction=\"1 nan 0\" (in part.xml, included) holds NaN" in err
+
+
+def test_what_mujoco_warns_while_failing_is_in_the_one_line(here: Path, capfd) -> None:
+    world = here / "w.xml"
+    world.write_text('<mujoco><include file="."/><worldbody/></mujoco>')
+    err = refused_fd(world, capfd)
+    assert "Empty file '.'" in err and "(MuJoCo warned: File size over 2GB" in err
+    world.write_text(world_text(top='<size memory="1K"/>'))
+    assert "stack overflow" in refused_fd(world, capfd)
+
+
+def test_an_arena_too_small_for_the_worlds_own_contacts_is_a_note(here: Path, capfd) -> None:
+    world = here / "w.xml"
+    world.write_text(world_text(top='<size memory="2K"/>'))
+    assert main(["scene", "import-mjcf", str(world), "--out", str(here / "s.yaml"),
+                 "--target", "a"]) == 0
+    out, err = capfd.readouterr()
+    assert err == "" and "MuJoCo warned while loading the world" in out
+    assert "Too many contacts" in out and not Path("MUJOCO_LOG.TXT").exists()
+
+
+def test_a_rollout_that_blows_up_prints_nothing_and_writes_no_log(here: Path, capfd) -> None:
+    import numpy as np
+
+    from ocl.backend import RolloutBatch, WorldParams, create_backend
+
+    scene = load("default")
+    with create_backend("mujoco", scene, workers=2) as be:
+        states = np.tile(be.get_state(), (4, 1))
+        states[:, 1:40] = 1e30
+        result = be.rollout(RolloutBatch((WorldParams.nominal(scene),), np.zeros(4, dtype=int),
+                                         states, np.full((4, 5, 3), 0.5)))
+    assert result.blown_up.all()
+    assert capfd.readouterr().err == "" and not Path("MUJOCO_LOG.TXT").exists()

@@ -31,20 +31,18 @@ scene layer imports no engine at import time (``docs/design.md``, "Layers").
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import re
 import tempfile
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ocl import mujoco_log
 from ocl.errors import SceneError
 from ocl.mjcf.bodies import classify, elements, free_joint_notes, inertia_notes
-from ocl.mjcf.export import TEXT_SCENE, TEXT_TARGET
 from ocl.mjcf.objects import (
     Fit,
     Unrepresentable,
@@ -56,6 +54,7 @@ from ocl.mjcf.objects import (
     friction_against,
     lowest_geom,
 )
+from ocl.mjcf.reading import load_world, recorded
 from ocl.mjcf.static import (
     DROP_HEIGHT,
     REST_TOLERANCE,
@@ -86,134 +85,6 @@ class MjcfImport:
     scene: Scene
     notes: tuple[str, ...]
     approximated: tuple[str, ...]
-
-
-# ------------------------------------------------------------------------------ reading
-
-
-def _first_line(e: Exception) -> str:
-    """MuJoCo's error text as one line: its first line, and the element and line it
-    names when it does."""
-    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
-    if not lines:
-        return type(e).__name__
-    msg = re.sub(r"^(XML )?Error: ", "", lines[0]).rstrip(":")
-    if len(lines) > 1 and lines[1].startswith(("Element", "Error=", "Object")):
-        msg += f" ({lines[1]})"
-    return msg
-
-
-def load_world(path: Path) -> World:
-    """Parse and compile ``path`` with MuJoCo (``mj_forward`` done); one-line errors."""
-    import mujoco
-
-    if not path.exists():
-        raise SceneError(f"{path}: MJCF world not found")
-    if not path.is_file():
-        raise SceneError(f"{path}: not a file")
-    if path.stat().st_size > bounds.FILE_BYTES:
-        raise SceneError(f"{path}: larger than {bounds.FILE_BYTES // 2**20} MiB; not read")
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as e:
-        raise SceneError(f"{path}: not an XML file ({e})") from None
-    except LookupError as e:  # an encoding Python does not know
-        raise SceneError(f"{path}: not an XML file MuJoCo can read ({e}); MuJoCo reads "
-                         f"MJCF files as UTF-8") from None
-    except (OSError, RecursionError, ValueError) as e:
-        raise SceneError(f"{path}: cannot read the file ({e})") from None
-    if root.tag != "mujoco":
-        kind = " (a URDF robot)" if root.tag == "robot" else ""
-        raise SceneError(f"{path}: not an MJCF world: its root element is <{root.tag}>"
-                         f"{kind}, not <mujoco>")
-    try:
-        spec = mujoco.MjSpec.from_file(str(path))
-        model = spec.compile()
-    except Exception as e:  # MuJoCo's parser and compiler report ValueError
-        raise SceneError(f"{path}: MuJoCo cannot load the world: {_first_line(e)}") from None
-    _check_text(path, model)
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    return World(path, model, data, spec)
-
-
-def _check_text(path: Path, model: Any) -> None:
-    """Every name, path and text of the compiled world must be UTF-8: MuJoCo reads each
-    MJCF file's bytes as UTF-8 whatever its XML declaration says, so a Latin-1 ``café``
-    arrives as bytes no reader of the model can decode."""
-    for what, raw in (("name", model.names), ("file name", model.paths),
-                      ("custom text", model.text_data)):
-        for item in bytes(raw).split(b"\0"):
-            try:
-                item.decode("utf-8")
-            except UnicodeDecodeError:
-                shown = item.decode("utf-8", errors="backslashreplace")
-                found = re.search(rb"""<\?xml[^>]*encoding\s*=\s*["']([^"']+)["']""",
-                                  path.read_bytes()[:200])
-                declared = found.group(1).decode("ascii", "replace") if found else None
-                fix = (f"save it as UTF-8 (e.g. iconv -f {declared or 'latin-1'} -t utf-8) "
-                       f"and declare encoding=\"utf-8\"")
-                if declared and declared.lower().replace("-", "") not in ("utf8", "ascii",
-                                                                           "usascii"):
-                    raise SceneError(f"{path}: declares encoding {declared!r}, but MuJoCo "
-                                     f"reads every MJCF file as UTF-8 and the {what} "
-                                     f"'{shown}' is not UTF-8: {fix}") from None
-                raise SceneError(f"{path}: the {what} '{shown}' (in it or in a file it "
-                                 f"includes) is not UTF-8, as MuJoCo reads every MJCF file: "
-                                 f"{fix}") from None
-
-
-RECORD_FIELDS: dict[str, tuple[type, str]] = {
-    "format": (int, "an integer"), "name": (str, "a name"), "robot": (dict, "a mapping"),
-    "uncertainty": (dict, "a mapping"), "task": (dict, "a mapping"),
-    "planner": (dict, "a mapping"), "fixed": (list, "a list of object names")}
-"""The fields of the record an OCL export writes (:data:`TEXT_SCENE`), and their types."""
-
-
-def _recorded(world: World) -> tuple[str | None, dict[str, Any] | None]:
-    """The target and the scene sections an OCL export recorded, if any, their shape
-    checked (the values are the scene parser's to check, which names the file)."""
-    texts = {t.name: t.data for t in world.spec.texts}
-    record = None
-    where = f"{world.path}: custom text {TEXT_SCENE!r}"
-    if TEXT_SCENE in texts:
-        try:
-            record = json.loads(texts[TEXT_SCENE])
-        except RecursionError:
-            raise SceneError(f"{where} is nested too deeply; not the JSON an OCL export "
-                             f"writes") from None
-        except ValueError:
-            raise SceneError(f"{where} is not the JSON an OCL export writes") from None
-        if not isinstance(record, dict):
-            raise SceneError(f"{where} is not a JSON object")
-        _check_record(record, where)
-    target = texts.get(TEXT_TARGET)
-    return target or None, record
-
-
-def _check_record(record: dict[str, Any], where: str) -> None:
-    """One error naming the field of a malformed record (a hand-edited export)."""
-    from ocl.tasks import available_tasks
-
-    def bad(field: str, expected: str, value: Any) -> SceneError:
-        shown = json.dumps(value)
-        shown = shown if len(shown) <= 40 else shown[:37] + "..."
-        return SceneError(f"{where}: {field}: expected {expected}, got {shown}")
-
-    for key, (kind, expected) in RECORD_FIELDS.items():
-        value = record.get(key)
-        if value is not None and (not isinstance(value, kind) or isinstance(value, bool)):
-            raise bad(key, expected, value)
-    for key in ("robot", "task"):
-        name = (record.get(key) or {}).get("type")
-        if name is not None and not isinstance(name, str):
-            raise bad(f"{key}.type", f"a {key} type's name", name)
-    name = (record.get("task") or {}).get("type")
-    if name is not None and name not in available_tasks():
-        raise bad("task.type", f"a registered task type ({', '.join(available_tasks())})",
-                  name)
-    if not all(isinstance(n, str) for n in record.get("fixed") or ()):
-        raise bad("fixed", RECORD_FIELDS["fixed"][1], record["fixed"])
 
 
 # ------------------------------------------------------------------------------ mapping
@@ -433,11 +304,15 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
         raise SceneError(f"{path}: robot {robot!r}: expected one of "
                          f"{', '.join(map(repr, BASE_SCENES))}")
     world0 = load_world(path)
-    recorded_target, record = _recorded(world0)
+    recorded_target, record = recorded(world0)
     fixed = set((record or {}).get("fixed") or ())  # immovable objects an export recorded
     bodies = classify(world0, fixed)
     folder = Path(staging) if staging is not None else Path(tempfile.mkdtemp(prefix="ocl-mjcf-"))
     imp = _Import(path, approximate, folder)
+    if world0.warnings:
+        imp.notes.append(f"MuJoCo warned while loading the world, about the world's own "
+                         f"settings, which the scene does not keep: "
+                         f"{mujoco_log.folded(list(world0.warnings))}")
     roots: dict[int, tuple[list[int], bool, str | None]] = {
         t: (group, movable, None) for t, (group, movable) in bodies.objects.items()}
     for element, why, subtree in bodies.unsupported:

@@ -103,6 +103,8 @@ class World:
     turn: float = 0.0
     geoms: list[Geom] = field(default_factory=list)
     _verts: dict[int, np.ndarray] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    """What MuJoCo warned while loading the world (nothing that changes what is read)."""
 
     def __post_init__(self) -> None:
         m = self.model

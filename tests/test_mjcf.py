@@ -546,7 +546,8 @@ def test_a_missing_world_and_a_bad_export_target(tmp_path: Path, capsys) -> None
                          str(tmp_path / "s.yaml")], capsys)
     assert code == 2 and "MJCF world not found" in err
     code, _, err = _run(["scene", "export", "default", "--mjcf", str(tmp_path / "w.txt")], capsys)
-    assert code == 2 and "must end in .xml" in err and not (tmp_path / "w.txt").exists()
+    assert code == 2 and "expected an MJCF file ending in .xml" in err
+    assert not (tmp_path / "w.txt").exists()
     code, out, _ = _run(["scene", "export", "default", "--mjcf", str(tmp_path / "w.xml")], capsys)
     assert code == 0 and "python -m mujoco.viewer --mjcf" in out
     with pytest.raises(SceneError, match="no target: pass --target BODY"):

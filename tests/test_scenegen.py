@@ -111,7 +111,7 @@ def test_cli_scene_generate(tmp_path, capsys) -> None:
         err = capsys.readouterr().err
         assert msg in err and len(err.strip().splitlines()) == 1, err
     assert run_cli(["scene", "generate", "--seed", "1", "--out", str(tmp_path / "x.txt")]) == 2
-    assert "expected a .yaml, .yml or .json" in capsys.readouterr().err
+    assert "expected a scene file ending in .yaml, .yml, .json" in capsys.readouterr().err
 
 
 GENERATED = Path(__file__).resolve().parent / "golden" / "scenes"

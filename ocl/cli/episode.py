@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ocl.methods import METHODS, PLAN_METHODS
@@ -92,8 +91,13 @@ def _run_main_job(args: argparse.Namespace) -> int:
     from ocl.backend import backend_class, default_exec_backend
     from ocl.execution.budget import check_budget, episode_steps
     from ocl.execution.executor import Episode
+    from ocl.outputs import output_file, output_folder
     from ocl.progress import EpisodeProgress
 
+    out = output_folder(args.out, "--out", files=("report.json", "episode.png")) \
+        if args.out is not None else None
+    video = output_file(args.video, "--video", suffixes=(".gif",), what="a GIF file") \
+        if args.video is not None else None
     scene = scenes.load(args.scene)
     backend_class(args.plan_backend)
     exec_backend = args.exec_backend or default_exec_backend(args.plan_backend)
@@ -105,7 +109,6 @@ def _run_main_job(args: argparse.Namespace) -> int:
         from ocl.cli.view import require_viewer
 
         require_viewer()
-    out = Path(args.out) if args.out else None
     with EpisodeProgress(args.method, enabled=not args.json) as bar:
         episode = Episode(scene, args.method, plan_backend=args.plan_backend,
                           exec_backend=exec_backend, seed=config.seed, config=config,
@@ -114,14 +117,15 @@ def _run_main_job(args: argparse.Namespace) -> int:
     if out is not None:
         from ocl.viz import episode_figure
 
-        out.mkdir(parents=True, exist_ok=True)
-        episode_figure(scene, report, out / "episode.png")
-        report.save(out / "report.json")
+        folder = out.prepare()
+        episode_figure(scene, report, folder / "episode.png")
+        report.save(folder / "report.json")
     print(report.to_json() if args.json else report.summary())
     if out is not None and not args.json:
-        print(f"  wrote       {out / 'report.json'}, {out / 'episode.png'}")
-    if args.video and not args.json:
-        print(f"  video       {args.video}")
+        print(f"  wrote       {out.path / 'report.json'}, {out.path / 'episode.png'}"
+              f"{out.created}")
+    if video is not None and not args.json:
+        print(f"  video       {video.path}{video.created}")
     if args.view:
         from ocl.cli.view import view_episode
 
@@ -139,10 +143,12 @@ def add_main_job(parser: argparse.ArgumentParser) -> None:
                         help="engine that plays the real world (default: the other engine)")
     parser.add_argument("--method", default="ocl", choices=list(METHODS),
                         help="execution method (default: ocl)")
-    parser.add_argument("--out", help="folder for report.json and episode.png")
+    parser.add_argument("--out", help="folder for report.json and episode.png (created if "
+                                      "missing)")
     parser.add_argument("--json", action="store_true", help="print the episode report as JSON")
     parser.add_argument("--video", metavar="PATH.gif",
-                        help="record the execution world as an animated GIF (25 fps)")
+                        help="record the execution world as an animated GIF (25 fps; its "
+                             "folder is created if missing)")
     parser.add_argument("--view", action="store_true",
                         help="after the episode, serve its interactive 3-D view (as `ocl "
                              "view`, on 127.0.0.1:8080) until Ctrl-C; needs ocl[view]")

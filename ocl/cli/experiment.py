@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ocl.errors import ConfigError, SceneError
+from ocl.errors import ConfigError
 from ocl.methods import METHODS
 
 
@@ -82,7 +82,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from ocl.config import resolve_config
     from ocl.experiment.report import make_report
     from ocl.experiment.runner import experiment_task, run_experiment
+    from ocl.outputs import output_folder
 
+    output_folder(args.out, "--out", files=("results.sqlite", "summary.md"))
     config = None
     if args.config is not None or args.set or args.preset:
         kind = experiment_task(Path(args.out), args.scenes, args.task)
@@ -118,31 +120,31 @@ def _print_report(report: Any) -> None:
 def cmd_report(args: argparse.Namespace) -> int:
     """``ocl report DIR``: statistics and figures from a result store."""
     from ocl.experiment.report import make_report
+    from ocl.outputs import output_folder
 
     folder = Path(args.dir)
     if not folder.is_dir():
         raise ConfigError(f"{folder}: no such experiment folder")
+    output_folder(folder, "ocl report", files=("summary.md", "summary.csv"))
     _print_report(make_report(folder))
     return 0
 
 
 def cmd_scene_generate(args: argparse.Namespace) -> int:
     """``ocl scene generate``: one random scene of a task from a seed, written to ``--out``."""
+    from ocl.outputs import SCENE_SUFFIXES, output_file
     from ocl.scene import save
     from ocl.tasks import generate
 
-    out = Path(args.out)
-    if out.suffix not in (".yaml", ".yml", ".json"):
-        raise SceneError(f"--out {out}: expected a .yaml, .yml or .json file name")
-    if out.is_dir():
-        raise SceneError(f"--out {out}: is a folder; give a file name")
+    target = output_file(args.out, "--out", suffixes=SCENE_SUFFIXES, what="a scene file",
+                         beside=("meshes",) if args.meshes else ())
+    out = target.path
     if args.meshes:
         return _generate_from_meshes(args, out)
     generated = generate(args.seed, task=args.task or "reach", objects=args.objects,
                          difficulty=args.difficulty)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    save(generated.scene, out)
-    print(f"wrote {out}: {generated.summary()}")
+    save(generated.scene, target.prepare())
+    print(f"wrote {out}{target.created}: {generated.summary()}")
     return 0
 
 
@@ -176,7 +178,8 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     ``generate`` on ``scene_sub`` (the ``ocl scene`` subcommands)."""
     p = sub.add_parser("experiment", help="run methods x generated scenes x seeds into a "
                                           "kill-safe result store, then write the report")
-    p.add_argument("--out", required=True, help="experiment folder (store, scenes, report)")
+    p.add_argument("--out", required=True, help="experiment folder (store, scenes, report; "
+                                                "created if missing)")
     p.add_argument("--scenes", metavar="N|A:B|PATH",
                    help="a count of generated scenes (seeds 0..N-1), a seed range A:B (seeds "
                         "A..B-1), or scene files: one file, a folder or a glob pattern in "
@@ -231,7 +234,8 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
                                                "(default: the difficulty's)")
     p.add_argument("--difficulty", choices=list(LEVELS), default="medium",
                    help=f"{LEVELS_HELP} (default: medium)")
-    p.add_argument("--out", required=True, help="scene file to write (.yaml or .json)")
+    p.add_argument("--out", required=True, help="scene file to write (.yaml, .yml or .json; "
+                                                "its folder is created if missing)")
     p.add_argument("--meshes", metavar="DIR_OR_PATTERN",
                    help="fill the shelf with meshes from a folder or glob pattern instead "
                         "(e.g. pybullet_data's random_urdfs/*/*.obj); --objects sets how many "

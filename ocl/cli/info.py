@@ -50,13 +50,19 @@ def _cmd_tasks(args: argparse.Namespace) -> int:
 
 def _cmd_scene_show(args: argparse.Namespace) -> int:
     from ocl import scene as scenes
+    from ocl.outputs import FIGURE_SUFFIXES, output_file
+
+    def figure(path: str) -> Any:
+        return output_file(path, "--out", suffixes=FIGURE_SUFFIXES, what="a figure file")
+
+    out = figure(args.out) if args.out is not None else None
+    scene = scenes.load(args.scene)
+    out = out or figure(f"scene_{scene.name}.png")
     from ocl.viz import scene_figure
 
-    scene = scenes.load(args.scene)
-    out = Path(args.out) if args.out else Path(f"scene_{scene.name}.png")
     print(describe_scene(scene))
-    scene_figure(scene, out)
-    print(f"figure: {out}")
+    scene_figure(scene, out.prepare())
+    print(f"figure: {out.path}{out.created}")
     return 0
 
 
@@ -136,9 +142,11 @@ def _cmd_bench_search(args: argparse.Namespace) -> int:
                               f"(0, {MAX_BUDGET:g}]")
         return values
 
-    out = Path(args.out or "bench_search")
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out}: exists and is not a folder")
+    from ocl.outputs import output_folder
+
+    target = output_folder(args.out or "bench_search", "--out",
+                           files=("search.json", "search.png"))
+    out = target.path
 
     def tick(variant: str, method: str, budget: float, row: dict[str, Any]) -> None:
         if not args.json:
@@ -151,14 +159,14 @@ def _cmd_bench_search(args: argparse.Namespace) -> int:
                         tuple(v.strip() for v in args.variants.split(",") if v.strip()),
                         tuple(m.strip() for m in args.methods.split(",") if m.strip()),
                         floats(args.budgets), args.backend or "mujoco", progress=tick)
-    out.mkdir(parents=True, exist_ok=True)
+    target.prepare()
     figure = search_figure(result, out / "search.png")
     tmp = out / ".search.json.tmp"
     tmp.write_text(json.dumps(result, indent=1) + "\n")
     tmp.replace(out / "search.json")
     print(json.dumps(result, indent=2) if args.json else format_search(result))
     if not args.json:
-        print(f"wrote {out / 'search.json'}, {figure}")
+        print(f"wrote {out / 'search.json'}, {figure}{target.created}")
     return 0
 
 
@@ -177,7 +185,8 @@ def add_commands(sub: Any) -> Any:
         dest="scene_command", metavar="SUBCOMMAND", required=True)
     p = scene.add_parser("show", help="print a scene summary and write a top-down PNG")
     p.add_argument("scene", help="a scene file (YAML/JSON) or a shipped scene name")
-    p.add_argument("--out", help="PNG path (default: scene_<name>.png)")
+    p.add_argument("--out", help="figure file: .png, .pdf, .svg, .jpg, ... (default: "
+                                 "scene_<name>.png; its folder is created if missing)")
     p.set_defaults(handler=_cmd_scene_show)
     return scene
 

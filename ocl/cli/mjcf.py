@@ -35,8 +35,11 @@ def _numbers(count: int | None, what: str) -> Any:
 def cmd_import_mjcf(args: argparse.Namespace) -> int:
     from ocl.mjcf.importer import import_mjcf_file
     from ocl.mjcf.world import count
+    from ocl.outputs import SCENE_SUFFIXES, output_file
     from ocl.tasks import task_of
 
+    out = output_file(args.out, "--out", suffixes=SCENE_SUFFIXES, what="a scene file",
+                      beside=("meshes",))
     result = import_mjcf_file(args.world, args.out, target=args.target, robot=args.robot,
                               base=args.base, initial=args.initial,
                               approximate=args.approximate)
@@ -58,18 +61,21 @@ def cmd_import_mjcf(args: argparse.Namespace) -> int:
         print(f"  note     {note}")
     for a in result.approximated:
         print(f"  approximated {a}")
-    print(f"wrote {args.out}")
+    print(f"wrote {args.out}{out.created}")
     return 0
 
 
 def cmd_export(args: argparse.Namespace) -> int:
     from ocl import scene as scenes
     from ocl.mjcf.export import export_mjcf
+    from ocl.outputs import output_file
 
+    target = output_file(args.mjcf, "--mjcf", suffixes=(".xml",), what="an MJCF file",
+                         beside=("meshes",))
     scene = scenes.load(args.scene)
     out = export_mjcf(scene, args.mjcf)
-    print(f"wrote {out} ({len(scene.objects)} objects, {scene.robot.type}); view it with: "
-          f"python -m mujoco.viewer --mjcf {out}")
+    print(f"wrote {out}{target.created} ({len(scene.objects)} objects, {scene.robot.type}); "
+          f"view it with: python -m mujoco.viewer --mjcf {out}")
     return 0
 
 
@@ -90,7 +96,8 @@ def add_commands(scene_sub: Any) -> None:
                     "everything succeeds.")
     p.add_argument("world", metavar="WORLD.xml", help="the MJCF world")
     p.add_argument("--out", required=True, metavar="SCENE.yaml",
-                   help="the scene file to write (.yaml/.yml/.json)")
+                   help="the scene file to write (.yaml/.yml/.json; its folder is created if "
+                        "missing)")
     p.add_argument("--target", metavar="BODY",
                    help="the free body to reach (needed unless the world is an OCL export, "
                         "which records it)")
@@ -122,5 +129,6 @@ def add_commands(scene_sub: Any) -> None:
                     "Open it with: python -m mujoco.viewer --mjcf OUT.xml. "
                     "'ocl scene import-mjcf OUT.xml' reads the scene back.")
     p.add_argument("scene", metavar="SCENE", help="a scene file or a shipped scene name")
-    p.add_argument("--mjcf", required=True, metavar="OUT.xml", help="the MJCF file to write")
+    p.add_argument("--mjcf", required=True, metavar="OUT.xml",
+                   help="the MJCF file to write (its folder is created if missing)")
     p.set_defaults(handler=cmd_export)

@@ -72,8 +72,11 @@ def cmd_scene_import(args: argparse.Namespace) -> int:
     from ocl import scene as scenes
     from ocl.meshes.geometry import Decomposition, DecompositionCache
     from ocl.meshes.importer import MeshImport, import_into
+    from ocl.outputs import SCENE_SUFFIXES, output_file
     from ocl.tasks import subject_of, task_type
 
+    output_file(args.out, "--out", suffixes=SCENE_SUFFIXES, what="a scene file",
+                beside=("meshes",))
     base = scenes.load(args.into)
     meshes = [Path(m) for m in args.meshes]
     names = _per_mesh(args.name, len(meshes), "--name")

@@ -188,6 +188,10 @@ def check_report(report: Any, scene: Any, where: str) -> None:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    from ocl.outputs import output_file
+
+    target = output_file(args.export, "--export", suffixes=(".html", ".htm"),
+                         what="an HTML file") if args.export is not None else None
     require_viewer()
     scene, report = load_source(args.source, episode=args.episode, scene_file=args.scene)
     if report is not None:
@@ -198,7 +202,8 @@ def cmd_view(args: argparse.Namespace) -> int:
 
         view = build_view(scene, report)
         path = export_html(view, args.export)
-        print(f"wrote {path} ({view.title}, {view.frames} steps; opens without OCL)")
+        created = target.created if target is not None else ""
+        print(f"wrote {path}{created} ({view.title}, {view.frames} steps; opens without OCL)")
         return 0
     return serve(scene, report, host=args.host, port=args.port, step=args.step)
 
@@ -229,5 +234,6 @@ def add_commands(sub: Any) -> None:
                    help="executed step shown first (default: 0, the start; -1: the end)")
     p.add_argument("--export", metavar="PATH.html",
                    help="write one self-contained HTML file that plays the episode (opens "
-                        "without OCL or a network) instead of serving")
+                        "without OCL or a network) instead of serving; its folder is created "
+                        "if missing")
     p.set_defaults(handler=cmd_view)

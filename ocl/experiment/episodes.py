@@ -1,0 +1,65 @@
+"""One episode of an experiment as a worker runs it: :class:`EpisodeTask` (picklable, sent
+to a worker process or a Ray task) and :func:`run_task`, which turns the episode's own
+failure into an error outcome instead of raising it."""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+import traceback
+from dataclasses import dataclass
+
+from ocl.config import PlannerConfig
+from ocl.execution.executor import run_episode
+from ocl.experiment.store import EpisodeOutcome, Key
+from ocl.scene import Scene
+
+
+@dataclass(frozen=True)
+class EpisodeTask:
+    """One episode to run; picklable, sent to a worker."""
+
+    scene: Scene
+    method: str
+    seed: int
+    plan_backend: str
+    exec_backend: str
+    config: PlannerConfig
+    tasks: tuple[tuple[str, str], ...] = ()
+    """Task types registered at run time by import path (:func:`ocl.tasks.register_task`),
+    replayed in the worker that runs the episode."""
+
+    @property
+    def key(self) -> Key:
+        return (self.scene.name, self.method, self.seed)
+
+
+def error_outcome(task: EpisodeTask, message: str, tb: str | None = None,
+                  started: float | None = None) -> EpisodeOutcome:
+    """The outcome of an episode that failed with ``message``."""
+    now = time.time()
+    return EpisodeOutcome(*task.key, "error", None, message, tb, started or now, now,
+                          f"{socket.gethostname()}:{os.getpid()}")
+
+
+def run_task(task: EpisodeTask) -> EpisodeOutcome:
+    """Run one episode; never raises for the episode's own failure (it becomes an error)."""
+    started = time.time()
+    try:
+        from ocl.tasks import register_task, registrations
+
+        for name, source in task.tasks:
+            if registrations().get(name) != source:
+                register_task(name, source)
+        report = run_episode(task.scene, task.method, plan_backend=task.plan_backend,
+                             exec_backend=task.exec_backend, seed=task.seed,
+                             config=task.config, workers=1)
+    except Exception as e:  # any crash of one episode is recorded, not raised
+        return error_outcome(task, f"{type(e).__name__}: {e}", traceback.format_exc(),
+                             started)
+    return EpisodeOutcome(*task.key, "ok", report.to_json(indent=None), None, None, started,
+                          time.time(), f"{socket.gethostname()}:{os.getpid()}")
+
+
+__all__ = ["EpisodeTask", "error_outcome", "run_task"]

@@ -104,6 +104,13 @@ def test_the_workspace_keeps_what_it_found(tmp_path: Path) -> None:
     assert (tmp_path / "a" / "b" / ".lock").is_file()
 
 
+def test_resume_with_nothing_stored_and_no_scenes_is_refused(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "E5"
+    assert run_cli(["experiment", "--out", str(out), "--resume", "--no-progress"]) == 2
+    assert "nothing to resume (no experiment is stored there)" in one_line(capsys)
+    assert not out.exists()
+
+
 def test_the_cli_executors_are_the_registry() -> None:
     from ocl.cli import build_parser
 

@@ -192,7 +192,7 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue the experiment in --out: run only the missing episodes, "
                         "with every setting it was started with (a flag that contradicts "
-                        "one is an error)")
+                        "one is an error); with nothing stored there it needs --scenes")
     p.add_argument("--retry-errors", action="store_true",
                    help="with --resume, also re-run episodes stored as errors")
     p.add_argument("--executor", choices=["local", "ray"], default="local",

@@ -3,7 +3,9 @@
 
 The store records every setting that defines an experiment (:data:`RESUME_KEYS`). A run
 without ``resume`` on a folder that holds one is refused (nothing is overwritten); a resume
-takes every setting it was not given from the store and refuses one that contradicts it.
+takes every setting it was not given from the store and refuses one that contradicts it; a
+resume of a folder that holds nothing, with no scenes to start one on, is refused too
+(rather than quietly starting a new 20-scene experiment).
 """
 
 from __future__ import annotations
@@ -81,6 +83,10 @@ def reconcile(request: Request, old: Stored) -> Settings:
     if not old.empty and not request.resume:
         raise ConfigError(f"{out_dir} already holds an experiment ({old.count} episodes "
                           f"stored); pass --resume to continue it, or choose another --out")
+    if old.empty and request.resume and request.scenes is None:
+        raise ConfigError(f"{out_dir}: nothing to resume (no experiment is stored there); "
+                          f"start one with --scenes N|A:B|PATH, or give the --out of the "
+                          f"experiment to continue")
     meta = old.meta
     spec = request.spec
     if meta.get("scene_set") is not None and spec is not None and spec != meta["scene_set"]:

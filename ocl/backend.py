@@ -495,11 +495,18 @@ def backend_class(name: str) -> type[PhysicsBackend]:
     return cls
 
 
+EXEC_PARTNERS = {"mujoco": "pybullet", "pybullet": "mujoco"}
+"""The engine that plays the real world by default for a plan in each of OCL's own two: the
+other one. A stated pairing, not a lookup in the registry, so that registering a third
+engine changes no default; planned in any other engine, the default real world is
+:data:`REFERENCE_ENGINE`."""
+REFERENCE_ENGINE = "mujoco"
+
+
 def default_exec_backend(plan_backend: str) -> str:
     """The engine that plays the real world by default when planning in ``plan_backend``:
-    the first other registered backend (by name), else ``plan_backend`` itself."""
-    others = [name for name in available_backends() if name != plan_backend]
-    return others[0] if others else plan_backend
+    its partner in :data:`EXEC_PARTNERS`, else :data:`REFERENCE_ENGINE` (see there)."""
+    return EXEC_PARTNERS.get(plan_backend, REFERENCE_ENGINE)
 
 
 def create_backend(name: str, scene: Scene, params: WorldParams | None = None,

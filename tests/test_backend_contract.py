@@ -97,3 +97,22 @@ def test_topple_and_drop_rules() -> None:
     pos[2, 2] = -0.3                       # fell below the surface
     assert dropped(pos, scene.shelf, task.drop_margin, movable).tolist()[:3] == \
         [False, True, True]
+
+
+def test_a_third_engine_changes_no_default(tmp_path, monkeypatch) -> None:
+    """Registered for real, through an installed distribution's entry point, and named to
+    sort first: the defaults stay the stated MuJoCo <-> PyBullet pairing."""
+    from ocl.backend import default_exec_backend
+
+    (tmp_path / "aaa_engine.py").write_text(
+        "from ocl.backends.mujoco import MuJoCoBackend\n\n\n"
+        "class AaaBackend(MuJoCoBackend):\n    name = 'aaa'\n")
+    info = tmp_path / "aaa_engine-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: aaa-engine\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[ocl.backends]\naaa = aaa_engine:AaaBackend\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert available_backends()[0] == "aaa" and backend_class("aaa").name == "aaa"
+    assert default_exec_backend("mujoco") == "pybullet"
+    assert default_exec_backend("pybullet") == "mujoco"
+    assert default_exec_backend("aaa") == "mujoco"  # planned in a third: the reference

@@ -140,7 +140,8 @@ def add_main_job(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plan-backend", default="mujoco",
                         help="engine the robot plans in (default: mujoco)")
     parser.add_argument("--exec-backend", default=None,
-                        help="engine that plays the real world (default: the other engine)")
+                        help="engine that plays the real world (default: pybullet for a "
+                             "mujoco plan, mujoco for any other)")
     parser.add_argument("--method", default="ocl", choices=list(METHODS),
                         help="execution method (default: ocl)")
     parser.add_argument("--out", help="folder for report.json and episode.png (created if "

@@ -203,7 +203,8 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
                         "flight (default: the cluster decides)")
     p.add_argument("--plan-backend", help="planning engine (default mujoco)")
     p.add_argument("--exec-backend", default=None,
-                   help="execution engine (default: the other engine)")
+                   help="execution engine (default: pybullet for a mujoco plan, mujoco for "
+                        "any other)")
     p.add_argument("--task", help="task type of the generated scenes, and of the scene "
                                   "files (default: reach; ocl tasks lists them)")
     p.add_argument("--difficulty", choices=list(LEVELS),

@@ -25,15 +25,15 @@ def _config(args: argparse.Namespace, scene: Scene) -> PlannerConfig:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from ocl import scene as scenes
     from ocl.backend import create_backend
-    from ocl.execution.budget import check_budget, plan_steps
+    from ocl.execution.budget import plan_steps
     from ocl.execution.methods import method
     from ocl.planning.planner import Planner
     from ocl.progress import PlanProgress
 
     scene = scenes.load(args.scene)
     config = _config(args, scene)
-    check_budget(plan_steps(scene, config, args.method), yes=args.yes,
-                 what=f"this plan ({args.method})")
+    _check_work(plan_steps(scene, config, args.method), scene, args.backend, args.yes,
+                f"this plan ({args.method})")
     with create_backend(args.backend, scene) as backend:
         backend.settle()
         planner = Planner(backend, config, method(args.method).planner)
@@ -47,6 +47,22 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     else:
         print(describe_plan(result, args.method, planner.task.alpha))
     return 0
+
+
+def _check_work(steps: int, scene: Scene, engine: str, yes: bool, what: str) -> None:
+    """Refuse runaway work (:mod:`ocl.execution.budget`; the planning engine does nearly
+    all of an episode's physics), and announce long work on a terminal, beside the progress
+    display (where stderr is a pipe or a file, an interrupted command's one line stays the
+    only one)."""
+    import sys
+
+    from ocl.execution.budget import check_budget, notice, step_cost
+
+    cost = step_cost(scene, engine)
+    check_budget(steps, yes=yes, what=what, cost=cost)
+    line = notice(steps, what=what, cost=cost)
+    if line is not None and sys.stderr.isatty():
+        print(f"ocl: note: {line}", file=sys.stderr, flush=True)
 
 
 def describe_plan(result: PlanResult, method: str, alpha: float) -> str:
@@ -83,13 +99,14 @@ def add_config_options(p: argparse.ArgumentParser) -> None:
                         "a config file or a scene's planner section")
     p.add_argument("--yes", action="store_true",
                    help="start even when the estimated physics work is far too large (over "
-                        "24 h at the reference rate; without it such a run is refused)")
+                        "24 h at the reference rate, each step weighted by what the scene's "
+                        "objects make it cost; without it such a run is refused)")
 
 
 def _run_main_job(args: argparse.Namespace) -> int:
     from ocl import scene as scenes
     from ocl.backend import backend_class, default_exec_backend
-    from ocl.execution.budget import check_budget, episode_steps
+    from ocl.execution.budget import episode_steps
     from ocl.execution.executor import Episode
     from ocl.outputs import output_file, output_folder
     from ocl.progress import EpisodeProgress
@@ -103,8 +120,8 @@ def _run_main_job(args: argparse.Namespace) -> int:
     exec_backend = args.exec_backend or default_exec_backend(args.plan_backend)
     backend_class(exec_backend)
     config = _config(args, scene)
-    check_budget(episode_steps(scene, config, args.method), yes=args.yes,
-                 what=f"this episode ({args.method})")
+    _check_work(episode_steps(scene, config, args.method), scene, args.plan_backend,
+                args.yes, f"this episode ({args.method})")
     if args.view:
         from ocl.cli.view import require_viewer
 

@@ -220,7 +220,8 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress display")
     p.add_argument("--yes", action="store_true",
                    help="start even when the estimated physics work is far too large (over "
-                        "24 h at the reference rate; without it such a run is refused)")
+                        "24 h at the reference rate, each step weighted by what the scene's "
+                        "objects make it cost; without it such a run is refused)")
     p.set_defaults(handler=cmd_experiment)
 
     p = sub.add_parser("report", help="summary table and figures of an experiment folder")

@@ -4,24 +4,38 @@ Every planner search is a fixed number of batched rollouts of ``horizon × subst
 physics steps each (the planner's configuration says how many), so the work of an episode
 is known up front to within a small factor: :func:`episode_steps` counts it from above,
 without running anything, with the planner's own batch sizes (each method counts its own:
-:meth:`ocl.execution.methods.Method.work`). A command whose estimate would take longer than
-:data:`RUNAWAY_S` at :data:`STEPS_PER_SECOND` per worker is refused with one line that
-gives the estimate, unless the user passes ``--yes``. Together with the scene bounds
-(:data:`ocl.scene.bounds.MAX_PLAN_STEPS`) and the planner's caps, this is what keeps a
-command the CLI accepted from running for ever.
+:meth:`ocl.execution.methods.Method.work`). What a step costs depends on the scene: contacts
+make it costlier, and a scene of 500 objects steps some 40 times slower than the default
+scene (:func:`step_cost`, the model and its measurement in :mod:`ocl.physics_cost`). A
+command whose estimate would take longer than :data:`RUNAWAY_S` at :data:`STEPS_PER_SECOND`
+per worker, divided by that cost, is refused with one line that gives the estimate, unless
+the user passes ``--yes``; one that would take over :data:`NOTICE_S` says so as it starts
+(:func:`notice`). Together with the scene bounds (:data:`ocl.scene.bounds.MAX_PLAN_STEPS`)
+and the planner's caps, this is what keeps a command the CLI accepted from running for ever.
 """
 
 from __future__ import annotations
 
+from ocl import physics_cost
 from ocl.config import PlannerConfig
 from ocl.errors import ConfigError
 from ocl.scene import Scene
 
-STEPS_PER_SECOND = 15_000.0
-"""Physics steps per second per worker, for estimates: MuJoCo's batched rollouts of the
-default scene on one core of the 2-core reference machine (``ocl plan`` reports its own)."""
+STEPS_PER_SECOND = physics_cost.REFERENCE_RATE
+"""Physics steps per second per worker, for estimates, in the default scene: MuJoCo's
+batched rollouts on one core of the 2-core reference machine (``ocl plan`` reports its
+own)."""
 RUNAWAY_S = 24 * 3600.0
 """An estimate above this many seconds is refused without ``--yes``."""
+NOTICE_S = 180.0
+"""An estimate above this many seconds is announced when the command starts."""
+
+
+def step_cost(scene: Scene, engine: str | None = None, objects: int | None = None) -> float:
+    """What a physics step of ``scene`` costs in ``engine``, in default-scene steps
+    (:func:`ocl.physics_cost.step_cost`); ``objects``: count these instead of the scene's
+    (a scene that stands in for generated ones)."""
+    return physics_cost.step_cost(len(scene.objects) if objects is None else objects, engine)
 
 
 def episode_steps(scene: Scene, cfg: PlannerConfig, method: str) -> int:
@@ -45,23 +59,42 @@ def plan_steps(scene: Scene, cfg: PlannerConfig, method: str) -> int:
     return rollouts * n * scene.task.substeps
 
 
-def describe(steps: float, workers: int = 1) -> str:
-    """``2.2e+05 physics steps (about 15 s at 15000 steps/s)``."""
-    seconds = steps / (STEPS_PER_SECOND * max(workers, 1))
+def seconds(steps: float, cost: float = 1.0, workers: int = 1) -> float:
+    """The estimated wall time of ``steps`` physics steps that cost ``cost`` each."""
+    return steps * cost / (STEPS_PER_SECOND * max(workers, 1))
+
+
+def describe(steps: float, workers: int = 1, cost: float = 1.0) -> str:
+    """``2.2e+05 physics steps (about 15 s at 15000 steps/s)``, and what a step costs when
+    the scene makes it costlier."""
+    t = seconds(steps, cost, workers)
     for unit, size in (("years", 365 * 86400.0), ("days", 86400.0), ("h", 3600.0),
                        ("min", 60.0), ("s", 1.0)):
-        if seconds >= size or unit == "s":
-            when = f"{seconds / size:.3g} {unit}"
+        if t >= size or unit == "s":
+            when = f"{t / size:.3g} {unit}"
             break
-    per = f"{STEPS_PER_SECOND * max(workers, 1):.0f} steps/s"
-    return f"{steps:.3g} physics steps (about {when} at {per})"
+    rate = STEPS_PER_SECOND * max(workers, 1) / cost
+    costlier = (f", a step costing {cost:.3g}x the default scene's, for its objects"
+                if cost > 1.05 else "")
+    return f"{steps:.3g} physics steps (about {when} at {rate:.0f} steps/s{costlier})"
 
 
 def check_budget(steps: float, *, workers: int = 1, what: str = "this run",
-                 yes: bool = False) -> None:
-    """Refuse ``steps`` when they would take longer than :data:`RUNAWAY_S`, unless ``yes``."""
-    if yes or steps / (STEPS_PER_SECOND * max(workers, 1)) <= RUNAWAY_S:
-        return
-    raise ConfigError(f"{what} needs {describe(steps, workers)}, more than "
+                 yes: bool = False, cost: float = 1.0) -> float:
+    """Refuse ``steps`` (of cost ``cost`` each) when they would take longer than
+    :data:`RUNAWAY_S`, unless ``yes``; the estimated seconds."""
+    t = seconds(steps, cost, workers)
+    if yes or t <= RUNAWAY_S:
+        return t
+    raise ConfigError(f"{what} needs {describe(steps, workers, cost)}, more than "
                       f"{RUNAWAY_S / 3600:g} h; reduce it (scenes, methods, seeds, "
-                      f"s, i_max, n_c, n_w, horizon) or pass --yes to start it anyway")
+                      f"s, i_max, n_c, n_w, horizon, objects) or pass --yes to start it "
+                      f"anyway")
+
+
+def notice(steps: float, *, workers: int = 1, what: str = "this run",
+           cost: float = 1.0) -> str | None:
+    """A line announcing a run estimated to take longer than :data:`NOTICE_S`, else None."""
+    if seconds(steps, cost, workers) <= NOTICE_S:
+        return None
+    return f"{what} needs {describe(steps, workers, cost)}; Ctrl-C stops it"

@@ -139,18 +139,30 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
 
 
 def _check_work(request: Request, settings: Settings, choice: SceneChoice) -> None:
-    """Runaway work is refused before anything is generated or written; generated scenes
-    are stood in for by a shipped scene of the task."""
-    from ocl.execution.budget import check_budget, episode_steps
+    """Runaway work is refused before anything is generated or written: each episode's
+    physics steps, weighted by what a step of its scene costs in the planning engine
+    (:func:`ocl.execution.budget.step_cost`); generated scenes are stood in for by a
+    shipped scene of the task with their object count."""
+    from ocl.execution.budget import check_budget, episode_steps, step_cost
 
     cores = request.executor.cores(request.workers)
     proxy = choice.scenes or [proxy_scene(settings.task)]
-    steps = 0.0
+    objects = None
+    if choice.scenes is None:
+        from ocl.tasks.layout import DIFFICULTIES
+
+        level = DIFFICULTIES[str(settings.values["difficulty"])]
+        objects = (settings.values["objects"] or level.objects) + 1  # and the task's own
+    engine = str(settings.values["plan_backend"])
+    steps = weighted = 0.0
     for sc in proxy:
         cfg = settings.config if settings.config is not None else PlannerConfig.for_scene(sc)
-        steps += sum(episode_steps(sc, cfg, m) for m in settings.methods)
+        n = sum(episode_steps(sc, cfg, m) for m in settings.methods)
+        steps += n
+        weighted += n * step_cost(sc, engine, objects)
     scale = settings.seeds * len(choice) / len(proxy)
-    check_budget(steps * scale, workers=cores, yes=request.yes,
+    check_budget(steps * scale, cost=weighted / max(steps, 1.0), workers=cores,
+                 yes=request.yes,
                  what=f"this experiment ({len(choice)} scenes x {len(settings.methods)} "
                       f"methods x {settings.seeds} seeds)")
 

@@ -152,15 +152,25 @@ def _worker_main(conn: multiprocessing.connection.Connection, scene: Scene,
 
 
 def _shutdown(procs: list[multiprocessing.process.BaseProcess],
-              conns: list[multiprocessing.connection.Connection]) -> None:
-    """Ask every worker to stop, wait for it, terminate stragglers; close the pipes."""
-    for c in conns:
-        with contextlib.suppress(OSError, ValueError):
-            c.send(None)
+              conns: list[multiprocessing.connection.Connection],
+              graceful: bool = True) -> None:
+    """Ask every worker to stop, wait for it, terminate stragglers; close the pipes. Not
+    ``graceful`` (interrupted mid-batch: a worker would only read the request after its
+    chunk, seconds later in a large scene), terminate them at once: a worker keeps
+    SIGTERM's default action, which ends it even inside a native call."""
+    if graceful:
+        for c in conns:
+            with contextlib.suppress(OSError, ValueError):
+                c.send(None)
+    for p in procs:
+        if graceful:
+            p.join(JOIN_S)
+        if p.is_alive():
+            p.terminate()
     for p in procs:
         p.join(JOIN_S)
         if p.is_alive():
-            p.terminate()
+            p.kill()
             p.join(JOIN_S)
     for c in conns:
         with contextlib.suppress(OSError):
@@ -222,8 +232,10 @@ class RolloutPool:
                 else:
                     errors.append(f"worker {i}: {value}")
         except BaseException:
-            # Interrupted (Ctrl-C) with replies still in flight: the pipes are out of step,
-            # so this pool is done; the next batch starts a new one.
+            # Interrupted (Ctrl-C, SIGTERM) with replies still in flight: the pipes are out
+            # of step, so this pool is done (the next batch starts a new one), and its
+            # workers are stopped now rather than after their chunks.
+            _shutdown(self._procs, self._conns, graceful=False)
             self.close()
             raise
         if errors:

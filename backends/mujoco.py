@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import os
+import time
 from collections import OrderedDict
 
 import mujoco
@@ -28,6 +29,7 @@ from ocl.backend import (
 )
 from ocl.errors import BackendError
 from ocl.geometry import rotate, yaw_quaternion
+from ocl.physics_cost import REFERENCE_RATE, step_cost
 from ocl.scene import Box, Mesh, Scene
 
 from . import _mujoco_mesh, _mujoco_robots
@@ -36,6 +38,11 @@ STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 MODEL_CACHE = 32
 """How many compiled worlds a backend keeps."""
+CALL_S = 0.5
+"""s: the wall time one ``mujoco.rollout`` call of a batch is cut to (a native call holds
+off Ctrl-C and SIGTERM until it returns)."""
+ROW_S = 2.0
+"""s: a row estimated to take longer than this alone is rolled out step by step."""
 GRIPPER_SITE = "gripper_point"
 """The site at G that every robot builder adds (its z axis is the forward axis)."""
 
@@ -60,6 +67,9 @@ class MuJoCoBackend(PhysicsBackend):
         self._renderer_size: tuple[int, int] = (0, 0)
         self._renderer_model: mujoco.MjModel | None = None
         self._datas: list[mujoco.MjData] = []
+        self._step_s: float | None = None  # s a physics step of a row takes on one thread
+        self.call_s = CALL_S
+        self.row_s = ROW_S
         self._model = self._world_model(self._params)
         self._data = mujoco.MjData(self._model)
         self._layout()
@@ -348,13 +358,28 @@ class MuJoCoBackend(PhysicsBackend):
         return max(1, self.workers or os.cpu_count() or 1)
 
     def _rollout(self, batch: RolloutBatch) -> RolloutResult:
-        """All rollouts in one ``mujoco.rollout`` call: one model per world, one thread per
-        core, a persistent thread pool."""
+        """The rollouts in ``mujoco.rollout`` calls of bounded length: one model per world,
+        one thread per core, a persistent thread pool.
+
+        A native call cannot be interrupted, so a batch is cut into calls of whole rows
+        that each take about :attr:`call_s` (rows are independent: the result is the same
+        bit for bit however they are cut). The time a row takes is measured on every call;
+        until it is, the first call holds one row per thread, and a row's time is
+        estimated from the scene's object count (:func:`ocl.physics_cost.step_cost`). A
+        row that alone would take over :attr:`row_s` (hundreds of objects and a long
+        horizon) is rolled out by the sequential reference, one physics step per native
+        call."""
         b, n = batch.size, batch.horizon
         sub = self.scene.task.substeps
+        nstep = n * sub + 1
+        threads = self._threads()
+        measured = self._step_s is not None
+        step_s = self._step_s if self._step_s is not None else \
+            step_cost(len(self.scene.objects), "mujoco") / REFERENCE_RATE
+        if nstep * step_s > self.row_s:
+            return super()._rollout(batch)
         models = [self._world_model(w) for w in batch.worlds]
         per_row = [models[int(i)] for i in batch.world_index]
-        threads = self._threads()
         while len(self._datas) < threads:
             self._datas.append(mujoco.MjData(self._model))
         if self._pool is None:
@@ -364,13 +389,26 @@ class MuJoCoBackend(PhysicsBackend):
         # at the final state; its own outcome is discarded.
         control = np.concatenate([control, control[:, -1:]], axis=1)
         control = np.concatenate([control, control], axis=2)
-        try:
-            states, sensors = self._pool.rollout(
-                per_row, self._datas[:threads], batch.initial_states[:, self._full_idx],
-                control, nstep=n * sub + 1,
-                initial_warmstart=batch.initial_states[:, self._warm_idx])
-        except Exception as e:  # the engine's own validation errors
-            raise BackendError(f"mujoco: batched rollout failed: {e}") from None
+        start = batch.initial_states[:, self._full_idx]
+        warm = batch.initial_states[:, self._warm_idx]
+        parts: list[tuple[np.ndarray, np.ndarray]] = []
+        lo = 0
+        while lo < b:
+            per_thread = max(1, int(self.call_s / (nstep * step_s))) if measured else 1
+            hi = min(b, lo + threads * per_thread)
+            began = time.perf_counter()
+            try:
+                parts.append(self._pool.rollout(
+                    per_row[lo:hi], self._datas[:threads], start[lo:hi], control[lo:hi],
+                    nstep=nstep, initial_warmstart=warm[lo:hi]))
+            except Exception as e:  # the engine's own validation errors
+                raise BackendError(f"mujoco: batched rollout failed: {e}") from None
+            if hi - lo >= threads:  # a full call measures a row's time on one thread
+                step_s = (time.perf_counter() - began) / ((hi - lo) / threads * nstep)
+                self._step_s, measured = step_s, True
+            lo = hi
+        states = np.concatenate([p[0] for p in parts]) if len(parts) > 1 else parts[0][0]
+        sensors = np.concatenate([p[1] for p in parts]) if len(parts) > 1 else parts[0][1]
         states, frames, sensors = states[:, :n * sub], sensors[:, ::sub], sensors[:, :n * sub]
         at_steps = states[:, sub - 1::sub]  # state after each control step, (B, N, nstate)
         full = np.concatenate([batch.initial_states[:, None, self._full_idx], at_steps], axis=1)

@@ -568,6 +568,9 @@ def parse_assignments(items: list[str] | None, source: str = "--set") -> dict[st
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise ConfigError(f"{source} {item!r}: expected NAME=VALUE")
+        if not value.strip():
+            raise ConfigError(f"{source} {item!r}: no value after '='; expected NAME=VALUE "
+                              f"(leave out --set {key.strip()} for its default)")
         out[key.strip()] = value.strip()
     return out
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import re
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -49,6 +50,53 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+NEGATIVE = re.compile(r"-\.?\d")
+"""A value that starts with a minus and a digit: ``-0.9,0.6,0``, ``-1``, ``-.5``, ``-1e-3``."""
+
+
+def value_options(parser: argparse.ArgumentParser) -> tuple[set[str], set[str]]:
+    """The long options of ``parser`` and its subcommands that take a value, and all of
+    them (for argparse's unambiguous abbreviations)."""
+    takes, every = set(), set()
+    todo = [parser]
+    while todo:
+        p = todo.pop()
+        for a in p._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                todo += list(a.choices.values())
+                continue
+            names = {o for o in a.option_strings if o.startswith("--")}
+            every |= names
+            if a.nargs != 0:
+                takes |= names
+    return takes, every
+
+
+def join_negative_values(argv: Sequence[str], parser: argparse.ArgumentParser) -> list[str]:
+    """``--initial -0.9,0.6,0`` as ``--initial=-0.9,0.6,0``, for every option that takes a
+    value: argparse reads a word that starts with a minus as an option unless it is a
+    plain negative number, and then says ``expected one argument``."""
+    takes, every = value_options(parser)
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        word = argv[i]
+        if word == "--":
+            out += argv[i:]
+            break
+        name = word
+        if word.startswith("--") and "=" not in word and word not in every:
+            matches = [o for o in every if o.startswith(word)]
+            name = matches[0] if len(matches) == 1 else word
+        if name in takes and i + 1 < len(argv) and NEGATIVE.match(argv[i + 1]):
+            out.append(f"{word}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(word)
+        i += 1
+    return out
+
+
 class Terminated(BaseException):
     """Raised in the main thread by SIGTERM, so that a terminated command cleans up as an
     interrupted one does (a BaseException, like KeyboardInterrupt: no handler swallows it)."""
@@ -80,7 +128,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     old = _install_signal_handlers()
     try:
         parser = build_parser()
-        args = parser.parse_args(argv)
+        words = sys.argv[1:] if argv is None else list(argv)
+        args = parser.parse_args(join_negative_values(words, parser))
         handler: Handler | None = getattr(args, "handler", None)
         if handler is None:
             parser.print_help()

@@ -108,13 +108,14 @@ def add_commands(scene_sub: Any) -> None:
     p.add_argument("--base", type=_numbers(4, "X,Y,Z,YAW (m, m, m, rad)"),
                    metavar="X,Y,Z,YAW",
                    help="the Panda's base pose (default: 0.5 m in front of the shelf's open "
-                        "side and 0.5 m below its surface, in line with the target); write "
-                        "--base=-0.5,0,0,0 when X is negative")
+                        "side and 0.5 m below its surface, in line with the target); values "
+                        "may start with a minus: --base -0.5,0,0,0")
     p.add_argument("--initial", type=_numbers(None, "comma-separated joint values"),
                    metavar="Q1,...",
                    help="initial joint values (planar gripper: X,Y,YAW, default 6 cm in "
                         "front of the shelf in line with the target; Panda: 7 joints, "
-                        "default panda_shelf's); --initial=-0.1,... when the first is negative")
+                        "default panda_shelf's); values may start with a minus: --initial "
+                        "-0.1,0,0")
     p.add_argument("--approximate", action="store_true",
                    help="bound each body OCL cannot represent by a box or cylinder (and leave "
                         "out tendons, constraints, flexes) instead of refusing it; prints "

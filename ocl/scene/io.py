@@ -75,8 +75,24 @@ def read_data_file(path: Path, what: str, error: type[OCLError] = SceneError) ->
 def load(name_or_path: str | Path) -> Scene:
     """Load and validate a scene from a YAML/JSON file or a shipped scene name."""
     path = resolve(name_or_path)
+    _refuse_xml(path)
     data = read_data_file(path, "scene file")
     return from_dict(data, source=str(path), base_dir=path.parent)
+
+
+def _refuse_xml(path: Path) -> None:
+    """An MJCF world or a URDF given as a scene: say what to do with it."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4096).lstrip(b"\xef\xbb\xbf \t\r\n")
+    except OSError:
+        return  # read_data_file says why
+    if head.startswith(b"<") and b"<mujoco" in head:
+        raise SceneError(f"{path}: an MJCF world, not a scene file: make a scene of it with "
+                         f"`ocl scene import-mjcf {path} --out SCENE.yaml --target BODY`")
+    if head.startswith(b"<") and b"<robot" in head:
+        raise SceneError(f"{path}: a URDF robot, not a scene file (a scene's robot.type "
+                         f"names its robot: planar_gripper or panda)")
 
 
 def to_dict(scene: Scene, base_dir: str | Path | None = None) -> dict[str, Any]:

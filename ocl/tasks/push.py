@@ -194,6 +194,18 @@ def _parse_params(d: dict[str, Any], f: Field, scene: Scene) -> PushParams:
                                    f"{sh.x_max}], y in [{sh.y_min}, {sh.y_max}])", [cx, cy])
     radius = number(r["radius"], fr / "radius", within=(REGION_RADIUS[0], min(
         REGION_RADIUS[1], max(sh.depth, sh.width) / 2)), unit="m")
+    past = {"back": cx + radius - sh.x_max, "left": cy + radius - sh.y_max,
+            "right": sh.y_min - (cy - radius)}
+    crossed = [(w, past[w]) for w in sh.walls if past.get(w, 0.0) > 1e-9]
+    if crossed:
+        shown = " and ".join(f"the {w} wall by {1000 * d:.3g} mm" for w, d in crossed)
+        raise fr.fail(f"a disc inside the shelf's walls: centred at ({cx:g}, {cy:g}) with "
+                      f"radius {radius:g} m it reaches past {shown}; move its center or "
+                      f"shrink its radius")
+    if r.get("yaw") is None and r.get("yaw_tolerance") is not None:
+        raise (fr / "yaw_tolerance").fail("given without region.yaw, the heading it "
+                                          "bounds: give region.yaw too, or leave "
+                                          "yaw_tolerance out")
     yaw = None
     if r.get("yaw") is not None:
         if isinstance(obj.shape, Cylinder):

@@ -1,5 +1,5 @@
-"""Output paths, checked before any work starts (``docs/design.md``, "Bad input and
-interrupts").
+"""Output paths, checked before any work starts, and every path the command line takes
+checked for what no file system can hold (``docs/design.md``, "Bad input and interrupts").
 
 Every command that writes checks its output paths first, so that a bad one is one line and
 exit 2 before any physics runs, never an exception after the work: a file where a folder
@@ -50,6 +50,30 @@ class Output:
         return self.path
 
 
+NAME_MAX = 255
+"""Bytes in one file or folder name (Linux, macOS; the file system may allow fewer)."""
+PATH_MAX = 4096
+"""Bytes in a whole path."""
+
+
+def check_path_text(text: str, option: str) -> None:
+    """A path given on the command line (to read or to write) that no file system can
+    hold: a NUL byte, a name over :data:`NAME_MAX` bytes, a path over :data:`PATH_MAX`.
+    One line, before anything opens it (the operating system's own errors would be
+    ``ValueError`` or ``OSError`` from wherever it is first touched)."""
+    shown = text if len(text) <= 60 else text[:40] + "..." + text[-12:]
+    if "\0" in text:
+        raise ConfigError(f"{option} {shown!r}: a path cannot hold a NUL byte")
+    raw = os.fsencode(text)
+    if len(raw) > PATH_MAX:
+        raise ConfigError(f"{option} {shown}: a path of {len(raw)} bytes; at most "
+                          f"{PATH_MAX}")
+    for part in Path(text).parts:
+        if len(os.fsencode(part)) > NAME_MAX:
+            raise ConfigError(f"{option} {shown}: a name of {len(os.fsencode(part))} bytes "
+                              f"in it; a file or folder name has at most {NAME_MAX}")
+
+
 def _missing(folder: Path, option: str, shown: Path) -> tuple[Path, ...]:
     """The folders from the nearest existing ancestor of ``folder`` down, which must be
     created; an error if a file is in the way or the ancestor cannot be written."""
@@ -78,6 +102,7 @@ def output_file(path: str | Path, option: str, *, suffixes: Sequence[str] | None
     ``suffixes`` (case-insensitive) when given, its folder there or creatable; ``beside``:
     names of folders the command also writes next to it (``meshes``), which must not be
     files."""
+    check_path_text(str(path), option)
     p = Path(path)
     if str(path) == "" or p.name in ("", ".", ".."):
         raise ConfigError(f"{option} {str(path)!r}: expected {what}")
@@ -98,6 +123,7 @@ def output_folder(path: str | Path, option: str, *, files: Sequence[str] = (),
                   what: str = "a folder") -> Output:
     """A folder the command writes ``files`` into: not a file, there or creatable, and
     none of ``files`` a folder in it."""
+    check_path_text(str(path), option)
     p = Path(path)
     if str(path) == "":
         raise ConfigError(f"{option} '': expected {what}")
@@ -112,4 +138,5 @@ def output_folder(path: str | Path, option: str, *, files: Sequence[str] = (),
     return Output(p, True, missing)
 
 
-__all__ = ["FIGURE_SUFFIXES", "SCENE_SUFFIXES", "Output", "output_file", "output_folder"]
+__all__ = ["FIGURE_SUFFIXES", "NAME_MAX", "PATH_MAX", "SCENE_SUFFIXES", "Output",
+           "check_path_text", "output_file", "output_folder"]

@@ -92,3 +92,23 @@ def test_every_figure_suffix_is_one_matplotlib_writes() -> None:
 
     supported = Figure().canvas.get_supported_filetypes()
     assert all(s.lstrip(".") in supported for s in FIGURE_SUFFIXES)
+
+
+@pytest.mark.parametrize("argv", [
+    ["scene", "show", "{long}"], ["--scene", "{long}.yaml"],
+    ["scene", "import-mjcf", "{long}.xml", "--out", "{d}/s.yaml"],
+    ["experiment", "--scenes", "{long}.yaml", "--out", "{d}/E"],
+    ["plan", "--config", "{long}.yaml"], ["view", "{long}"],
+    ["scene", "show", "default", "--out", "{d}/{long}.png"],
+    ["scene", "show", "default", "--out", "{d}/a\x00b.png"],
+    ["plan", "--config", "a\x00b.yaml"],
+])
+def test_a_path_no_file_system_can_hold(argv, tmp_path: Path, capsys) -> None:
+    """A name over 255 bytes or a NUL byte: one line, not OSError or ValueError from
+    wherever the path is first opened."""
+    words = [a.format(long="n" * 300, d=tmp_path) for a in argv]
+    code, _, err = run(words, capsys)
+    assert code == 2 and err.count("\n") == 1, err
+    assert ("a file or folder name has at most 255" in err
+            or "a path cannot hold a NUL byte" in err), err
+    assert list(tmp_path.iterdir()) == []

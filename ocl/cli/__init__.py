@@ -97,6 +97,25 @@ def join_negative_values(argv: Sequence[str], parser: argparse.ArgumentParser) -
     return out
 
 
+PATH_ARGUMENTS = {"scene": "scene", "world": "WORLD.xml", "out": "--out", "mjcf": "--mjcf",
+                  "export": "--export", "video": "--video", "config": "--config",
+                  "into": "--into", "scenes": "--scenes", "dir": "DIR", "source": "SOURCE",
+                  "meshes": "MESH", "cache": "--cache"}
+"""The arguments (by their ``dest``) that name files or folders, for :func:`_check_paths`."""
+
+
+def _check_paths(args: argparse.Namespace) -> None:
+    """Every path argument is one a file system can hold (no NUL byte, no name over 255
+    bytes): one line here, not an exception wherever the path is first opened."""
+    from ocl.outputs import check_path_text
+
+    for dest, option in PATH_ARGUMENTS.items():
+        value = getattr(args, dest, None)
+        for text in value if isinstance(value, list) else [value]:
+            if isinstance(text, str):
+                check_path_text(text, option)
+
+
 class Terminated(BaseException):
     """Raised in the main thread by SIGTERM, so that a terminated command cleans up as an
     interrupted one does (a BaseException, like KeyboardInterrupt: no handler swallows it)."""
@@ -130,6 +149,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser = build_parser()
         words = sys.argv[1:] if argv is None else list(argv)
         args = parser.parse_args(join_negative_values(words, parser))
+        _check_paths(args)
         handler: Handler | None = getattr(args, "handler", None)
         if handler is None:
             parser.print_help()

@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import threading
+import warnings
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -73,13 +74,23 @@ def route() -> None:
 @contextlib.contextmanager
 def captured() -> Iterator[list[str]]:
     """Collect MuJoCo's warnings while the block runs (one list item each, whitespace
-    folded, in order, repeats kept)."""
+    folded, in order, repeats kept): those of its C hook, and those its Python bindings
+    raise as Python warnings (the compiler's "Inertia matrix is too close to singular",
+    say), which would otherwise print on stderr. Python's warning filters are not
+    thread-safe: call it from one thread at a time (the CLI's main thread)."""
     route()
     said: list[str] = []
+
+    def show(message: Any, *args: Any, **kwargs: Any) -> None:
+        said.append(" ".join(str(message).split()))
+
     with _lock:
         _captures.append(said)
     try:
-        yield said
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            warnings.showwarning = show
+            yield said
     finally:
         with _lock:
             _captures.remove(said)

@@ -224,3 +224,24 @@ def test_a_rollout_that_blows_up_prints_nothing_and_writes_no_log(here: Path, ca
                                          states, np.full((4, 5, 3), 0.5)))
     assert result.blown_up.all()
     assert capfd.readouterr().err == "" and not Path("MUJOCO_LOG.TXT").exists()
+
+
+def test_a_python_warning_of_the_bindings_is_a_note_too(here: Path, capfd) -> None:
+    """MuJoCo's bindings raise some compiler messages as Python warnings ("Inertia matrix
+    is too close to singular"), which Python prints on stderr: here, about the world's own
+    robot, which the import leaves out."""
+    world = export_mjcf(load("push_default"), here / "w.xml")
+    text = world.read_text()
+    inertial = re.search(r'<inertial pos="[^"]*" mass="1.0"', text)
+    assert inertial is not None
+    world.write_text(text.replace(inertial.group(0),
+                                  inertial.group(0).replace('mass="1.0"', 'mass="1e30"'), 1))
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "ocl.cli", "scene", "import-mjcf", str(world),
+                           "--out", str(here / "s.yaml")], capture_output=True, text=True,
+                          cwd=here)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert "Inertia matrix is too close to singular" in proc.stdout
+    assert not (here / "MUJOCO_LOG.TXT").exists()

@@ -1,8 +1,11 @@
 """Fuzzing every input path of the CLI (the CI share of ``tools/fuzz.py``), with hypothesis.
 
-The property of every case: exit 0, or exit 2 with exactly one line on stderr; within a
-time bound; nothing written on exit 2; every scene mutant that loads builds and steps in
-both engines with finite observations (or reports its rollout blown up). Each case is
+The property of every case: exit 0, or exit 2 with exactly one line on stderr (MuJoCo's
+C-level output counted, and no MUJOCO_LOG.TXT left behind); within a time bound; nothing
+written on exit 2; every scene mutant that loads builds and steps in both engines with
+finite observations (or reports its rollout blown up). The inputs: scene files, --set and
+--config, experiment folders and report files, meshes, MJCF worlds, task sections, output
+paths and experiment arguments. Each case is
 built from one drawn seed, so a failure names the seed that replays it
 (``python tools/fuzz.py --only KIND --seed-base SEED --cases 1``).
 """
@@ -86,6 +89,35 @@ def test_report_files(work, seed) -> None:
 @given(seed=SEEDS)
 def test_meshes(work, seed) -> None:
     _ok(fuzz.case_mesh(seed, work))
+
+
+@settings(SETTINGS, max_examples=30)
+@given(seed=SEEDS)
+def test_mjcf_worlds_mutated_from_exports_and_the_benchmark(work, seed) -> None:
+    _ok(fuzz.case_mjcf(seed, work))
+
+
+@settings(SETTINGS, max_examples=15)
+@given(seed=SEEDS)
+def test_task_sections_of_every_registered_task(work, seed) -> None:
+    _ok(fuzz.case_task(seed, work))
+
+
+@settings(SETTINGS, max_examples=15)
+@given(seed=SEEDS)
+def test_output_paths_of_every_command_that_writes(work, seed) -> None:
+    _ok(fuzz.case_output(seed, work))
+
+
+@settings(SETTINGS, max_examples=6)
+@given(seed=SEEDS)
+def test_experiment_arguments(work, seed) -> None:
+    _ok(fuzz.case_arguments(seed, work))
+
+
+def test_every_input_kind_is_in_the_mixed_run() -> None:
+    assert set(fuzz.SHARE) == set(fuzz.CASES)
+    assert abs(sum(fuzz.SHARE.values()) - 1.0) < 1e-9
 
 
 @pytest.mark.parametrize(("text", "message"), [

@@ -4,12 +4,13 @@ backend (a call of bounded length is what lets Ctrl-C and SIGTERM stop a run pro
 
 Contacts make a step costlier, and a scene's contacts grow with its objects: every object
 rests on the surface, and dense clutter touches. Measured with ``tools/object_cost.py``
-(the default scene's boxes and cylinders packed on a larger shelf, one-worker batched
-rollouts of the default horizon with the gripper driven into the clutter; the table is in
-``docs/design.md``, "Bad input and interrupts"), a step's cost grows about linearly with the
-object count, by :data:`OBJECT_COST` of the default scene's step per object beyond its
-:data:`REFERENCE_OBJECTS`, and faster in PyBullet (which also rebuilds the world on every
-state load) than in MuJoCo. :data:`REFERENCE_RATE` is the default scene's rate.
+(objects packed on a larger shelf, the default scene's 5 mm apart or cubes touching,
+one-worker batched rollouts of the default horizon with the gripper driven into the
+clutter; the tables are in ``docs/design.md``, "Bad input and interrupts"), a step's cost
+grows about linearly with the object count, by :data:`OBJECT_COST` of the default scene's
+step per object beyond its :data:`REFERENCE_OBJECTS`. :data:`REFERENCE_RATE` is the default
+scene's rate. Not modelled: a push that moves a packed grid as a whole (one contact island
+of hundreds of objects) costs many times more again.
 
 Numpy-free, engine-free.
 """
@@ -21,9 +22,10 @@ REFERENCE_RATE = 15_000.0
 one core of the 2-core reference machine (``ocl plan`` reports its own)."""
 REFERENCE_OBJECTS = 9
 """The default scene's objects, at which a step costs 1."""
-OBJECT_COST = {"mujoco": 0.08, "pybullet": 0.16}
+OBJECT_COST = {"mujoco": 0.17, "pybullet": 0.2}
 """Extra cost of a step per object beyond :data:`REFERENCE_OBJECTS`, in default-scene steps,
-by engine (measured, see the module docstring)."""
+by engine (measured, see the module docstring): clutter whose objects touch, which costs
+about twice clutter whose objects stand apart, so that the estimate stays one from above."""
 UNMEASURED_COST = max(OBJECT_COST.values())
 """The same for an engine not measured: the costlier of OCL's own."""
 

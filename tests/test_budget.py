@@ -57,16 +57,16 @@ def big_scene(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_a_plan_among_500_objects_is_refused_by_what_it_costs(big_scene: Path) -> None:
-    # 8e7 steps: 1.5 h at the default scene's rate, 2.5 days among 500 objects
+    # 8e7 steps: 1.5 h at the default scene's rate, 5.2 days among 500 objects
     proc = subprocess.run([sys.executable, "-m", "ocl.cli", "plan", "--scene", str(big_scene),
                            "--method", "rol", "--set", "i_max=1000", "--set", "s=16"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
-    assert "more than 24 h" in proc.stderr and "a step costing 40.3x" in proc.stderr
+    assert "more than 24 h" in proc.stderr and "a step costing 84.5x" in proc.stderr
 
 
 def test_a_long_episode_is_announced_on_a_terminal(big_scene: Path) -> None:
-    # about 4 min among 500 objects (6.5 s in the default scene): said before any physics,
+    # about 9 min among 500 objects (6.5 s in the default scene): said before any physics,
     # on a terminal (a pipe keeps an interrupted command's one line the only one); the
     # episode is then killed (its cleanup is test_interrupts.py's)
     import os
@@ -90,4 +90,4 @@ def test_a_long_episode_is_announced_on_a_terminal(big_scene: Path) -> None:
         os.close(main)
     line = (text.decode().splitlines() or [""])[0]
     assert line.startswith("ocl: note: this episode (ol) needs 9.76e+04 physics steps (about "
-                           "4.37 min at 372 steps/s, a step costing 40.3x"), line
+                           "9.16 min at 178 steps/s, a step costing 84.5x"), line

@@ -21,14 +21,16 @@ import time
 import numpy as np
 
 from ocl.backend import RolloutBatch, WorldParams, create_backend
-from ocl.scene import Pose2D, SceneObject, load
+from ocl.scene import Box, Pose2D, SceneObject, load
 
 
-def packed(k: int):
+def packed(k: int, touching: bool = False):
     """The default scene with ``k`` objects packed on a square grid of a shelf sized to
-    hold them all (target first, at the front)."""
+    hold them all (target first, at the front): the default scene's boxes and cylinders
+    5 mm apart, or with ``touching`` 4 cm cubes 0.1 mm apart, each touching its neighbours
+    as soon as anything moves (a dense shelf)."""
     base = load("default")
-    pitch = 0.085  # the largest footprint (radius 0.04) plus 5 mm
+    pitch = 0.0401 if touching else 0.085  # the largest footprint (radius 0.04) plus 5 mm
     cols = max(3, math.ceil(math.sqrt(k)))
     rows = math.ceil(k / cols)
     shelf = dataclasses.replace(base.shelf, depth=round(rows * pitch + 0.04, 4),
@@ -37,6 +39,9 @@ def packed(k: int):
     for i in range(k):
         row, col = divmod(i, cols)
         proto = base.objects[i % len(base.objects)]
+        if touching:
+            proto = dataclasses.replace(base.object("box_back_right"),
+                                        shape=Box((0.02, 0.02, 0.02)))
         x = 0.02 + pitch / 2 + row * pitch
         y = shelf.y_center - shelf.width / 2 + 0.02 + pitch / 2 + col * pitch
         name = "target" if i == 0 else f"o{i}"
@@ -48,9 +53,9 @@ def packed(k: int):
                         robot=dataclasses.replace(base.robot, initial=start))
 
 
-def rate(engine: str, k: int, rollouts: int, repeats: int) -> float:
+def rate(engine: str, k: int, rollouts: int, repeats: int, touching: bool = False) -> float:
     """Physics steps/s of one-worker batched rollouts in a ``k``-object scene."""
-    scene = packed(k)
+    scene = packed(k, touching)
     n = scene.task.horizon
     controls = np.tile(np.array([0.4, 0.0, 0.0]), (rollouts, n, 1))  # into the first rows
     with create_backend(engine, scene, workers=1) as be:
@@ -72,13 +77,17 @@ def main() -> None:
     p.add_argument("--objects", default="9,50,100,200,400")
     p.add_argument("--engines", default="mujoco,pybullet")
     p.add_argument("--repeats", type=int, default=2)
+    p.add_argument("--touching", action="store_true",
+                   help="4 cm cubes 0.1 mm apart instead of the default scene's objects 5 mm "
+                        "apart")
     args = p.parse_args()
     counts = [int(v) for v in args.objects.split(",")]
     out: dict[str, list[dict[str, float]]] = {}
     for engine in args.engines.split(","):
         # the reference: the best of the 9-object scene's rate before the sweep and in it
         ref = rate(engine, 9, 8, args.repeats)
-        rates = {k: rate(engine, k, 8 if k <= 100 else 2, args.repeats) for k in counts}
+        rates = {k: rate(engine, k, 8 if k <= 100 else 2, args.repeats, args.touching)
+                 for k in counts}
         ref = max(ref, rates.get(9, 0.0))
         rows = []
         for k in counts:

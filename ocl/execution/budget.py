@@ -5,7 +5,7 @@ physics steps each (the planner's configuration says how many), so the work of a
 is known up front to within a small factor: :func:`episode_steps` counts it from above,
 without running anything, with the planner's own batch sizes (each method counts its own:
 :meth:`ocl.execution.methods.Method.work`). What a step costs depends on the scene: contacts
-make it costlier, and a scene of 500 objects steps some 40 times slower than the default
+make it costlier, and a scene of 500 objects steps some 85 times slower than the default
 scene (:func:`step_cost`, the model and its measurement in :mod:`ocl.physics_cost`). A
 command whose estimate would take longer than :data:`RUNAWAY_S` at :data:`STEPS_PER_SECOND`
 per worker, divided by that cost, is refused with one line that gives the estimate, unless

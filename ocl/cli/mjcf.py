@@ -42,7 +42,7 @@ def cmd_import_mjcf(args: argparse.Namespace) -> int:
                       beside=("meshes",))
     result = import_mjcf_file(args.world, args.out, target=args.target, robot=args.robot,
                               base=args.base, initial=args.initial,
-                              approximate=args.approximate)
+                              approximate=args.approximate, settle=args.settle)
     scene = result.scene
     sh = scene.shelf
     kinds: dict[str, int] = {}
@@ -91,7 +91,8 @@ def add_commands(scene_sub: Any) -> None:
                     "shelf's surface, OCL's walls where static boxes form them, other static "
                     "boxes obstacles. The world's own robot (bodies with hinge or slide "
                     "joints) is left out and replaced by --robot. What OCL cannot represent "
-                    "is one error, or with --approximate its bounding box or cylinder. "
+                    "is one error, or with --approximate its bounding box or cylinder; "
+                    "objects that overlap or sink into their support need --settle. "
                     "Writes SCENE (and meshes/ beside it for mesh objects) only if "
                     "everything succeeds.")
     p.add_argument("world", metavar="WORLD.xml", help="the MJCF world")
@@ -116,6 +117,12 @@ def add_commands(scene_sub: Any) -> None:
                         "front of the shelf in line with the target; Panda: 7 joints, "
                         "default panda_shelf's); values may start with a minus: --initial "
                         "-0.1,0,0")
+    p.add_argument("--settle", action="store_true",
+                   help="first simulate the world's objects in MuJoCo (its robot left out) "
+                        "until they rest, and import them there: objects that overlap (rigid "
+                        "stand-ins of soft ones) or sink into their support are pushed apart "
+                        "and up; prints which moved and how far; objects that topple, fall "
+                        "off or keep moving are an error naming them")
     p.add_argument("--approximate", action="store_true",
                    help="bound each body OCL cannot represent by a box or cylinder (and leave "
                         "out tendons, constraints, flexes) instead of refusing it; prints "

@@ -70,6 +70,9 @@ from ocl.scene import bounds
 from ocl.scene.model import Scene
 
 BASE_SCENES = {"planar_gripper": "default", "panda": "panda_shelf"}
+SETTLE_HINT = "; --settle lets MuJoCo settle the objects into place first"
+"""Said with the errors a world's objects settled by MuJoCo would not give (objects that
+overlap, sink into their support or float above it)."""
 """The shipped scene whose robot, task and planner settings an imported world gets."""
 START_GAP = 0.01
 """m: least clearance between the default robot start's footprint and any object."""
@@ -93,8 +96,10 @@ class MjcfImport:
 class _Import:
     """One import's state: the world, what it noted and approximated."""
 
-    def __init__(self, path: Path, approximate: bool, staging: Path) -> None:
+    def __init__(self, path: Path, approximate: bool, staging: Path,
+                 settled: bool = False) -> None:
         self.path, self.approximate, self.staging = path, approximate, staging
+        self.hint = "" if settled else SETTLE_HINT
         self.notes: list[str] = []
         self.approximated: list[str] = []
         self._friction_notes: list[str] = []
@@ -131,7 +136,8 @@ class _Import:
                 raise SceneError(
                     f"{self.path}: body {name!r}: does not rest on a static box or plane: no "
                     f"static top under its centre is within {1000 * REST_TOLERANCE:g} mm above "
-                    f"or {100 * DROP_HEIGHT:g} cm below its lowest point (z = {bottom:.4g} m)")
+                    f"or {100 * DROP_HEIGHT:g} cm below its lowest point (z = {bottom:.4g} m)"
+                    f"{self.hint}")
             found[name] = options[0]
         ids = {s.geom.id for s in found.values()}
         if len(ids) > 1:
@@ -266,10 +272,13 @@ def _model_bounds(uncertainty: dict[str, Any], entries: list[dict[str, Any]]
                                bounds.FRICTION)}
 
 
-def _annotate(e: SceneError, entries: list[dict[str, Any]], obstacles: list[dict[str, Any]]
-              ) -> SceneError:
-    """A scene-layer error, with the body or geom its ``objects[i]`` / ``obstacles[j]`` is."""
+def _annotate(e: SceneError, entries: list[dict[str, Any]], obstacles: list[dict[str, Any]],
+              hint: str = "") -> SceneError:
+    """A scene-layer error, with the body or geom its ``objects[i]`` / ``obstacles[j]`` is,
+    and ``hint`` when objects overlap."""
     text = str(e)
+    if "overlap at their initial poses" in text:
+        text += hint
     text = re.sub(r"objects\[(\d+)\]", lambda mt: f"{mt.group(0)} (body "
                   f"{entries[int(mt.group(1))]['name']!r})" if int(mt.group(1)) < len(entries)
                   else mt.group(0), text, count=1)
@@ -285,7 +294,8 @@ def _annotate(e: SceneError, entries: list[dict[str, Any]], obstacles: list[dict
 def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | None = None,
                 base: tuple[float, float, float, float] | None = None,
                 initial: tuple[float, ...] | None = None, approximate: bool = False,
-                staging: str | Path | None = None, name: str | None = None) -> MjcfImport:
+                staging: str | Path | None = None, name: str | None = None,
+                settle: bool = False) -> MjcfImport:
     """The scene of the MJCF world ``path`` (see the module docstring).
 
     ``target``: the target's body name (default: what an OCL export recorded); ``robot``:
@@ -294,7 +304,9 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
     start in front of the shelf's open side; ``approximate``: bound what OCL cannot
     represent instead of refusing it; ``staging``: where mesh objects' files are written
     (default: a new temporary folder); ``name``: the scene's name (default: the file's
-    stem). Raises :class:`~ocl.errors.SceneError` (one line) for every bad input.
+    stem); ``settle``: simulate the world's objects until they rest and read them there
+    (:mod:`ocl.mjcf.settle`). Raises :class:`~ocl.errors.SceneError` (one line) for every
+    bad input.
     """
     from ocl.robots import ROBOT_TYPES
     from ocl.scene.parse import from_dict
@@ -308,7 +320,13 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
     fixed = set((record or {}).get("fixed") or ())  # immovable objects an export recorded
     bodies = classify(world0, fixed)
     folder = Path(staging) if staging is not None else Path(tempfile.mkdtemp(prefix="ocl-mjcf-"))
-    imp = _Import(path, approximate, folder)
+    imp = _Import(path, approximate, folder, settle)
+    if settle:
+        from ocl.mjcf.settle import settle as settle_world
+
+        settled = settle_world(world0, bodies)
+        world0 = settled.world
+        imp.notes.append(settled.describe())
     if world0.warnings:
         imp.notes.append(f"MuJoCo warned while loading the world, about the world's own "
                          f"settings, which the scene does not keep: "
@@ -374,7 +392,7 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
         if not -REST_TOLERANCE <= d <= DROP_HEIGHT:  # a bounded body may reach lower
             raise SceneError(f"{path}: body {world.body_name(t)!r}: its lowest point is "
                              f"{1000 * d:.3g} mm from the surface (z = {surface.z:.4g} m); OCL "
-                             f"stands every object on it")
+                             f"stands every object on it{imp.hint}")
     moved = [abs(d) for d in off if abs(d) > 1e-6]
     if moved:
         imp.notes.append(f"{count(len(moved), 'object')} started up to {1000 * max(moved):.2g} "
@@ -463,7 +481,7 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
                                  f"clear the objects and obstacles")
         scene = from_dict(data, source=str(path))
     except SceneError as e:
-        raise _annotate(e, entries, boxes) from None
+        raise _annotate(e, entries, boxes, imp.hint) from None
     if record is None and abs(float(world.model.opt.timestep) - scene.task.timestep) > 1e-12:
         imp.notes.append(f"the world's timestep {float(world.model.opt.timestep):g} s is not "
                          f"kept: the scene steps at {scene.task.timestep:g} s (task.timestep), "

@@ -2,15 +2,16 @@
 experiment arguments (issue 27's second round).
 
 - ``mjcf``: ``ocl scene import-mjcf`` on mutations of the worlds OCL exports of its shipped
-  scenes and of the test benchmark world (``tests/data/mjcf/benchmark``, with includes):
+  scenes and of the test worlds (``tests/data/mjcf``: the benchmark, with includes, and the
+  sponge bay, which needs ``--settle``):
   numbers made NaN, infinite, huge, negative or text, elements removed or duplicated, the
   embedded ``ocl_scene`` record mutated as data or replaced by garbage, the recorded target
   changed, the file re-encoded (Latin-1 with a non-ASCII name, UTF-16, a byte-order mark, an
   unknown encoding), includes added (missing, a folder, the world itself, an empty file, a
   file with a NaN), and damaged text; with a random ``--target``, ``--robot``,
-  ``--approximate`` and ``--initial`` (values starting with a minus). Besides the common
-  property, MuJoCo must not print nor write ``MUJOCO_LOG.TXT``; an import that works is
-  stepped in both engines.
+  ``--approximate``, ``--settle`` and ``--initial`` (values starting with a minus). Besides
+  the common property, MuJoCo must not print nor write ``MUJOCO_LOG.TXT``; an import that
+  works is stepped in both engines.
 - ``task``: the ``task:`` section of a scene of every registered task type mutated on its
   own (fields removed, wrong, extreme, another type's, the subject renamed; a push region at
   the shelf's corners and edges, ``yaw_tolerance`` without ``yaw``), via ``ocl scene show``.
@@ -46,6 +47,7 @@ from fuzz_core import (
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARK = ROOT / "tests" / "data" / "mjcf" / "benchmark"
+SPONGES = ROOT / "tests" / "data" / "mjcf" / "sponges" / "sponge_bay.xml"
 TINY = ["--set", "n_c=1", "--set", "n_w=0", "--set", "s=1", "--set", "i_max=0", "--set",
         "sto_s=1", "--set", "sto_i_max=0", "--set", "mpc_iterations=1"]
 """Planner settings that make an accepted episode quick."""
@@ -81,6 +83,8 @@ def world_templates(root: Path) -> dict[str, Path]:
         _WORLDS[name] = export_mjcf(load(name), base / name / "world.xml")
     shutil.copytree(BENCHMARK, base / "benchmark")
     _WORLDS["benchmark"] = base / "benchmark" / "shelf_clutter.xml"
+    shutil.copytree(SPONGES.parent, base / "sponges")
+    _WORLDS["sponges"] = base / "sponges" / SPONGES.name
     return _WORLDS
 
 
@@ -199,11 +203,13 @@ def case_mjcf(seed: int, tmp: Path, sim: bool = True) -> Outcome:
     if out.parent.exists():
         shutil.rmtree(out.parent)
     argv = ["scene", "import-mjcf", str(world), "--out", str(out)]
-    if name == "benchmark" or rng.random() < 0.3:
+    if name in ("benchmark", "sponges") or rng.random() < 0.3:
         bodies = re.findall(rb'<body name="([^"]+)"', world.read_bytes()) or [b"goal"]
         argv += ["--target", rng.choice([*bodies, b"nope"]).decode("utf-8", "replace")]
     if rng.random() < 0.3:
         argv.append("--approximate")
+    if rng.random() < (0.7 if name == "sponges" else 0.15):
+        argv.append("--settle")
     if rng.random() < 0.2:
         argv += ["--robot", rng.choice(["planar_gripper", "panda", "panda", "ufo"])]
     if rng.random() < 0.15:

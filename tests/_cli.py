@@ -11,3 +11,10 @@ def run_cli(argv: list[str]) -> int:
         return cli.main(argv)
     except SystemExit as e:
         return int(e.code or 0)
+
+
+def run_captured(argv: list[str], capsys) -> tuple[int, str, str]:
+    """:func:`run_cli`, and what it printed: ``(exit status, stdout, stderr)``."""
+    code = run_cli(argv)
+    out = capsys.readouterr()
+    return code, out.out, out.err

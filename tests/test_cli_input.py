@@ -7,20 +7,11 @@ from pathlib import Path
 
 import pytest
 import yaml
+from _cli import run_captured as run
 
-from ocl.cli import build_parser, join_negative_values, main
+from ocl.cli import build_parser, join_negative_values
 from ocl.mjcf.export import export_mjcf
 from ocl.scene import load, shipped_scenes_dir
-
-
-def run(argv: list[str], capsys) -> tuple[int, str, str]:
-    try:
-        code = main(argv)
-    except SystemExit as e:
-        code = int(e.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
 
 WORLD = ('<mujoco><worldbody><geom name="table" type="box" pos="0.25 0 -0.02" '
          'size="0.25 0.4 0.02"/><body name="a" pos="0.2 0 0.05"><freejoint/>'

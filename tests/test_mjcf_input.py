@@ -11,6 +11,7 @@ import re
 from pathlib import Path
 
 import pytest
+from _cli import run_captured as run
 
 from ocl.cli import main
 from ocl.mjcf.export import TEXT_SCENE, export_mjcf
@@ -27,15 +28,6 @@ def world_text(*, table: str = "", body: str = "", geom: str = "", name: str = "
     return (f"{declaration}<mujoco model=\"t\">{top}<worldbody>{TABLE.format(table=table)}"
             f"{BODY.format(name=name, x=0.2, y=0, body=body, geom=geom)}"
             f"{BODY.format(name='b', x=0.3, y=0.2, body='', geom='')}</worldbody></mujoco>\n")
-
-
-def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    try:
-        code = main(argv)
-    except SystemExit as e:
-        code = int(e.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def refused(world: Path, capsys, *, target: str | None = "a") -> str:

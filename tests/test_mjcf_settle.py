@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _cli import run_captured as run
 
 from ocl.backend import create_backend
-from ocl.cli import main
 from ocl.mjcf.importer import import_mjcf
 from ocl.scene import load
 
@@ -24,15 +24,6 @@ SPONGES = DATA / "sponges" / "sponge_bay.xml"
 BENCHMARK = DATA / "benchmark" / "shelf_clutter.xml"
 TABLE = '<geom name="table" type="box" pos="0.25 0 -0.02" size="0.25 0.4 0.02"/>'
 A = '<body name="a" pos="0.2 -0.2 0.05"><freejoint/><geom type="box" size="0.03 0.03 0.05"/></body>'
-
-
-def run(argv: list[str], capsys) -> tuple[int, str, str]:
-    try:
-        code = main(argv)
-    except SystemExit as e:
-        code = int(e.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def world(folder: Path, bodies: str, static: str = TABLE) -> Path:

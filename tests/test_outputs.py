@@ -7,8 +7,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from _cli import run_captured as run
 
-from ocl.cli import main
 from ocl.outputs import FIGURE_SUFFIXES
 
 # Each command, with its output under a path whose folder is a file. Where the command
@@ -28,15 +28,6 @@ UNDER_A_FILE = {
     "view --export": ["view", "nowhere", "--export", "{f}/x.html"],
     "bench search --out": ["bench", "search", "--scenes", "nowhere.yaml", "--out", "{f}/b"],
 }
-
-
-def run(argv: list[str], capsys) -> tuple[int, str, str]:
-    try:
-        code = main(argv)
-    except SystemExit as e:
-        code = int(e.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 @pytest.mark.parametrize("case", sorted(UNDER_A_FILE))

@@ -490,7 +490,7 @@ MOVED: dict[str, str] = {
 
 
 def _check_top(name: str, v: Any, source: str) -> None:
-    if name == "preset" and v not in PRESETS:
+    if name == "preset" and (not isinstance(v, str) or v not in PRESETS):
         raise ConfigError(f"{source}: planner parameter preset: expected one of "
                           f"{', '.join(PRESETS)}, got {v!r}")
     if name == "seed" and (isinstance(v, bool) or not isinstance(v, int)

@@ -85,3 +85,18 @@ def test_a_push_region_by_the_open_front_and_with_its_yaw(tmp_path: Path, capsys
         code, _, err = run(["scene", "show", str(_push(tmp_path, **region)), "--out",
                             str(tmp_path / "x.png")], capsys)
         assert code == 0, err
+
+
+@pytest.mark.parametrize("how", ["--config", "--set"])
+def test_a_preset_that_is_not_a_name(how: str, tmp_path: Path, capsys) -> None:
+    """(found by the fuzzer: a list as a config file's preset was a TypeError; --set's
+    value is text, and was refused already)"""
+    if how == "--config":
+        path = tmp_path / "p.json"
+        path.write_text('{"planner": {"preset": [[[[]]]]}}')
+        argv = ["plan", "--config", str(path)]
+    else:
+        argv = ["plan", "--set", "preset=[1]"]
+    code, _, err = run(argv, capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert "planner parameter preset: expected one of default, paper, got " in err, err

@@ -205,6 +205,7 @@ def test_sources_episode_folder_report_experiment_and_scene(
     (["default", "--episode", "default/ol/0"], "--episode is for experiment folders"),
     (["{tmp}"], "holds neither report.json"),
     (["{renamed}"], "not a shipped scene: give its file with --scene FILE"),
+    (["{params}", "--export", "{tmp}/x.html"], "true_params: expected a mapping"),  # fuzzer
 ])
 def test_bad_sources_are_one_line_exit_2(tmp_path: Path, report: EpisodeReport,
                                          capsys: pytest.CaptureFixture[str], argv: list[str],
@@ -212,9 +213,11 @@ def test_bad_sources_are_one_line_exit_2(tmp_path: Path, report: EpisodeReport,
     exp = _experiment(tmp_path, report)
     renamed = tmp_path / "renamed.json"
     renamed.write_text(json.dumps({**report.to_dict(), "scene": "no_such_scene"}))
+    params = tmp_path / "params.json"
+    params.write_text(json.dumps({**report.to_dict(), "true_params": True}))
     empty = tmp_path / "empty"
     empty.mkdir()
-    argv = [a.format(exp=exp, tmp=empty, renamed=renamed) for a in argv]
+    argv = [a.format(exp=exp, tmp=empty, renamed=renamed, params=params) for a in argv]
     assert run_cli(["view", *argv]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err

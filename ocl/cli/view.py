@@ -176,8 +176,10 @@ def check_report(report: Any, scene: Any, where: str) -> None:
         array("metric_samples", None)
     if any(not 0 <= a <= b < steps for a, b, _ in report.segments):
         raise ConfigError(f"{where}: segments: expected steps within the plan's {steps}")
-    scales = (report.true_params or {}).get("size_scale") if isinstance(
-        report.true_params, dict) else None
+    if report.true_params is not None and not isinstance(report.true_params, dict):
+        raise ConfigError(f"{where}: true_params: expected a mapping of the execution "
+                          f"world's parameters")
+    scales = (report.true_params or {}).get("size_scale")
     if scales is not None:
         sizes = np.asarray(scales, dtype=object)
         if sizes.shape != (k,) or not all(isinstance(x, int | float) and 0 < x < 10

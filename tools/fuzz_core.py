@@ -172,7 +172,10 @@ def mutate_scene(data: dict, rng: random.Random) -> dict:
         elif op in ("scale", "nudge") and isinstance(value, int | float) \
                 and not isinstance(value, bool):
             factor = 10.0 ** rng.randint(-4, 4) if op == "scale" else rng.uniform(0.5, 1.5)
-            parent[key] = value * factor if value else rng.uniform(-1, 1)
+            try:
+                parent[key] = value * factor if value else rng.uniform(-1, 1)
+            except OverflowError:  # an integer of hundreds of digits, from EXTREME
+                parent[key] = float("inf")
         elif op == "duplicate" and isinstance(value, list) and value:
             value.append(copy.deepcopy(rng.choice(value)))
         elif op == "duplicate" and isinstance(parent, list):

@@ -291,7 +291,7 @@ MOVED: dict[str, str] = {
 
 
 def _check_top(name: str, v: Any, source: str) -> None:
-    if name == "preset" and v not in PRESETS:
+    if name == "preset" and (not isinstance(v, str) or v not in PRESETS):
         raise ConfigError(f"{source}: planner parameter preset: expected one of "
                           f"{', '.join(PRESETS)}, got {v!r}")
     if name == "seed" and (isinstance(v, bool) or not isinstance(v, int)
@@ -365,6 +365,9 @@ def parse_assignments(items: list[str] | None, source: str = "--set") -> dict[st
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise ConfigError(f"{source} {item!r}: expected NAME=VALUE")
+        if not value.strip():
+            raise ConfigError(f"{source} {item!r}: no value after '='; expected NAME=VALUE "
+                              f"(leave out --set {key.strip()} for its default)")
         out[key.strip()] = value.strip()
     return out
 

@@ -143,7 +143,8 @@ def test_a_loop_through_an_entry_point_is_a_cycle() -> None:
 
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("ocl.errors", "ocl.geometry", "ocl.methods"),
+    ("ocl.errors", "ocl.geometry", "ocl.methods", "ocl.mujoco_log", "ocl.physics_cost",
+     "ocl.outputs"),
     ("ocl.fields",),
     ("ocl.risk", "ocl.optimizers"),
     ("ocl.params",),

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import re
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -49,6 +50,72 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+NEGATIVE = re.compile(r"-\.?\d")
+"""A value that starts with a minus and a digit: ``-0.9,0.6,0``, ``-1``, ``-.5``, ``-1e-3``."""
+
+
+def value_options(parser: argparse.ArgumentParser) -> tuple[set[str], set[str]]:
+    """The long options of ``parser`` and its subcommands that take a value, and all of
+    them (for argparse's unambiguous abbreviations)."""
+    takes, every = set(), set()
+    todo = [parser]
+    while todo:
+        p = todo.pop()
+        for a in p._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                todo += list(a.choices.values())
+                continue
+            names = {o for o in a.option_strings if o.startswith("--")}
+            every |= names
+            if a.nargs != 0:
+                takes |= names
+    return takes, every
+
+
+def join_negative_values(argv: Sequence[str], parser: argparse.ArgumentParser) -> list[str]:
+    """``--initial -0.9,0.6,0`` as ``--initial=-0.9,0.6,0``, for every option that takes a
+    value: argparse reads a word that starts with a minus as an option unless it is a
+    plain negative number, and then says ``expected one argument``."""
+    takes, every = value_options(parser)
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        word = argv[i]
+        if word == "--":
+            out += argv[i:]
+            break
+        name = word
+        if word.startswith("--") and "=" not in word and word not in every:
+            matches = [o for o in every if o.startswith(word)]
+            name = matches[0] if len(matches) == 1 else word
+        if name in takes and i + 1 < len(argv) and NEGATIVE.match(argv[i + 1]):
+            out.append(f"{word}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(word)
+        i += 1
+    return out
+
+
+PATH_ARGUMENTS = {"scene": "scene", "world": "WORLD.xml", "out": "--out", "mjcf": "--mjcf",
+                  "export": "--export", "video": "--video", "config": "--config",
+                  "into": "--into", "scenes": "--scenes", "dir": "DIR", "source": "SOURCE",
+                  "meshes": "MESH", "cache": "--cache"}
+"""The arguments (by their ``dest``) that name files or folders, for :func:`_check_paths`."""
+
+
+def _check_paths(args: argparse.Namespace) -> None:
+    """Every path argument is one a file system can hold (no NUL byte, no name over 255
+    bytes): one line here, not an exception wherever the path is first opened."""
+    from ocl.outputs import check_path_text
+
+    for dest, option in PATH_ARGUMENTS.items():
+        value = getattr(args, dest, None)
+        for text in value if isinstance(value, list) else [value]:
+            if isinstance(text, str):
+                check_path_text(text, option)
+
+
 class Terminated(BaseException):
     """Raised in the main thread by SIGTERM, so that a terminated command cleans up as an
     interrupted one does (a BaseException, like KeyboardInterrupt: no handler swallows it)."""
@@ -80,7 +147,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     old = _install_signal_handlers()
     try:
         parser = build_parser()
-        args = parser.parse_args(argv)
+        words = sys.argv[1:] if argv is None else list(argv)
+        args = parser.parse_args(join_negative_values(words, parser))
+        _check_paths(args)
         handler: Handler | None = getattr(args, "handler", None)
         if handler is None:
             parser.print_help()

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ocl.methods import METHODS, PLAN_METHODS
@@ -26,15 +25,15 @@ def _config(args: argparse.Namespace, scene: Scene) -> PlannerConfig:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from ocl import catalog as scenes
     from ocl.engines import create_backend
-    from ocl.execution.budget import check_budget, plan_steps
+    from ocl.execution.budget import plan_steps
     from ocl.execution.methods import method
     from ocl.planning.planner import Planner
     from ocl.progress import PlanProgress
 
     scene = scenes.load(args.scene)
     config = _config(args, scene)
-    check_budget(plan_steps(scene, config, args.method), yes=args.yes,
-                 what=f"this plan ({args.method})")
+    _check_work(plan_steps(scene, config, args.method), scene, args.backend, args.yes,
+                f"this plan ({args.method})")
     with create_backend(args.backend, scene) as backend:
         backend.settle()
         planner = Planner(backend, config, method(args.method).planner)
@@ -48,6 +47,22 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     else:
         print(describe_plan(result, args.method, planner.task.alpha))
     return 0
+
+
+def _check_work(steps: int, scene: Scene, engine: str, yes: bool, what: str) -> None:
+    """Refuse runaway work (:mod:`ocl.execution.budget`; the planning engine does nearly
+    all of an episode's physics), and announce long work on a terminal, beside the progress
+    display (where stderr is a pipe or a file, an interrupted command's one line stays the
+    only one)."""
+    import sys
+
+    from ocl.execution.budget import check_budget, notice, step_cost
+
+    cost = step_cost(scene, engine)
+    check_budget(steps, yes=yes, what=what, cost=cost)
+    line = notice(steps, what=what, cost=cost)
+    if line is not None and sys.stderr.isatty():
+        print(f"ocl: note: {line}", file=sys.stderr, flush=True)
 
 
 def describe_plan(result: PlanResult, method: str, alpha: float) -> str:
@@ -84,28 +99,33 @@ def add_config_options(p: argparse.ArgumentParser) -> None:
                         "a config file or a scene's planner section")
     p.add_argument("--yes", action="store_true",
                    help="start even when the estimated physics work is far too large (over "
-                        "24 h at the reference rate; without it such a run is refused)")
+                        "24 h at the reference rate, each step weighted by what the scene's "
+                        "objects make it cost; without it such a run is refused)")
 
 
 def _run_main_job(args: argparse.Namespace) -> int:
     from ocl import catalog as scenes
     from ocl.engines import backend_class, default_exec_backend
-    from ocl.execution.budget import check_budget, episode_steps
+    from ocl.execution.budget import episode_steps
     from ocl.execution.executor import Episode
+    from ocl.outputs import output_file, output_folder
     from ocl.progress import EpisodeProgress
 
+    out = output_folder(args.out, "--out", files=("report.json", "episode.png")) \
+        if args.out is not None else None
+    video = output_file(args.video, "--video", suffixes=(".gif",), what="a GIF file") \
+        if args.video is not None else None
     scene = scenes.load(args.scene)
     backend_class(args.plan_backend)
     exec_backend = args.exec_backend or default_exec_backend(args.plan_backend)
     backend_class(exec_backend)
     config = _config(args, scene)
-    check_budget(episode_steps(scene, config, args.method), yes=args.yes,
-                 what=f"this episode ({args.method})")
+    _check_work(episode_steps(scene, config, args.method), scene, args.plan_backend,
+                args.yes, f"this episode ({args.method})")
     if args.view:
         from ocl.cli.view import require_viewer
 
         require_viewer()
-    out = Path(args.out) if args.out else None
     with EpisodeProgress(args.method, enabled=not args.json) as bar:
         episode = Episode(scene, args.method, plan_backend=args.plan_backend,
                           exec_backend=exec_backend, seed=config.seed, config=config,
@@ -114,14 +134,15 @@ def _run_main_job(args: argparse.Namespace) -> int:
     if out is not None:
         from ocl.viz import episode_figure
 
-        out.mkdir(parents=True, exist_ok=True)
-        episode_figure(scene, report, out / "episode.png")
-        report.save(out / "report.json")
+        folder = out.prepare()
+        episode_figure(scene, report, folder / "episode.png")
+        report.save(folder / "report.json")
     print(report.to_json() if args.json else report.summary())
     if out is not None and not args.json:
-        print(f"  wrote       {out / 'report.json'}, {out / 'episode.png'}")
-    if args.video and not args.json:
-        print(f"  video       {args.video}")
+        print(f"  wrote       {out.path / 'report.json'}, {out.path / 'episode.png'}"
+              f"{out.created}")
+    if video is not None and not args.json:
+        print(f"  video       {video.path}{video.created}")
     if args.view:
         from ocl.cli.view import view_episode
 
@@ -136,13 +157,16 @@ def add_main_job(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plan-backend", default="mujoco",
                         help="engine the robot plans in (default: mujoco)")
     parser.add_argument("--exec-backend", default=None,
-                        help="engine that plays the real world (default: the other engine)")
+                        help="engine that plays the real world (default: pybullet for a "
+                             "mujoco plan, mujoco for any other)")
     parser.add_argument("--method", default="ocl", choices=list(METHODS),
                         help="execution method (default: ocl)")
-    parser.add_argument("--out", help="folder for report.json and episode.png")
+    parser.add_argument("--out", help="folder for report.json and episode.png (created if "
+                                      "missing)")
     parser.add_argument("--json", action="store_true", help="print the episode report as JSON")
     parser.add_argument("--video", metavar="PATH.gif",
-                        help="record the execution world as an animated GIF (25 fps)")
+                        help="record the execution world as an animated GIF (25 fps; its "
+                             "folder is created if missing)")
     parser.add_argument("--view", action="store_true",
                         help="after the episode, serve its interactive 3-D view (as `ocl "
                              "view`, on 127.0.0.1:8080) until Ctrl-C; needs ocl[view]")

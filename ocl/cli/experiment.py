@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ocl.errors import ConfigError, SceneError
+from ocl.errors import ConfigError
 from ocl.methods import METHODS
 
 
@@ -82,7 +82,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from ocl.config import resolve_config
     from ocl.experiment.report import make_report
     from ocl.experiment.runner import experiment_task, run_experiment
+    from ocl.outputs import output_folder
 
+    output_folder(args.out, "--out", files=("results.sqlite", "summary.md"))
     config = None
     if args.config is not None or args.set or args.preset:
         kind = experiment_task(Path(args.out), args.scenes, args.task)
@@ -118,10 +120,12 @@ def _print_report(report: Any) -> None:
 def cmd_report(args: argparse.Namespace) -> int:
     """``ocl report DIR``: statistics and figures from a result store."""
     from ocl.experiment.report import make_report
+    from ocl.outputs import output_folder
 
     folder = Path(args.dir)
     if not folder.is_dir():
         raise ConfigError(f"{folder}: no such experiment folder")
+    output_folder(folder, "ocl report", files=("summary.md", "summary.csv"))
     _print_report(make_report(folder))
     return 0
 
@@ -129,20 +133,19 @@ def cmd_report(args: argparse.Namespace) -> int:
 def cmd_scene_generate(args: argparse.Namespace) -> int:
     """``ocl scene generate``: one random scene of a task from a seed, written to ``--out``."""
     from ocl.catalog import generate, save
+    from ocl.outputs import SCENE_SUFFIXES, output_file
     from ocl.tasks import task_of
 
-    out = Path(args.out)
-    if out.suffix not in (".yaml", ".yml", ".json"):
-        raise SceneError(f"--out {out}: expected a .yaml, .yml or .json file name")
-    if out.is_dir():
-        raise SceneError(f"--out {out}: is a folder; give a file name")
+    target = output_file(args.out, "--out", suffixes=SCENE_SUFFIXES, what="a scene file",
+                         beside=("meshes",) if args.meshes else ())
+    out = target.path
     if args.meshes:
         return _generate_from_meshes(args, out)
     generated = generate(args.seed, task=args.task or "reach", objects=args.objects,
                          difficulty=args.difficulty, robot=args.robot)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    save(generated.scene, out)
-    print(f"wrote {out}: {generated.summary(task_of(generated.scene).describe())}")
+    save(generated.scene, target.prepare())
+    print(f"wrote {out}{target.created}: "
+          f"{generated.summary(task_of(generated.scene).describe())}")
     return 0
 
 
@@ -176,7 +179,8 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     ``generate`` on ``scene_sub`` (the ``ocl scene`` subcommands)."""
     p = sub.add_parser("experiment", help="run methods x generated scenes x seeds into a "
                                           "kill-safe result store, then write the report")
-    p.add_argument("--out", required=True, help="experiment folder (store, scenes, report)")
+    p.add_argument("--out", required=True, help="experiment folder (store, scenes, report; "
+                                                "created if missing)")
     p.add_argument("--scenes", metavar="N|A:B|PATH",
                    help="a count of generated scenes (seeds 0..N-1), a seed range A:B (seeds "
                         "A..B-1), or scene files: one file, a folder or a glob pattern in "
@@ -189,7 +193,7 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue the experiment in --out: run only the missing episodes, "
                         "with every setting it was started with (a flag that contradicts "
-                        "one is an error)")
+                        "one is an error); with nothing stored there it needs --scenes")
     p.add_argument("--retry-errors", action="store_true",
                    help="with --resume, also re-run episodes stored as errors")
     p.add_argument("--executor", choices=["local", "ray"], default="local",
@@ -200,7 +204,8 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
                         "flight (default: the cluster decides)")
     p.add_argument("--plan-backend", help="planning engine (default mujoco)")
     p.add_argument("--exec-backend", default=None,
-                   help="execution engine (default: the other engine)")
+                   help="execution engine (default: pybullet for a mujoco plan, mujoco for "
+                        "any other)")
     p.add_argument("--task", help="task type of the generated scenes, and of the scene "
                                   "files (default: reach; ocl tasks lists them)")
     p.add_argument("--difficulty", choices=list(LEVELS),
@@ -216,7 +221,8 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress display")
     p.add_argument("--yes", action="store_true",
                    help="start even when the estimated physics work is far too large (over "
-                        "24 h at the reference rate; without it such a run is refused)")
+                        "24 h at the reference rate, each step weighted by what the scene's "
+                        "objects make it cost; without it such a run is refused)")
     p.set_defaults(handler=cmd_experiment)
 
     p = sub.add_parser("report", help="summary table and figures of an experiment folder")
@@ -236,7 +242,8 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
                         "the task's shipped scene's, the planar gripper), standing where its "
                         "type says in front of the shelf, with its type's timing and planner "
                         "settings; the scene's name ends in -NAME")
-    p.add_argument("--out", required=True, help="scene file to write (.yaml or .json)")
+    p.add_argument("--out", required=True, help="scene file to write (.yaml, .yml or .json; "
+                                                "its folder is created if missing)")
     p.add_argument("--meshes", metavar="DIR_OR_PATTERN",
                    help="fill the shelf with meshes from a folder or glob pattern instead "
                         "(e.g. pybullet_data's random_urdfs/*/*.obj); --objects sets how many "

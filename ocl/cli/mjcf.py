@@ -35,12 +35,15 @@ def _numbers(count: int | None, what: str) -> Any:
 def cmd_import_mjcf(args: argparse.Namespace) -> int:
     from ocl.mjcf.importer import import_mjcf_file
     from ocl.mjcf.world import count
+    from ocl.outputs import SCENE_SUFFIXES, output_file
     from ocl.robots import robot_type
     from ocl.tasks import task_of
 
+    out = output_file(args.out, "--out", suffixes=SCENE_SUFFIXES, what="a scene file",
+                      beside=("meshes",))
     result = import_mjcf_file(args.world, args.out, target=args.target, robot=args.robot,
                               base=args.base, initial=args.initial,
-                              approximate=args.approximate)
+                              approximate=args.approximate, settle=args.settle)
     scene = result.scene
     sh = scene.shelf
     kinds: dict[str, int] = {}
@@ -60,18 +63,21 @@ def cmd_import_mjcf(args: argparse.Namespace) -> int:
         print(f"  note     {note}")
     for a in result.approximated:
         print(f"  approximated {a}")
-    print(f"wrote {args.out}")
+    print(f"wrote {args.out}{out.created}")
     return 0
 
 
 def cmd_export(args: argparse.Namespace) -> int:
     from ocl import catalog as scenes
     from ocl.mjcf.export import export_mjcf
+    from ocl.outputs import output_file
 
+    target = output_file(args.mjcf, "--mjcf", suffixes=(".xml",), what="an MJCF file",
+                         beside=("meshes",))
     scene = scenes.load(args.scene)
     out = export_mjcf(scene, args.mjcf)
-    print(f"wrote {out} ({len(scene.objects)} objects, {scene.robot.type}); view it with: "
-          f"python -m mujoco.viewer --mjcf {out}")
+    print(f"wrote {out}{target.created} ({len(scene.objects)} objects, {scene.robot.type}); "
+          f"view it with: python -m mujoco.viewer --mjcf {out}")
     return 0
 
 
@@ -87,12 +93,14 @@ def add_commands(scene_sub: Any) -> None:
                     "shelf's surface, OCL's walls where static boxes form them, other static "
                     "boxes obstacles. The world's own robot (bodies with hinge or slide "
                     "joints) is left out and replaced by --robot. What OCL cannot represent "
-                    "is one error, or with --approximate its bounding box or cylinder. "
+                    "is one error, or with --approximate its bounding box or cylinder; "
+                    "objects that overlap or sink into their support need --settle. "
                     "Writes SCENE (and meshes/ beside it for mesh objects) only if "
                     "everything succeeds.")
     p.add_argument("world", metavar="WORLD.xml", help="the MJCF world")
     p.add_argument("--out", required=True, metavar="SCENE.yaml",
-                   help="the scene file to write (.yaml/.yml/.json)")
+                   help="the scene file to write (.yaml/.yml/.json; its folder is created if "
+                        "missing)")
     p.add_argument("--target", metavar="BODY",
                    help="the free body to reach (needed unless the world is an OCL export, "
                         "which records it)")
@@ -106,13 +114,19 @@ def add_commands(scene_sub: Any) -> None:
                    metavar="X,Y,Z,YAW",
                    help="an arm's base pose (default: where its type puts it, e.g. the "
                         "Panda 0.5 m in front of the shelf's open side and 0.5 m below its "
-                        "surface); write --base=-0.5,0,0,0 when X is negative")
+                        "surface); values may start with a minus: --base -0.5,0,0,0")
     p.add_argument("--initial", type=_numbers(None, "comma-separated joint values"),
                    metavar="Q1,...",
                    help="initial joint values (planar gripper: X,Y,YAW, default 6 cm in "
                         "front of the shelf in line with the target; an arm: its joints, "
-                        "default its shipped scene's); --initial=-0.1,... when the first is "
-                        "negative")
+                        "default its shipped scene's); values may start with a minus: "
+                        "--initial -0.1,0,0")
+    p.add_argument("--settle", action="store_true",
+                   help="first simulate the world's objects in MuJoCo (its robot left out) "
+                        "until they rest, and import them there: objects that overlap (rigid "
+                        "stand-ins of soft ones) or sink into their support are pushed apart "
+                        "and up; prints which moved and how far; objects that topple, fall "
+                        "off or keep moving are an error naming them")
     p.add_argument("--approximate", action="store_true",
                    help="bound each body OCL cannot represent by a box or cylinder (and leave "
                         "out tendons, constraints, flexes) instead of refusing it; prints "
@@ -127,5 +141,6 @@ def add_commands(scene_sub: Any) -> None:
                     "Open it with: python -m mujoco.viewer --mjcf OUT.xml. "
                     "'ocl scene import-mjcf OUT.xml' reads the scene back.")
     p.add_argument("scene", metavar="SCENE", help="a scene file or a shipped scene name")
-    p.add_argument("--mjcf", required=True, metavar="OUT.xml", help="the MJCF file to write")
+    p.add_argument("--mjcf", required=True, metavar="OUT.xml",
+                   help="the MJCF file to write (its folder is created if missing)")
     p.set_defaults(handler=cmd_export)

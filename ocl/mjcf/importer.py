@@ -32,20 +32,18 @@ scene layer imports no engine at import time (``docs/design.md``, "Layers").
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import re
 import tempfile
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ocl import mujoco_log
 from ocl.errors import SceneError
 from ocl.mjcf.bodies import classify, elements, free_joint_notes, inertia_notes
-from ocl.mjcf.export import TEXT_SCENE, TEXT_TARGET
 from ocl.mjcf.objects import (
     Fit,
     Unrepresentable,
@@ -57,6 +55,7 @@ from ocl.mjcf.objects import (
     friction_against,
     lowest_geom,
 )
+from ocl.mjcf.reading import load_world, recorded
 from ocl.mjcf.static import (
     DROP_HEIGHT,
     REST_TOLERANCE,
@@ -71,6 +70,9 @@ from ocl.mjcf.world import Geom, World, clean, count, twist_yaw
 from ocl.scene import bounds
 from ocl.scene.model import Scene
 
+SETTLE_HINT = "; --settle lets MuJoCo settle the objects into place first"
+"""Said with the errors a world's objects settled by MuJoCo would not give (objects that
+overlap, sink into their support or float above it)."""
 
 @dataclass(frozen=True)
 class MjcfImport:
@@ -82,74 +84,16 @@ class MjcfImport:
     approximated: tuple[str, ...]
 
 
-# ------------------------------------------------------------------------------ reading
-
-
-def _first_line(e: Exception) -> str:
-    """MuJoCo's error text as one line: its first line, and the element and line it
-    names when it does."""
-    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
-    if not lines:
-        return type(e).__name__
-    msg = re.sub(r"^(XML )?Error: ", "", lines[0]).rstrip(":")
-    if len(lines) > 1 and lines[1].startswith(("Element", "Error=", "Object")):
-        msg += f" ({lines[1]})"
-    return msg
-
-
-def load_world(path: Path) -> World:
-    """Parse and compile ``path`` with MuJoCo (``mj_forward`` done); one-line errors."""
-    import mujoco
-
-    if not path.exists():
-        raise SceneError(f"{path}: MJCF world not found")
-    if not path.is_file():
-        raise SceneError(f"{path}: not a file")
-    if path.stat().st_size > bounds.FILE_BYTES:
-        raise SceneError(f"{path}: larger than {bounds.FILE_BYTES // 2**20} MiB; not read")
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as e:
-        raise SceneError(f"{path}: not an XML file ({e})") from None
-    except (OSError, RecursionError, ValueError) as e:
-        raise SceneError(f"{path}: cannot read the file ({e})") from None
-    if root.tag != "mujoco":
-        kind = " (a URDF robot)" if root.tag == "robot" else ""
-        raise SceneError(f"{path}: not an MJCF world: its root element is <{root.tag}>"
-                         f"{kind}, not <mujoco>")
-    try:
-        spec = mujoco.MjSpec.from_file(str(path))
-        model = spec.compile()
-    except Exception as e:  # MuJoCo's parser and compiler report ValueError
-        raise SceneError(f"{path}: MuJoCo cannot load the world: {_first_line(e)}") from None
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    return World(path, model, data, spec)
-
-
-def _recorded(world: World) -> tuple[str | None, dict[str, Any] | None]:
-    """The target and the scene sections an OCL export recorded, if any."""
-    texts = {t.name: t.data for t in world.spec.texts}
-    record = None
-    if TEXT_SCENE in texts:
-        try:
-            record = json.loads(texts[TEXT_SCENE])
-        except ValueError:
-            raise SceneError(f"{world.path}: custom text {TEXT_SCENE!r} is not the JSON an OCL "
-                             f"export writes") from None
-        if not isinstance(record, dict):
-            raise SceneError(f"{world.path}: custom text {TEXT_SCENE!r} is not a JSON object")
-    return texts.get(TEXT_TARGET), record
-
-
 # ------------------------------------------------------------------------------ mapping
 
 
 class _Import:
     """One import's state: the world, what it noted and approximated."""
 
-    def __init__(self, path: Path, approximate: bool, staging: Path) -> None:
+    def __init__(self, path: Path, approximate: bool, staging: Path,
+                 settled: bool = False) -> None:
         self.path, self.approximate, self.staging = path, approximate, staging
+        self.hint = "" if settled else SETTLE_HINT
         self.notes: list[str] = []
         self.approximated: list[str] = []
         self._friction_notes: list[str] = []
@@ -186,7 +130,8 @@ class _Import:
                 raise SceneError(
                     f"{self.path}: body {name!r}: does not rest on a static box or plane: no "
                     f"static top under its centre is within {1000 * REST_TOLERANCE:g} mm above "
-                    f"or {100 * DROP_HEIGHT:g} cm below its lowest point (z = {bottom:.4g} m)")
+                    f"or {100 * DROP_HEIGHT:g} cm below its lowest point (z = {bottom:.4g} m)"
+                    f"{self.hint}")
             found[name] = options[0]
         ids = {s.geom.id for s in found.values()}
         if len(ids) > 1:
@@ -296,10 +241,13 @@ def _model_bounds(uncertainty: dict[str, Any], entries: list[dict[str, Any]]
                                bounds.FRICTION)}
 
 
-def _annotate(e: SceneError, entries: list[dict[str, Any]], obstacles: list[dict[str, Any]]
-              ) -> SceneError:
-    """A scene-layer error, with the body or geom its ``objects[i]`` / ``obstacles[j]`` is."""
+def _annotate(e: SceneError, entries: list[dict[str, Any]], obstacles: list[dict[str, Any]],
+              hint: str = "") -> SceneError:
+    """A scene-layer error, with the body or geom its ``objects[i]`` / ``obstacles[j]`` is,
+    and ``hint`` when objects overlap."""
     text = str(e)
+    if "overlap at their initial poses" in text:
+        text += hint
     text = re.sub(r"objects\[(\d+)\]", lambda mt: f"{mt.group(0)} (body "
                   f"{entries[int(mt.group(1))]['name']!r})" if int(mt.group(1)) < len(entries)
                   else mt.group(0), text, count=1)
@@ -315,7 +263,8 @@ def _annotate(e: SceneError, entries: list[dict[str, Any]], obstacles: list[dict
 def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | None = None,
                 base: tuple[float, float, float, float] | None = None,
                 initial: tuple[float, ...] | None = None, approximate: bool = False,
-                staging: str | Path | None = None, name: str | None = None) -> MjcfImport:
+                staging: str | Path | None = None, name: str | None = None,
+                settle: bool = False) -> MjcfImport:
     """The scene of the MJCF world ``path`` (see the module docstring).
 
     ``target``: the target's body name (default: what an OCL export recorded); ``robot``:
@@ -324,7 +273,9 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
     front of the shelf's open side; ``approximate``: bound what OCL cannot
     represent instead of refusing it; ``staging``: where mesh objects' files are written
     (default: a new temporary folder); ``name``: the scene's name (default: the file's
-    stem). Raises :class:`~ocl.errors.SceneError` (one line) for every bad input.
+    stem); ``settle``: simulate the world's objects until they rest and read them there
+    (:mod:`ocl.mjcf.settle`). Raises :class:`~ocl.errors.SceneError` (one line) for every
+    bad input.
     """
     from ocl.catalog import clear_start, from_dict, placed
     from ocl.robots import DEFAULT, available_robots, robot_type
@@ -334,12 +285,21 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
         raise SceneError(f"{path}: robot {robot!r}: expected a registered robot type "
                          f"({', '.join(available_robots())}; ocl robots lists them)")
     world0 = load_world(path)
-    recorded_target, record = _recorded(world0)
-    listed = (record or {}).get("fixed")  # immovable objects an export recorded
-    fixed = {n for n in listed if isinstance(n, str)} if isinstance(listed, list) else set()
+    recorded_target, record = recorded(world0)
+    fixed = set((record or {}).get("fixed") or ())  # immovable objects an export recorded
     bodies = classify(world0, fixed)
     folder = Path(staging) if staging is not None else Path(tempfile.mkdtemp(prefix="ocl-mjcf-"))
-    imp = _Import(path, approximate, folder)
+    imp = _Import(path, approximate, folder, settle)
+    if settle:
+        from ocl.mjcf.settle import settle as settle_world
+
+        settled = settle_world(world0, bodies)
+        world0 = settled.world
+        imp.notes.append(settled.describe())
+    if world0.warnings:
+        imp.notes.append(f"MuJoCo warned while loading the world, about the world's own "
+                         f"settings, which the scene does not keep: "
+                         f"{mujoco_log.folded(list(world0.warnings))}")
     roots: dict[int, tuple[list[int], bool, str | None]] = {
         t: (group, movable, None) for t, (group, movable) in bodies.objects.items()}
     for element, why, subtree in bodies.unsupported:
@@ -401,7 +361,7 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
         if not -REST_TOLERANCE <= d <= DROP_HEIGHT:  # a bounded body may reach lower
             raise SceneError(f"{path}: body {world.body_name(t)!r}: its lowest point is "
                              f"{1000 * d:.3g} mm from the surface (z = {surface.z:.4g} m); OCL "
-                             f"stands every object on it")
+                             f"stands every object on it{imp.hint}")
     moved = [abs(d) for d in off if abs(d) > 1e-6]
     if moved:
         imp.notes.append(f"{count(len(moved), 'object')} started up to {1000 * max(moved):.2g} "
@@ -487,7 +447,7 @@ def import_mjcf(path: str | Path, *, target: str | None = None, robot: str | Non
                                  f"clear the objects and obstacles")
         scene = from_dict(data, source=str(path))
     except SceneError as e:
-        raise _annotate(e, entries, boxes) from None
+        raise _annotate(e, entries, boxes, imp.hint) from None
     if record is None and abs(float(world.model.opt.timestep) - scene.task.timestep) > 1e-12:
         imp.notes.append(f"the world's timestep {float(world.model.opt.timestep):g} s is not "
                          f"kept: the scene steps at {scene.task.timestep:g} s (task.timestep), "

@@ -197,3 +197,37 @@ def test_mpc_with_a_deadline_keeps_every_re_plan_to_its_budget_of_batches() -> N
                     seed=1, config=cfg)
     per_rollout = 5 * 40  # N steps of dt / timestep physics steps
     assert r.replan_steps and all(s == per_rollout for s in r.replan_steps)
+
+
+def test_a_segment_whose_planned_state_is_out_of_reach_drops_the_plan() -> None:
+    """OCL's segment MPC aims at the plan's state at the segment's end; when its re-plan
+    cannot come within alpha of that state (here: the plan says an object ends a metre
+    away), OCL stops following the plan and says so, and the caller goes on with CC's MPC."""
+    import dataclasses
+
+    import numpy as np
+
+    from ocl.engines import create_backend
+    from ocl.execution.methods import Run
+    from ocl.execution.world import ExecutionWorld
+    from ocl.planning.graph import Segment
+    from ocl.planning.planner import Planner
+
+    scene = reach_scene()
+    cfg = TINY.replace(mpc_iterations=1)
+    with create_backend("mujoco", scene) as planning, create_backend("mujoco", scene) as eb:
+        planning.settle()
+        obs = planning.observe()
+        first = Planner(planning, cfg, "robust").plan(obs)
+        far = first.nominal.positions.copy()
+        far[2:, 0, 0] += 1.0  # after step 2 the plan's first object is a metre away
+        doctored = dataclasses.replace(first, nominal=first.nominal.replace(positions=far))
+        world = ExecutionWorld(eb, obs, np.random.default_rng(0), cfg)
+        run = Run(planning, world, np.random.default_rng(1), cfg, cfg.task_of(scene),
+                  doctored, lambda e: None)
+        run.segment_mpc(Segment(0, 2, False))
+        assert run.fell_back and world.actions == 0  # nothing of the plan was acted on
+        near = Run(planning, world, np.random.default_rng(1), cfg, cfg.task_of(scene), first,
+                   lambda e: None)
+        near.segment_mpc(Segment(0, 2, False))
+        assert not near.fell_back and world.actions == 2

@@ -252,3 +252,19 @@ def test_the_readme_table_matches_the_tree() -> None:
              for p in (ROOT / d).rglob("*.py") if p.name not in ("__init__.py", "__main__.py")}
     missing = sorted(files - linked)
     assert not missing, missing
+
+
+def test_every_package_is_installed() -> None:
+    """``pip install .`` ships only the packages pyproject.toml names: a new subpackage left
+    out of that list imports from a checkout and fails from the wheel."""
+    import tomllib
+
+    tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    folders = {prefix: ROOT / folder for prefix, folder in
+               {"ocl": "ocl", **tool["package-dir"]}.items()}
+    found = set()
+    for prefix, folder in folders.items():
+        for init in folder.rglob("__init__.py"):
+            parts = init.parent.relative_to(folder).parts
+            found.add(".".join([prefix, *parts]))
+    assert found - set(tool["packages"]) == set(), "add these to [tool.setuptools] packages"

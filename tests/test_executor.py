@@ -105,6 +105,28 @@ def test_report_json_round_trip_and_same_seed_same_report() -> None:
     assert c.without_wall_times() != a.without_wall_times()
 
 
+@pytest.mark.parametrize("method", ["ol", "ocl"])
+def test_an_episodes_plan_alone_is_its_first_plan(method: str) -> None:
+    """``Episode.plan`` (the workbench's plan) makes the plan ``Episode.run`` starts from:
+    the same settled start, worlds and random stream."""
+    import numpy as np
+
+    from ocl.execution.executor import Episode
+    from ocl.execution.progress_events import SegmentsPlanned
+
+    seen: list[SegmentsPlanned] = []
+    episode = Episode(reach_scene(), method, plan_backend="mujoco", exec_backend="mujoco",
+                      seed=4, config=TINY,
+                      progress=lambda e: seen.append(e) if isinstance(e, SegmentsPlanned)
+                      else None)
+    alone = episode.plan()
+    episode.run()
+    first = seen[0].plan
+    np.testing.assert_array_equal(alone.controls, first.controls)
+    assert (alone.J, alone.feasible) == (first.J, first.feasible)
+    np.testing.assert_array_equal(alone.E_e, first.E_e)
+
+
 def test_bad_input() -> None:
     with pytest.raises(ExecutionError, match="unknown method 'mpc'; valid: ol, rol"):
         run_episode(reach_scene(), "mpc")

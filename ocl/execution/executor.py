@@ -59,9 +59,29 @@ class Episode:
 
     # --------------------------------------------------------------------------------- run
 
-    def run(self) -> EpisodeReport:
+    def _streams(self) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
+        """The episode's random streams, from its seed: planning, the true world, the
+        observation noise."""
         seeds = np.random.SeedSequence(self.seed).spawn(3)
         plan_rng, world_rng, noise_rng = (np.random.default_rng(s) for s in seeds)
+        return plan_rng, world_rng, noise_rng
+
+    def plan(self) -> PlanResult:
+        """The episode's first plan alone, exactly as :meth:`run` makes it (the same
+        planning world, settled start and random stream), without executing it; progress
+        reports its iterations as :meth:`run` does."""
+        plan_rng, _, _ = self._streams()
+        with create_backend(self.plan_backend_name, self.scene, workers=self.workers) as planning:
+            planning.settle(SETTLE)
+            return self._first_plan(planning, planning.observe(), plan_rng)
+
+    def _first_plan(self, planning: PhysicsBackend, observed: Observation,
+                    rng: np.random.Generator) -> PlanResult:
+        return Planner(planning, self.config, self.method.planner).plan(
+            observed, rng=rng, progress=lambda s: self.progress(PlanIteration("plan", s)))
+
+    def run(self) -> EpisodeReport:
+        plan_rng, world_rng, noise_rng = self._streams()
         true_params = draw_world_params(self.scene, world_rng, 1)[0]
         with create_backend(self.plan_backend_name, self.scene, workers=self.workers) as planning, \
                 create_backend(self.exec_backend_name, self.scene, true_params,
@@ -79,8 +99,7 @@ class Episode:
     def _run(self, planning: PhysicsBackend, world: ExecutionWorld, observed: Observation,
              rng: np.random.Generator, true_params: WorldParams) -> EpisodeReport:
         t0 = time.perf_counter()
-        first = Planner(planning, self.config, self.method.planner).plan(
-            observed, rng=rng, progress=lambda s: self.progress(PlanIteration("plan", s)))
+        first = self._first_plan(planning, observed, rng)
         planning_time = time.perf_counter() - t0
         segments = self.method.segments(first, self.config)
         self.progress(SegmentsPlanned(segments, first))

@@ -30,7 +30,10 @@ from ocl.robots.planar import gripper_height
 from ocl.view.scene3d import (
     START_OPACITY,
     build_view,
+    executed_line,
+    plan_lines,
     rgb,
+    sample_points,
     yaw_quaternion,
 )
 from ocl.viz import NON_ROBUST_COLOR, ROBUST_COLOR
@@ -119,6 +122,25 @@ def test_plan_segments_take_the_png_colours_and_samples_are_drawn(
     assert all(len(p.points) == 2 * (n + 1) for p in view.points)  # only the moved object
     assert dict(view.info)["segments"] == f"0-2 open-loop, 2-{n} MPC"
     assert k == np.array(report.executed_positions).shape[1]
+
+
+def test_plan_lines_and_samples_in_other_colours(report: EpisodeReport) -> None:
+    """What the workbench draws a kept run with: the same lines and points, recoloured."""
+    scene = scenes.load("default")
+    n = len(report.plan_joints) - 1
+    a, b = (0.1, 0.2, 0.3), (0.4, 0.5, 0.6)
+    lines = plan_lines(scene, report.plan_joints, [(0, 2, True), (2, n, False)],
+                       colors=(a, b), width=0.02)
+    assert [(line.name, line.color, line.width) for line in lines] == [
+        ("plan/segment_0_robust", a, 0.02), ("plan/segment_1_mpc", b, 0.02)]
+    assert [line.name for line in plan_lines(scene, report.plan_joints, [])] == ["plan/path"]
+    samples = np.tile(np.array(report.plan_positions)[None, None], (2, 2, 1, 1, 1))
+    samples[..., 0, :] += np.linspace(0, 0.01, n + 1)[None, None, :, None]
+    clouds = sample_points(samples, color=a)
+    assert len(clouds) == 2 and all(np.allclose(c.colors, a) for c in clouds)
+    np.testing.assert_allclose(executed_line(scene, report.executed_joints).points,
+                               robot_model(scene).frame_from_joints(
+                                   np.array(report.executed_joints)).point)
 
 
 def test_panda_links_are_meshes_at_the_urdf_frames() -> None:

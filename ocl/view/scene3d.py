@@ -262,22 +262,49 @@ def _panel(scene: Scene, report: Any | None) -> list[tuple[str, str]]:
     return rows
 
 
-def _sample_points(samples: np.ndarray) -> list[Points]:
-    """The metric computation's object positions (W, N_c, N+1, K, 3) of objects that moved
-    in some sample, one cloud per world, coloured as in the PNG (viridis by world)."""
+def sample_points(samples: Any, color: Rgb | None = None) -> list[Points]:
+    """The metric computation's object positions ``samples`` (W, N_c, N+1, K, 3) of objects
+    that moved in some sample, one cloud per world (``samples/world_w``), coloured as in the
+    PNG (viridis by world), or all ``color``."""
     import matplotlib
 
+    samples = np.asarray(samples, dtype=float)
     moved = np.linalg.norm(samples - samples[:, :, :1], axis=-1).max(axis=(0, 1, 2)) > 1e-3
     cmap = matplotlib.colormaps["viridis"].resampled(max(samples.shape[0], 1))
     out = []
     for w in range(samples.shape[0]):
         pts = samples[w][:, :, moved].reshape(-1, 3)
         if len(pts):
-            color = np.tile(np.array(cmap(w)[:3]), (len(pts), 1))
-            out.append(Points(f"samples/world_{w}", pts, color))
+            c = np.array(color if color is not None else cmap(w)[:3])
+            out.append(Points(f"samples/world_{w}", pts, np.tile(c, (len(pts), 1))))
     return out
 
 
+def plan_lines(scene: Scene, joints: Any, segments: Sequence[tuple[int, int, bool]], *,
+               colors: tuple[Rgb, Rgb] | None = None, width: float = 0.008) -> list[Polyline]:
+    """The plan's gripper path through ``joints`` (N+1, n_q), one line per segment
+    ``(start, end, robust)`` (``plan/segment_i_robust`` or ``_mpc``), in ``colors`` (robust,
+    non-robust; default the PNG's red and blue); one robust-coloured ``plan/path`` when
+    there are no segments."""
+    robust_color, mpc_color = colors or (rgb(ROBUST_COLOR), rgb(NON_ROBUST_COLOR))
+    g = _gripper_path(scene, joints)
+    lines = [Polyline(f"plan/segment_{i}_{'robust' if robust else 'mpc'}", g[a:b + 1],
+                      robust_color if robust else mpc_color, width)
+             for i, (a, b, robust) in enumerate(segments)]
+    return lines or [Polyline("plan/path", g, robust_color, width)]
+
+
+def executed_line(scene: Scene, joints: Any, color: Rgb | None = None) -> Polyline:
+    """The executed gripper path through ``joints`` (T, n_q), ``executed/path``."""
+    return Polyline("executed/path", _gripper_path(scene, joints),
+                    color or rgb(EXECUTED_PATH_COLOR), width=0.003)
+
+
+LEGEND: tuple[tuple[str, Rgb], ...] = (
+    ("plan: robust segment (open-loop)", rgb(ROBUST_COLOR)),
+    ("plan: non-robust segment (MPC)", rgb(NON_ROBUST_COLOR)),
+    ("executed gripper path (G)", rgb(EXECUTED_PATH_COLOR)))
+"""What an episode's lines mean, in their colours."""
 MARKER_OPACITY = 0.35
 
 
@@ -329,20 +356,11 @@ def build_view(scene: Scene, report: Any | None = None) -> View3D:
             bodies.append(Body(f"objects/{o.name}", geometry, rgb(o.color), pos[:, k],
                                quat[:, k]))
         bodies += _robot_bodies(scene, np.asarray(r.executed_joints, dtype=float))
-        plan_g = _gripper_path(scene, r.plan_joints)
-        for i, (a, b, robust) in enumerate(r.segments):
-            color = rgb(ROBUST_COLOR if robust else NON_ROBUST_COLOR)
-            lines.append(Polyline(f"plan/segment_{i}_{'robust' if robust else 'mpc'}",
-                                  plan_g[a:b + 1], color))
-        if not r.segments:
-            lines.append(Polyline("plan/path", plan_g, rgb(ROBUST_COLOR)))
-        lines.append(Polyline("executed/path", _gripper_path(scene, r.executed_joints),
-                              rgb(EXECUTED_PATH_COLOR), width=0.003))
+        lines += plan_lines(scene, r.plan_joints, r.segments)
+        lines.append(executed_line(scene, r.executed_joints))
         if r.metric_samples is not None:
-            points += _sample_points(np.asarray(r.metric_samples, dtype=float))
-        legend = [("plan: robust segment (open-loop)", rgb(ROBUST_COLOR)),
-                  ("plan: non-robust segment (MPC)", rgb(NON_ROBUST_COLOR)),
-                  ("executed gripper path (G)", rgb(EXECUTED_PATH_COLOR))]
+            points += sample_points(r.metric_samples)
+        legend = list(LEGEND)
         times = np.arange(len(pos)) * scene.task.dt
         title = f"{r.method.upper()} on {r.scene!r}"
     sh = scene.shelf

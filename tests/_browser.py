@@ -150,6 +150,30 @@ class Browser:
             self.wait(0.25)
         raise TimeoutError(expression)
 
+    def click(self, expression: str) -> None:
+        """Click, with the mouse as a user would, the middle of the element a JavaScript
+        expression gives (scrolled into view first)."""
+        xy = self.evaluate(f"(() => {{ const e = {expression}; if (!e) return null; "
+                           f"e.scrollIntoView({{block: 'center'}}); const r = "
+                           f"e.getBoundingClientRect(); return [r.x + r.width / 2, "
+                           f"r.y + r.height / 2]; }})()")
+        if not xy:
+            raise LookupError(expression)
+        for kind in ("mousePressed", "mouseReleased"):
+            self.call("Input.dispatchMouseEvent", type=kind, x=xy[0], y=xy[1],
+                      button="left", clickCount=1)
+
+    def type_into(self, expression: str, text: str) -> None:
+        """Replace the text of the input element a JavaScript expression gives, typed as
+        a user types (focus, select all, insert the text, Tab away)."""
+        focused = self.evaluate(f"(() => {{ const e = {expression}; if (!e) return false; "
+                                f"e.scrollIntoView({{block: 'center'}}); e.focus(); e.select(); "
+                                f"return document.activeElement === e; }})()")
+        if not focused:
+            raise LookupError(expression)
+        self.call("Input.insertText", text=text)
+        self.press("Tab", 9)
+
     def press(self, key: str, code: int) -> None:
         for kind in ("keyDown", "keyUp"):
             self.call("Input.dispatchKeyEvent", type=kind, key=key, code=key,
@@ -178,3 +202,41 @@ class Browser:
     def requested_urls(self) -> list[str]:
         return [e["params"]["request"]["url"] for e in self.events
                 if e["method"] == "Network.requestWillBeSent"]
+
+
+def pixels(png: bytes) -> Any:
+    """A screenshot as an (H, W, 3) integer array."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+
+
+def canvas_region(img: Any) -> Any:
+    """The 3-D canvas left of the docked panel, clear of the notification and the axes."""
+    return img[160:700, 80:860]
+
+
+def greens(region: Any) -> int:
+    """Pixels of the default scene's green target under the view's lighting."""
+    r, g, b = region[..., 0], region[..., 1], region[..., 2]
+    return int(((g > 110) & (g > r + 50) & (g > b + 50)).sum())
+
+
+def shelf_browns(region: Any) -> int:
+    """The walls' STATIC_COLOR (#b89a72) under the view's lighting: r > g > b, warm."""
+    r, g, b = region[..., 0], region[..., 1], region[..., 2]
+    return int(((r > g + 8) & (g > b + 8) & (r - b > 35) & (r > 90)).sum())
+
+
+def drawn(region: Any) -> bool:
+    """The default scene is drawn (faded in): its target and its shelf show."""
+    return greens(region) > 30 and shelf_browns(region) > 2000
+
+
+def local(url: str) -> bool:
+    """A URL of this machine (the page must fetch nothing from anywhere else)."""
+    return url.startswith(("http://127.0.0.1", "ws://127.0.0.1", "data:", "blob:", "about:",
+                           "file://"))

@@ -5,7 +5,6 @@ outside network, the time slider changes the picture, Ctrl-C exits 130 with one 
 from __future__ import annotations
 
 import dataclasses
-import io
 import json
 import re
 import signal
@@ -16,9 +15,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _browser import Browser, find_chromium, free_port
+from _browser import (
+    Browser,
+    canvas_region,
+    drawn,
+    free_port,
+    greens,
+    local,
+    pixels,
+    shelf_browns,
+)
 from _cli import run_cli
-from PIL import Image
 
 from ocl import catalog as scenes
 from ocl.cli.view import load_source
@@ -295,35 +302,6 @@ def test_help_texts_name_the_defaults(capsys: pytest.CaptureFixture[str]) -> Non
 # ---------------------------------------------------------------------------------- browser
 
 
-def _pixels(png: bytes) -> np.ndarray:
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
-
-
-def _canvas_region(img: np.ndarray) -> np.ndarray:
-    """The 3-D canvas left of the docked panel, clear of the notification and the axes."""
-    return img[160:700, 80:860]
-
-
-def _greens(region: np.ndarray) -> int:
-    r, g, b = region[..., 0], region[..., 1], region[..., 2]
-    return int(((g > 110) & (g > r + 50) & (g > b + 50)).sum())
-
-
-def _shelf_browns(region: np.ndarray) -> int:
-    """The walls' STATIC_COLOR (#b89a72) under the view's lighting: r > g > b, warm."""
-    r, g, b = region[..., 0], region[..., 1], region[..., 2]
-    return int(((r > g + 8) & (g > b + 8) & (r - b > 35) & (r > 90)).sum())
-
-
-def _local(url: str) -> bool:
-    return url.startswith(("http://127.0.0.1", "ws://127.0.0.1", "data:", "blob:", "about:",
-                           "file://"))
-
-
-def _drawn(region: np.ndarray) -> bool:
-    return _greens(region) > 30 and _shelf_browns(region) > 2000
-
-
 def _settled_shot(browser: Browser, path: Path, timeout: float = 25.0) -> np.ndarray:
     """The canvas region once the picture has settled (the client fades the scene in as
     it loads, and pose updates arrive over the websocket): two screenshots half a second
@@ -331,22 +309,13 @@ def _settled_shot(browser: Browser, path: Path, timeout: float = 25.0) -> np.nda
     deadline = time.monotonic() + timeout
     previous = None
     while True:
-        region = _canvas_region(_pixels(browser.screenshot(path)))
+        region = canvas_region(pixels(browser.screenshot(path)))
         if previous is not None and (np.abs(region - previous).sum(axis=-1) > 30).sum() < 50:
             return region
         if time.monotonic() > deadline:
             return region
         previous = region
         browser.wait(0.5)
-
-
-@pytest.fixture(scope="module")
-def chromium() -> str:
-    exe = find_chromium()
-    if exe is None:
-        pytest.skip("no Chromium browser to drive: install Debian's chromium package "
-                    "(apt-get install chromium; .ci/run does)")
-    return exe
 
 
 def test_served_view_draws_the_episode_and_the_slider_moves_it(
@@ -365,10 +334,10 @@ def test_served_view_draws_the_episode_and_the_slider_moves_it(
             browser.wait_for("!!(document.querySelector('canvas') && "
                              "document.querySelector('[role=slider]'))")
             region = _settled_shot(browser, tmp_path / "start.png")
-            img = _pixels((tmp_path / "start.png").read_bytes())
+            img = pixels((tmp_path / "start.png").read_bytes())
             assert len(np.unique(img.reshape(-1, 3), axis=0)) > 200, "blank page"
-            assert _greens(region) > 30, "the green target is not drawn"
-            assert _shelf_browns(region) > 2000, "the shelf is not drawn"
+            assert greens(region) > 30, "the green target is not drawn"
+            assert shelf_browns(region) > 2000, "the shelf is not drawn"
             # Move the time slider as a user would: focus its thumb, press End.
             browser.evaluate("document.querySelector('[role=slider]').focus()")
             browser.press("End", 35)
@@ -379,9 +348,9 @@ def test_served_view_draws_the_episode_and_the_slider_moves_it(
             last = _settled_shot(browser, tmp_path / "end.png")
             changed = int((np.abs(last - region).sum(axis=-1) > 60).sum())
             assert changed > 500, "moving the slider did not change the picture"
-            assert _drawn(last)
+            assert drawn(last)
             assert browser.console_errors() == []
-            outside = [u for u in browser.requested_urls() if not _local(u)]
+            outside = [u for u in browser.requested_urls() if not local(u)]
             assert outside == [], outside
 
     finally:
@@ -399,10 +368,10 @@ def test_export_plays_from_disk_without_ocl(tmp_path: Path, episode_dir: Path,
         browser.goto(html.as_uri())
         browser.wait_for("!!document.querySelector('canvas')")
         deadline = time.monotonic() + 25  # it plays as it loads: wait until drawn
-        while not _drawn(exported := _canvas_region(_pixels(
+        while not drawn(exported := canvas_region(pixels(
                 browser.screenshot(tmp_path / "export.png")))) and (
                 time.monotonic() < deadline):
             browser.wait(0.5)
-        assert _drawn(exported), "the export does not draw the episode"
+        assert drawn(exported), "the export does not draw the episode"
         assert browser.console_errors() == []
-        assert [u for u in browser.requested_urls() if not _local(u)] == []
+        assert [u for u in browser.requested_urls() if not local(u)] == []

@@ -159,6 +159,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("ocl.execution",),
     ("ocl.conformance", "ocl.mjcf", "ocl.meshes.importer", "ocl.experiment", "ocl.bench",
      "ocl.bench_search", "ocl.viz", "ocl.progress", "ocl.view"),
+    ("ocl.workbench",),
     ("ocl.cli", "ocl"),
 )
 """The layers of ``docs/design.md``, bottom first: a module may import its own layer and

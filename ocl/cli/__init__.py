@@ -5,7 +5,8 @@ its way out (worker processes stopped, output files only ever replaced whole); a
 signal during that cleanup is ignored. docs/design.md, "Bad input and interrupts".
 
 The commands live in one module per group (:mod:`~ocl.cli.episode`, :mod:`~ocl.cli.info`,
-:mod:`~ocl.cli.experiment`, :mod:`~ocl.cli.scene_import`, :mod:`~ocl.cli.mjcf`); each
+:mod:`~ocl.cli.experiment`, :mod:`~ocl.cli.scene_import`, :mod:`~ocl.cli.mjcf`,
+:mod:`~ocl.cli.view`, :mod:`~ocl.cli.workbench`); each
 imports what its handler needs only when it runs, so that ``ocl --help`` stays fast.
 """
 
@@ -18,7 +19,7 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 
-from ocl.cli import episode, experiment, info, mjcf, scene_import, view
+from ocl.cli import episode, experiment, info, mjcf, scene_import, view, workbench
 from ocl.errors import OCLError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -46,6 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     scene_import.add_commands(scene)
     mjcf.add_commands(scene)
     view.add_commands(sub)
+    workbench.add_commands(sub)
     return parser
 
 

@@ -20,16 +20,17 @@ from typing import Any, TextIO
 
 from ocl.errors import ConfigError, SceneError
 
-INSTALL_HINT = 'the 3-D view needs the optional viewer: pip install "ocl[view]"'
+INSTALL_HINT = 'needs the optional viewer: pip install "ocl[view]"'
 
 
-def require_viewer() -> None:
-    """Raise a one-line :class:`ConfigError` if the ``view`` extra is not installed."""
+def require_viewer(what: str = "the 3-D view") -> None:
+    """Raise a one-line :class:`ConfigError` (``what`` needs ...) if the ``view`` extra is
+    not installed."""
     try:
         import trimesh  # noqa: F401
         import viser  # noqa: F401
     except ImportError:
-        raise ConfigError(INSTALL_HINT) from None
+        raise ConfigError(f"{what} {INSTALL_HINT}") from None
 
 
 FILE_BYTES = 16 * 1024 * 1024

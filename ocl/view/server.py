@@ -18,6 +18,7 @@ import contextlib
 import io
 import threading
 import time
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -107,11 +108,15 @@ def show_frame(handles: dict[str, Any], view: View3D, frame: int) -> None:
         h.wxyz = tuple(quat)
 
 
+def legend_html(legend: Sequence[tuple[str, tuple[float, float, float]]]) -> str:
+    """A legend for the panel's markdown: a square in each colour, then its text."""
+    return "".join(f"<span style='color:#{''.join(f'{c:02x}' for c in _rgb255(col))}'>"
+                   f"&#9632;</span> {text}<br/>" for text, col in legend)
+
+
 def _markdown(view: View3D) -> str:
     rows = "\n".join(f"| {k} | {v} |" for k, v in view.info)
-    legend = "".join(f"<span style='color:#{''.join(f'{c:02x}' for c in _rgb255(col))}'>"
-                     f"&#9632;</span> {text}<br/>" for text, col in view.legend)
-    return f"**{view.title}**\n\n| | |\n|---|---|\n{rows}\n\n{legend}"
+    return f"**{view.title}**\n\n| | |\n|---|---|\n{rows}\n\n{legend_html(view.legend)}"
 
 
 def make_server(host: str, port: int) -> Any:
@@ -130,6 +135,16 @@ def server_url(server: Any, host: str) -> str:
     """The page's address: ``http://HOST:PORT/`` (an IPv6 host in brackets)."""
     shown = f"[{host}]" if ":" in host else host
     return f"http://{shown}:{int(server.get_port())}/"
+
+
+def serve_until(closed: threading.Event, close: Callable[[], None]) -> None:
+    """Block until ``closed`` is set or Ctrl-C (KeyboardInterrupt, re-raised, which the main
+    thread gets while it waits), then ``close()``."""
+    try:
+        while not closed.wait(0.5):
+            pass
+    finally:
+        close()
 
 
 def stop_server(server: Any) -> None:
@@ -254,11 +269,7 @@ class ViewServer:
 
     def serve_forever(self) -> None:
         """Block until Ctrl-C (KeyboardInterrupt, re-raised) or :meth:`close`."""
-        try:
-            while not self._closed.wait(0.5):
-                pass
-        finally:
-            self.close()
+        serve_until(self._closed, self.close)
 
     def close(self) -> None:
         if not self._closed.is_set():

@@ -231,7 +231,11 @@ def test_plan_keep_and_compare_then_execute(bench: Workbench) -> None:
     a = bench.latest
     assert a.report is None and a.plan.perturbed is not None
     assert "E^r_e" in bench.results.content and "planned OCL" in bench.status.content
-    assert {"/latest", "/latest/samples"} <= set(bench._frames)  # noqa: SLF001
+    assert {"/latest", "/latest/samples"} <= set(bench.stage.frames)
+    bench.show_samples.value = False  # the page's toggles hide a run's folder as a whole
+    assert not bench.stage.frames["/latest/samples"].visible
+    assert bench.stage.frames["/latest"].visible
+    bench.show_samples.value = True
     bench.keep()
     assert bench.kept is a and bench.latest is None
     _set(bench, n_c=3)
@@ -242,7 +246,8 @@ def test_plan_keep_and_compare_then_execute(bench: Workbench) -> None:
     assert "A (kept)" in table and "B (latest)" in table and "| episode |" in table
     assert "B differs from A: n_c 2 → 3" in table
     # The executed run plays in the world; its first plan is the report's.
-    assert bench._playback is not None and bench._playback.view.frames == b.report.actions + 1  # noqa: SLF001
+    playback = bench.stage.playback
+    assert playback is not None and playback.view.frames == b.report.actions + 1
     assert b.plan.E_e == pytest.approx(b.report.E_e, nan_ok=True)
     assert [tuple(s) for s in b.segments] == [tuple(s) for s in b.report.segments]
 

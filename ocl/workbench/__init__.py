@@ -8,6 +8,8 @@ optional ``view`` extra).
 - :mod:`ocl.workbench.runs`: a plan or an executed episode (the executor's own), its
   numbers and its lines and points;
 - :mod:`ocl.workbench.panel`: the parameter folders as viser widgets;
+- :mod:`ocl.workbench.stage`: the 3-D scene: the world, the runs' lines and points, the
+  executed run's time slider;
 - :mod:`ocl.workbench.server`: the page, the worker thread, plan / execute / stop / compare
   / save;
 - the ``ocl workbench`` command lives in :mod:`ocl.cli.workbench`.

@@ -29,6 +29,7 @@ from ocl.planning.planner import PlanResult
 from ocl.scene import Scene
 from ocl.view.scene3d import (
     EXECUTED_PATH_COLOR,
+    LEGEND,
     Points,
     Polyline,
     Rgb,
@@ -37,7 +38,9 @@ from ocl.view.scene3d import (
     rgb,
     sample_points,
 )
+from ocl.view.server import legend_html
 from ocl.viz import NON_ROBUST_COLOR, ROBUST_COLOR
+from ocl.workbench.settings import differences
 
 
 @dataclass(frozen=True)
@@ -171,3 +174,29 @@ def overlays(run: Run, palette: Palette) -> tuple[list[Polyline], list[Points]]:
     if run.plan.perturbed is not None:
         points = sample_points(run.plan.perturbed.positions, palette.samples)
     return lines, points
+
+
+def compare(kept: Run | None, latest: Run | None) -> str:
+    """The panel's markdown of the runs: their :func:`rows` side by side (A, the kept run;
+    B, the latest), what B changed, and the legend of the scene's colours."""
+    runs = [(label, run) for label, run in (("A (kept)", kept), ("B (latest)", latest))
+            if run is not None]
+    if not runs:
+        return ""
+    names = list(dict.fromkeys(k for _, run in runs for k, _ in rows(run)))
+    table = {label: dict(rows(run)) for label, run in runs}
+    head = "| | " + " | ".join(label for label, _ in runs) + " |\n|---|" + "---|" * len(runs)
+    body = "\n".join(f"| {n} | " + " | ".join(table[label].get(n, "") for label, _ in runs)
+                     + " |" for n in names)
+    text = f"{head}\n{body}"
+    if kept is not None and latest is not None:
+        a, b = kept.job, latest.job
+        diff = [f"{k} {x} → {y}" for k, x, y in differences(a.config, b.config)]
+        diff += [f"{what} {x} → {y}" for what, x, y in (
+            ("method", a.method, b.method), ("plan engine", a.plan_backend, b.plan_backend),
+            ("execute engine", a.exec_backend, b.exec_backend)) if x != y]
+        text += "\n\nB differs from A: " + ("; ".join(diff) or "nothing (the same run)")
+    legend = [*LEGEND, ("kept run A: the same colours, faded, its path wider and lower",
+                        KEPT.robust)]
+    return (f"{text}\n\n{legend_html(legend)}dots: the plan's sampled object positions "
+            f"(B by world, A grey)")

@@ -14,7 +14,8 @@ as ``ocl view`` draws it.
   one-line error, which keeps the buttons from running), the progress, and the runs'
   numbers side by side;
 - what is shown (the latest run, the kept one, the sampled positions), the time slider and
-  play button of an executed run (:class:`ocl.view.server.Playback`), and **save config**.
+  play button of an executed run (the 3-D scene is :class:`ocl.workbench.stage.Stage`'s),
+  and **save config**.
 
 Threads. viser runs the websocket and the controls' callbacks in its own threads; the
 callbacks only check settings, rebuild folders and start jobs, under one lock. A plan or
@@ -27,7 +28,6 @@ thread. :meth:`Workbench.close` stops and joins them all.
 
 from __future__ import annotations
 
-import dataclasses
 import threading
 import time
 from collections.abc import Callable
@@ -41,28 +41,16 @@ from ocl.errors import OCLError
 from ocl.execution.progress_events import ActionTaken, Event, PlanIteration, SegmentsPlanned
 from ocl.methods import METHODS
 from ocl.scene import Scene
-from ocl.view.scene3d import LEGEND, View3D, build_view
-from ocl.view.server import (
-    Playback,
-    add_to_scene,
-    frame_view,
-    legend_html,
-    make_server,
-    serve_until,
-    server_url,
-    stop_server,
-)
+from ocl.view.server import make_server, serve_until, server_url, stop_server
 from ocl.workbench.panel import ParameterFolder
-from ocl.workbench.runs import KEPT, LATEST, Job, Run, execute_run, overlays, plan_run, rows
-from ocl.workbench.settings import build_config, differences, groups, save_config
+from ocl.workbench.runs import Job, Run, compare, execute_run, plan_run
+from ocl.workbench.settings import build_config, groups, save_config
+from ocl.workbench.stage import Stage
 
 Configure = Callable[[Scene, str, int], PlannerConfig]
 """The config a scene starts from, given the preset and the seed."""
 PROGRESS_EVERY = 0.1
 """s: the least time between two progress lines of planner iterations."""
-KEPT_BELOW = 0.01
-"""m: how much lower a kept run's lines and points are drawn than the latest run's."""
-_UNDRAWN = object()
 
 
 class Cancelled(Exception):  # noqa: N818 - what happened, not an error
@@ -100,16 +88,11 @@ class Workbench:
         self.latest: Run | None = None
         self.kept: Run | None = None
         self.message = ""
-        self._playback: Playback | None = None
-        self._playback_folder: Any = None
-        self._world: Any = None
-        self._world_report: Any = _UNDRAWN
-        self._rest: View3D | None = None
-        self._frames: dict[str, Any] = {}
         self._shown = 0.0
         self._iterations = self._actions = 0
         self.folders: dict[str, ParameterFolder] = {}
         self.server = make_server(host, port)
+        self.stage = Stage(self.server)
         config = self._starting_config(scene, preset, seed)
         self._build_panel(config, method, plan_backend,
                           exec_backend or default_exec_backend(plan_backend), save_path)
@@ -167,7 +150,9 @@ class Workbench:
         self.keep_button.on_click(lambda _: self.keep())
         self.save_button.on_click(lambda _: self.save())
         for h in (self.show_latest, self.show_kept, self.show_samples):
-            h.on_update(lambda _: self._visibility())
+            h.on_update(lambda _: self.stage.show(latest=self.show_latest.value,
+                                                  kept=self.show_kept.value,
+                                                  samples=self.show_samples.value))
 
     def _starting_config(self, scene: Scene, preset: str, seed: int) -> PlannerConfig:
         try:
@@ -275,64 +260,14 @@ class Workbench:
 
     def _draw_scene(self) -> None:
         with self._lock:
-            self._rest = build_view(self.scene)
-            frame_view(self.server, self._rest)
-            self._world_report = _UNDRAWN
+            self.stage.set_scene(self.scene)
             self._draw()
 
     def _draw(self) -> None:
-        """Draw the world (the scene at rest, or the latest run's episode with its time
-        slider) and the runs' lines and points; the panel's numbers."""
-        latest, kept = self.latest, self.kept
-        report = latest.report if latest is not None else None
-        if report is not self._world_report:
-            self._draw_world(report)
-        scene = self.server.scene
-        assert self._rest is not None  # drawn by _draw_scene first
-        with self.server.atomic():
-            for name in ("/kept", "/latest"):  # and what is under them
-                if name in self._frames:
-                    self._frames[name].remove()
-            self._frames = {}
-            for name, run, palette in (("/kept", kept, KEPT), ("/latest", latest, LATEST)):
-                if run is None:
-                    continue
-                lines, points = overlays(run, palette)
-                # A kept run lies a little lower, so that the latest one's path shows
-                # on top of it where the two agree.
-                self._frames[name] = scene.add_frame(name, show_axes=False, position=(
-                    0.0, 0.0, -KEPT_BELOW if run is kept else 0.0))
-                self._frames[f"{name}/samples"] = scene.add_frame(f"{name}/samples",
-                                                                  show_axes=False)
-                add_to_scene(self.server, dataclasses.replace(
-                    self._rest, bodies=(), lines=tuple(lines), points=tuple(points)),
-                    prefix=name, frame=False)
-            self._visibility()
-        self.results.content = _results(kept, latest)
-        self.keep_button.disabled = latest is None or self.busy
-
-    def _draw_world(self, report: Any) -> None:
-        if self._playback is not None:
-            self._playback.remove()
-            self._playback_folder.remove()
-            self._playback = None
-        if self._world is not None:
-            self._world.remove()
-        view = build_view(self.scene, report) if report is not None else self._rest
-        assert view is not None
-        self._world = self.server.scene.add_frame("/world", show_axes=False)
-        handles = add_to_scene(self.server, _bodies_only(view), prefix="/world", frame=False)
-        self._world_report = report
-        if report is not None:
-            self._playback_folder = self.server.gui.add_folder("playback (latest run)",
-                                                               order=10)
-            with self._playback_folder:
-                self._playback = Playback(self.server, view, handles)
-
-    def _visibility(self) -> None:
-        shown = {"/kept": self.show_kept.value, "/latest": self.show_latest.value}
-        for name, h in self._frames.items():
-            h.visible = shown.get(name, self.show_samples.value)
+        """Draw the runs (:class:`~ocl.workbench.stage.Stage`) and their numbers."""
+        self.stage.draw(self.latest, self.kept)
+        self.results.content = compare(self.kept, self.latest)
+        self.keep_button.disabled = self.latest is None or self.busy
 
     # ------------------------------------------------------------------------------- runs
 
@@ -471,41 +406,9 @@ class Workbench:
         self._closed.set()
         self._cancel.set()
         self.wait()
-        if self._playback is not None:
-            self._playback.close()
+        self.stage.close()
         stop_server(self.server)
-
-
-def _bodies_only(view: View3D) -> View3D:
-    return dataclasses.replace(view, lines=(), points=())
 
 
 def _line(e: Exception) -> str:
     return " ".join(str(e).splitlines())
-
-
-def _results(kept: Run | None, latest: Run | None) -> str:
-    runs = [(label, run) for label, run in (("A (kept)", kept), ("B (latest)", latest))
-            if run is not None]
-    if not runs:
-        return ""
-    names = [k for k, _ in rows(runs[0][1])]
-    for _, run in runs[1:]:
-        names += [k for k, _ in rows(run) if k not in names]
-    table = {label: dict(rows(run)) for label, run in runs}
-    head = "| | " + " | ".join(label for label, _ in runs) + " |\n|---|" + "---|" * len(runs)
-    body = "\n".join(f"| {n} | " + " | ".join(table[label].get(n, "") for label, _ in runs)
-                     + " |" for n in names)
-    text = f"{head}\n{body}"
-    if kept is not None and latest is not None:
-        diff = [f"{k} {a} → {b}" for k, a, b in differences(kept.job.config, latest.job.config)]
-        for what, a, b in (("method", kept.job.method, latest.job.method),
-                           ("plan engine", kept.job.plan_backend, latest.job.plan_backend),
-                           ("execute engine", kept.job.exec_backend, latest.job.exec_backend)):
-            if a != b:
-                diff.append(f"{what} {a} → {b}")
-        text += "\n\nB differs from A: " + ("; ".join(diff) or "nothing (the same run)")
-    legend = [*LEGEND, ("kept run A: the same colours, faded, its path wider and lower",
-                        KEPT.robust)]
-    return (f"{text}\n\n{legend_html(legend)}dots: the plan's sampled object positions "
-            f"(B by world, A grey)")

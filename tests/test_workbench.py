@@ -355,7 +355,7 @@ def test_bad_arguments_are_one_line_exit_2(capsys: pytest.CaptureFixture[str],
 
 def test_help_names_the_defaults(capsys: pytest.CaptureFixture[str]) -> None:
     assert run_cli(["workbench", "--help"]) == 0
-    text = capsys.readouterr().out
+    text = " ".join(capsys.readouterr().out.split())  # whatever the terminal's width
     for word in ("127.0.0.1", "8080", "--set", "--config", "--preset", "workbench.yaml",
                  "declared rule"):
         assert word in text, word

@@ -151,7 +151,7 @@ class SearchParams(Params):
     goal_margin: float = param.number(0.5, fraction=True)
     optimizer: str = param.custom("greedy", _optimizer_name, text=True,
                                   choices=optimizers.available_optimizers)
-    portfolio: str = param.custom("", _optimizer_names, text=True)
+    portfolio: str = param.custom("mppi", _optimizer_names, text=True)
     extend_infeasible: float = param.number(1.0, positive=True, hi=100.0)
     detours: int = param.count(1, 0, 64)
     detour_scale: float = param.number(0.5, positive=True, hi=10.0)

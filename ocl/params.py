@@ -40,13 +40,16 @@ def _risk_measure(v: Any, f: Field) -> Any:
 
 
 def _optimizer_names(v: Any, f: Field) -> str:
-    """Registered optimisers' names, comma-separated (or nothing)."""
+    """Registered optimisers' names, comma-separated; ``none`` (or nothing) for none."""
     if not isinstance(v, str):
-        raise f.fail("optimiser names separated by commas (or nothing)", v)
+        raise f.fail("optimiser names separated by commas (or none)", v)
+    if v.strip().lower() == "none":
+        return ""
     names = optimizers.available_optimizers()
     bad = [n for n in _split(v) if n not in names]
     if bad:
-        raise f.fail(f"registered optimisers ({', '.join(names)}), separated by commas", v)
+        raise f.fail(f"registered optimisers ({', '.join(names)}), separated by commas, "
+                     "or none", v)
     return ",".join(_split(v))
 
 
@@ -127,7 +130,7 @@ class SearchParams(Params):
     parameters are a concern of their own, :attr:`ocl.config.PlannerConfig.optimizer`);
     ``portfolio`` (optimisers, comma-separated, that a first plan's STO search tries in
     turn, each from the same first batch, while its best plan is still infeasible; the best
-    of them is kept); ``extend_infeasible`` (a first plan's search whose best plan is still
+    of them is kept; ``none``: no portfolio); ``extend_infeasible`` (a first plan's search whose best plan is still
     infeasible when its iterations run out goes on, up to this many times its iteration
     budget; 1: no extension; MPC re-plans never extend); ``detours`` and ``detour_scale`` (the first
     batch adds, per joint and sign,

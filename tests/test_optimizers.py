@@ -250,3 +250,14 @@ def test_a_portfolio_is_tried_while_the_first_plan_is_infeasible(kind: str) -> N
         be.settle()
         easy = Planner(be, cfg, kind).plan(be.observe())  # type: ignore[arg-type]
     assert easy.feasible and all(":" not in s.stage for s in easy.iterations)
+
+
+@pytest.mark.parametrize("text", ["none", "", " None "])
+def test_no_portfolio(text: str) -> None:
+    """``portfolio = none`` (what ``--set`` can say) and nothing both switch it off; the
+    default tries MPPI; an unknown name is refused."""
+    assert PlannerConfig(portfolio=text).search.portfolio_names == ()
+    assert PlannerConfig().search.portfolio_names == ("mppi",)
+    assert PlannerConfig.from_preset("paper").search.portfolio_names == ()
+    with pytest.raises(ConfigError, match="portfolio"):
+        PlannerConfig(portfolio="mppi,nope")

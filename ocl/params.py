@@ -130,9 +130,10 @@ class SearchParams(Params):
     parameters are a concern of their own, :attr:`ocl.config.PlannerConfig.optimizer`);
     ``portfolio`` (optimisers, comma-separated, that a first plan's STO search tries in
     turn, each from the same first batch, while its best plan is still infeasible; the best
-    of them is kept; ``none``: no portfolio); ``extend_infeasible`` (a first plan's search whose best plan is still
-    infeasible when its iterations run out goes on, up to this many times its iteration
-    budget; 1: no extension; MPC re-plans never extend); ``detours`` and ``detour_scale`` (the first
+    of them is kept; ``none``: no portfolio); ``extend_infeasible`` (a first plan's search
+    whose best plan is still infeasible when its iterations run out goes on, up to this many
+    times its iteration budget; 1: no extension; MPC re-plans never extend); ``detours`` and
+    ``detour_scale`` (the first
     batch adds, per joint and sign,
     ``detours`` swings out and back of up to ``detour_scale`` × the velocity bound);
     ``robust_sampling_ratio`` (RobustSTO's ν as a share of STO's); ``racing`` (a RobustSTO

@@ -91,14 +91,14 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
 
     ``scenes``: a count of generated scenes of task type ``task`` (seeds ``0..scenes-1``,
     ``difficulty``, ``objects``; see :func:`ocl.catalog.generate_scene`), a scene-set string
-    (:func:`ocl.catalog.parse_scene_set`: ``"20"``, ``"100:150"``, a file, folder or glob of scene files)
-    or the scenes themselves; every scene of an experiment has one task type. ``seeds``:
-    episode seeds ``0..seeds-1``. ``config``: the planner config of every episode, made for
-    that task type (``None``: each scene's ``planner:`` section over the defaults).
-    ``executor``: a name of :data:`ocl.experiment.executors.EXECUTORS` (``local``, ``ray``);
-    ``workers``: local processes (default 1), or the most Ray tasks in flight (default: as
-    many as the cluster schedules). See :mod:`ocl.experiment.store` for the store's
-    guarantees.
+    (:func:`ocl.catalog.parse_scene_set`: ``"20"``, ``"100:150"``, a file, folder or glob of
+    scene files) or the scenes themselves; every scene of an experiment has one task type.
+    ``seeds``: episode seeds ``0..seeds-1``. ``config``: the planner config of every
+    episode, made for that task type (``None``: each scene's ``planner:`` section over the
+    defaults). ``executor``: a name of :data:`ocl.experiment.executors.EXECUTORS`
+    (``local``, ``ray``); ``workers``: local processes (default 1), or the most Ray tasks in
+    flight (default: as many as the cluster schedules). See :mod:`ocl.experiment.store` for
+    the store's guarantees.
 
     Every setting that defines the experiment (scenes, task, methods, seeds, engines,
     difficulty, objects, config) is stored. With ``resume``, a setting left ``None`` is the

@@ -4,7 +4,8 @@ checked for what no file system can hold (``docs/design.md``, "Bad input and int
 Every command that writes checks its output paths first, so that a bad one is one line and
 exit 2 before any physics runs, never an exception after the work: a file where a folder
 must be or a folder where a file must be, a suffix the writer cannot write (a figure's
-format, ``.html``, ``.gif``, a scene's ``.yaml``/``.json``), or a folder that cannot be
+format, ``.html``, a video's ``.gif``/``.mp4`` and the writer an MP4 needs, a scene's
+``.yaml``/``.json``), or a folder that cannot be
 created because a file stands in its way or its parent is not writable. Folders that do not
 exist yet are created, as ``mkdir -p`` does, when the command writes (never on an error);
 :attr:`Output.created` names them, for the command's "wrote" line.
@@ -119,6 +120,18 @@ def output_file(path: str | Path, option: str, *, suffixes: Sequence[str] | None
     return Output(p, False, missing)
 
 
+def output_video(path: str | Path, option: str) -> Output:
+    """A video file the command will write: a suffix of :data:`ocl.video.FORMATS` (GIF,
+    MP4), and for MP4 the optional writer installed (one line naming the extra)."""
+    from ocl.video import FORMATS, missing_writer
+
+    out = output_file(path, option, suffixes=tuple(FORMATS), what="a video file")
+    reason = missing_writer(out.path.suffix)
+    if reason is not None:
+        raise ConfigError(f"{option} {out.path}: {reason}")
+    return out
+
+
 def output_folder(path: str | Path, option: str, *, files: Sequence[str] = (),
                   what: str = "a folder") -> Output:
     """A folder the command writes ``files`` into: not a file, there or creatable, and
@@ -139,4 +152,4 @@ def output_folder(path: str | Path, option: str, *, files: Sequence[str] = (),
 
 
 __all__ = ["FIGURE_SUFFIXES", "NAME_MAX", "PATH_MAX", "SCENE_SUFFIXES", "Output",
-           "check_path_text", "output_file", "output_folder"]
+           "check_path_text", "output_file", "output_folder", "output_video"]

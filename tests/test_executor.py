@@ -125,9 +125,10 @@ def test_video_of_the_execution_world(tmp_path, execute) -> None:
         assert im.size == (320, 240)
 
 
-def test_video_must_be_a_gif() -> None:
-    with pytest.raises(ExecutionError, match="only GIF videos"):
-        run_episode(free_scene(), "ol", video="run.mp4")
+def test_a_video_of_an_unknown_format_is_refused() -> None:
+    with pytest.raises(ExecutionError, match=r"--video run.avi: expected a video file ending "
+                                             r"in .gif, .mp4"):
+        run_episode(free_scene(), "ol", video="run.avi")
 
 
 def test_an_infeasible_plans_end_is_not_trusted_open_loop() -> None:

@@ -108,13 +108,12 @@ def _run_main_job(args: argparse.Namespace) -> int:
     from ocl.engines import backend_class, default_exec_backend
     from ocl.execution.budget import episode_steps
     from ocl.execution.executor import Episode
-    from ocl.outputs import output_file, output_folder
+    from ocl.outputs import output_folder, output_video
     from ocl.progress import EpisodeProgress
 
     out = output_folder(args.out, "--out", files=("report.json", "episode.png")) \
         if args.out is not None else None
-    video = output_file(args.video, "--video", suffixes=(".gif",), what="a GIF file") \
-        if args.video is not None else None
+    video = output_video(args.video, "--video") if args.video is not None else None
     scene = scenes.load(args.scene)
     backend_class(args.plan_backend)
     exec_backend = args.exec_backend or default_exec_backend(args.plan_backend)
@@ -164,9 +163,11 @@ def add_main_job(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", help="folder for report.json and episode.png (created if "
                                       "missing)")
     parser.add_argument("--json", action="store_true", help="print the episode report as JSON")
-    parser.add_argument("--video", metavar="PATH.gif",
-                        help="record the execution world as an animated GIF (25 fps; its "
-                             "folder is created if missing)")
+    parser.add_argument("--video", metavar="PATH.gif|PATH.mp4",
+                        help="record the execution world as a video, its format by the "
+                             "suffix: an animated GIF, or an MP4 (needs pip install "
+                             "\"ocl[video]\"); 25 frames per simulated second; its folder is "
+                             "created if missing")
     parser.add_argument("--view", action="store_true",
                         help="after the episode, serve its interactive 3-D view (as `ocl "
                              "view`, on 127.0.0.1:8080) until Ctrl-C; needs ocl[view]")

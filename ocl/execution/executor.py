@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,6 +33,9 @@ from ocl.execution.world import SETTLE, ExecutionWorld, check_robot_start
 from ocl.planning.graph import Segment
 from ocl.planning.planner import Planner, PlanResult
 from ocl.scene import Scene
+
+VIDEO_FPS = 25.0
+"""Frames per simulated second of ``--video`` (GIF or MP4, :mod:`ocl.video`)."""
 
 
 class Episode:
@@ -52,9 +56,12 @@ class Episode:
         self.progress = progress or (lambda e: None)
         self.workers = workers
         self.video = video
-        if video is not None and not str(video).lower().endswith(".gif"):
-            raise ExecutionError(f"--video {video}: only GIF videos are written (name the "
-                                 f"file *.gif)")
+        if video is not None:
+            from ocl.video import missing_writer
+
+            reason = missing_writer(Path(video).suffix)
+            if reason is not None:
+                raise ExecutionError(f"--video {video}: {reason}")
         check_robot_start(scene)
 
     # --------------------------------------------------------------------------------- run
@@ -70,10 +77,12 @@ class Episode:
             observed = planning.observe()
             world = ExecutionWorld(eb, observed, noise_rng, self.config)
             if self.video is not None:
-                world.record()
+                world.record(VIDEO_FPS)
             report = self._run(planning, world, observed, plan_rng, true_params)
             if self.video is not None and world.frames:
-                save_gif(world.frames, self.video, 1.0 / 25.0)
+                from ocl.video import write_video
+
+                write_video(world.frames, self.video, VIDEO_FPS)
             return report
 
     def _run(self, planning: PhysicsBackend, world: ExecutionWorld, observed: Observation,
@@ -121,21 +130,6 @@ class Episode:
             executed_quaternions=traj.quaternions.tolist(),
             true_params=true_params.to_dict(), config=self.config.to_dict(),
             task={"type": scene.task.type, "goal": task.goal_description, "alpha": task.alpha})
-
-
-def save_gif(frames: list[np.ndarray], path: str, frame_time: float) -> None:
-    """Write RGB frames as an animated GIF (atomically: a temporary name, then rename)."""
-    from pathlib import Path
-
-    from PIL import Image
-
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.stem}.tmp.gif")
-    images = [Image.fromarray(f) for f in frames]
-    images[0].save(tmp, save_all=True, append_images=images[1:],
-                   duration=round(1000 * frame_time), loop=0)
-    tmp.replace(target)
 
 
 def run_episode(scene: Scene, method: str = "ocl", **kwargs: Any) -> EpisodeReport:

@@ -33,3 +33,8 @@ class PlanningError(OCLError):
 
 class ExecutionError(OCLError):
     """An episode could not be executed."""
+
+
+class PolicyError(ExecutionError):
+    """A controller's action cannot be executed (a policy of the user's, or an agent in the
+    Gymnasium environment: not the robot's joint velocities), or its policy failed."""

@@ -9,6 +9,10 @@ commands must not load the planner.
 - ``cp``: RobustSTO with the nominal-model ("normal") metrics only, open-loop;
 - ``cc``: MPC, re-planning with STO before every action;
 - ``ocl``: RobustSTO, GetSegments, robust segments open-loop and the others with MPC.
+
+Beside them, ``policy`` runs a controller of the user's (``--policy MODULE:CALLABLE``, an
+observation-to-action callable, :mod:`ocl.execution.policy`) in the same execution world:
+it plans nothing, so that OCL's methods can be held up against it.
 """
 
 from __future__ import annotations
@@ -20,9 +24,15 @@ PlannerKind = Literal["sto", "robust", "cp"]
 model's metrics only."""
 
 METHODS: tuple[str, ...] = ("ol", "rol", "cp", "cc", "ocl")
-"""Every execution method, in the paper's order."""
+"""The paper's execution methods, in its order (an experiment's default)."""
+
+POLICY = "policy"
+"""The method that runs a controller of the user's, named with ``--policy``."""
+
+ALL_METHODS: tuple[str, ...] = (*METHODS, POLICY)
+"""Every method an episode or an experiment can run."""
 
 PLAN_METHODS: tuple[str, ...] = ("ol", "rol", "cp")
 """The methods ``ocl plan`` accepts: those that plan once (their planner is distinct)."""
 
-__all__ = ["METHODS", "PLAN_METHODS", "PlannerKind"]
+__all__ = ["ALL_METHODS", "METHODS", "PLAN_METHODS", "POLICY", "PlannerKind"]

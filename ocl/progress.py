@@ -72,9 +72,11 @@ class EpisodeProgress(_Display):
         elif isinstance(event, SegmentsPlanned):
             segs = ", ".join(f"{a}-{b} {'open-loop' if r else 'MPC'}"
                              for a, b, r in event.segments)
-            if self.enabled:
+            if self.enabled and segs:
                 self.console.print(f"segments: {segs}")
+            if event.plan is None:  # a controller's episode: nothing was planned
+                self._progress.update(self._plan, total=0, info="plans nothing")
             self._act = self._progress.add_task("executing", total=None, info="")
         elif isinstance(event, ActionTaken) and self._act is not None:
-            mode = "open-loop" if event.open_loop else "MPC"
+            mode = event.by or ("open-loop" if event.open_loop else "MPC")
             self._progress.update(self._act, advance=1, info=f"step {event.k} ({mode})")

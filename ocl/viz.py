@@ -176,21 +176,25 @@ def episode_figure(scene: Scene, report: EpisodeReport, path: str | Path) -> Pat
             ax.scatter(pts[:, 0], pts[:, 1], s=3, color=cmap(w), alpha=0.6, zorder=3,
                        label="sampled object positions (metrics)" if w == 0 else None)
     draw_objects(ax, scene, pos[-1], quat[-1], alpha=0.95)
-    plan_g = _gripper_path(scene, np.array(r.plan_joints))
-    for a, b, robust in r.segments:
-        ax.plot(plan_g[a:b + 1, 0], plan_g[a:b + 1, 1], lw=3, zorder=4,
-                color=ROBUST_COLOR if robust else NON_ROBUST_COLOR, solid_capstyle="round")
-    ax.plot(plan_g[:, 0], plan_g[:, 1], "o", ms=3, color="black", zorder=5)
+    if r.planned:  # a controller's episode (policy) has no plan to draw
+        plan_g = _gripper_path(scene, np.array(r.plan_joints))
+        for a, b, robust in r.segments:
+            ax.plot(plan_g[a:b + 1, 0], plan_g[a:b + 1, 1], lw=3, zorder=4,
+                    color=ROBUST_COLOR if robust else NON_ROBUST_COLOR,
+                    solid_capstyle="round")
+        ax.plot(plan_g[:, 0], plan_g[:, 1], "o", ms=3, color="black", zorder=5)
     exec_g = _gripper_path(scene, np.array(r.executed_joints))
     ax.plot(exec_g[:, 0], exec_g[:, 1], "--", color="black", lw=1.2, zorder=6,
             label="executed gripper path (G)")
     draw_robot(ax, scene, np.array(r.executed_joints[0]), alpha=0.3)
     draw_robot(ax, scene, np.array(r.executed_joints[-1]), alpha=0.9)
-    ax.plot([], [], lw=3, color=ROBUST_COLOR, label="plan: robust segment (open-loop)")
-    ax.plot([], [], lw=3, color=NON_ROBUST_COLOR, label="plan: non-robust segment (MPC)")
+    if r.planned:
+        ax.plot([], [], lw=3, color=ROBUST_COLOR, label="plan: robust segment (open-loop)")
+        ax.plot([], [], lw=3, color=NON_ROBUST_COLOR, label="plan: non-robust segment (MPC)")
     outcome = "success" if r.success else "failure: " + "; ".join(r.failures)
     metric = f"E^r_e = {r.E_e:.2f}, " if math.isfinite(r.E_e) else ""  # OL, CC: no metrics
-    setup_axes(ax, scene, f"{r.method.upper()} on {r.scene!r}, planned in {r.plan_backend}, "
+    how = (f"planned in {r.plan_backend}" if r.planned else f"controller {r.policy}")
+    setup_axes(ax, scene, f"{r.method.upper()} on {r.scene!r}, {how}, "
                           f"executed in {r.exec_backend}, seed {r.seed}\n{outcome}; "
                           f"{metric}{r.open_loop_actions}/{r.actions} actions open-loop")
     ax.legend(loc="lower left", fontsize=7, framealpha=0.9)

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import TYPE_CHECKING, Any
 
-from ocl.methods import METHODS, PLAN_METHODS
+from ocl.methods import ALL_METHODS, PLAN_METHODS, POLICY
 
 if TYPE_CHECKING:
     from ocl.config import PlannerConfig
@@ -26,7 +26,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from ocl import catalog as scenes
     from ocl.engines import create_backend
     from ocl.execution.budget import plan_steps
-    from ocl.execution.methods import method
+    from ocl.execution.methods import planner_kind
     from ocl.planning.planner import Planner
     from ocl.progress import PlanProgress
 
@@ -36,7 +36,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                 f"this plan ({args.method})")
     with create_backend(args.backend, scene) as backend:
         backend.settle()
-        planner = Planner(backend, config, method(args.method).planner)
+        planner = Planner(backend, config, planner_kind(args.method))
         with PlanProgress(f"{args.method.upper()} on {args.backend}", config.i_max,
                           enabled=not args.json) as bar:
             result = planner.plan(backend.observe(), progress=bar.update)
@@ -111,6 +111,7 @@ def _run_main_job(args: argparse.Namespace) -> int:
     from ocl.outputs import output_folder, output_video
     from ocl.progress import EpisodeProgress
 
+    check_policy_option(args.policy, [args.method])
     out = output_folder(args.out, "--out", files=("report.json", "episode.png")) \
         if args.out is not None else None
     video = output_video(args.video, "--video") if args.video is not None else None
@@ -128,7 +129,7 @@ def _run_main_job(args: argparse.Namespace) -> int:
     with EpisodeProgress(args.method, enabled=not args.json) as bar:
         episode = Episode(scene, args.method, plan_backend=args.plan_backend,
                           exec_backend=exec_backend, seed=config.seed, config=config,
-                          progress=bar.update, video=args.video)
+                          progress=bar.update, video=args.video, policy=args.policy)
         report = episode.run()
     if out is not None:
         from ocl.viz import episode_figure
@@ -149,6 +150,29 @@ def _run_main_job(args: argparse.Namespace) -> int:
     return 0
 
 
+POLICY_HELP = ("the controller --method policy runs: MODULE:CALLABLE, importable from the "
+               "current folder or the import path, a callable from the observation (a flat "
+               "float64 array: the robot's joints, their velocities, then each object's "
+               "position and quaternion wxyz; as the ocl/Clutter-v0 environment gives it) "
+               "to the robot's joint velocities")
+
+
+def add_policy_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--policy", metavar="MODULE:CALLABLE", help=POLICY_HELP)
+
+
+def check_policy_option(policy: str | None, methods: list[str] | tuple[str, ...]) -> None:
+    """``--policy`` goes with the method ``policy`` and it with ``--policy`` (one line)."""
+    from ocl.errors import ConfigError
+
+    if policy is not None and POLICY not in methods:
+        raise ConfigError(f"--policy {policy}: only the method {POLICY} runs a controller; "
+                          f"add --method {POLICY}")
+    if policy is None and POLICY in methods:
+        raise ConfigError(f"the method {POLICY} runs a controller of yours: name it with "
+                          f"--policy MODULE:CALLABLE")
+
+
 def add_main_job(parser: argparse.ArgumentParser) -> None:
     """The main job's options, on the top-level parser."""
     parser.add_argument("--scene", default="default",
@@ -158,8 +182,10 @@ def add_main_job(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--exec-backend", default=None,
                         help="engine that plays the real world (default: pybullet for a "
                              "mujoco plan, mujoco for any other)")
-    parser.add_argument("--method", default="ocl", choices=list(METHODS),
-                        help="execution method (default: ocl)")
+    parser.add_argument("--method", default="ocl", choices=list(ALL_METHODS),
+                        help="execution method (default: ocl); policy: the controller "
+                             "--policy names")
+    add_policy_option(parser)
     parser.add_argument("--out", help="folder for report.json and episode.png (created if "
                                       "missing)")
     parser.add_argument("--json", action="store_true", help="print the episode report as JSON")

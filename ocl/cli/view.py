@@ -171,7 +171,8 @@ def check_report(report: Any, scene: Any, where: str) -> None:
     if len(lengths) != 1:
         raise ConfigError(f"{where}: executed_joints, _positions and _quaternions differ in "
                           f"length")
-    steps = len(array("plan_joints", (n,)))
+    # A controller's episode (policy, planned: false) has no plan, and so no segments.
+    steps = len(array("plan_joints", (n,))) if report.planned else 0
     if report.metric_samples is not None:
         array("metric_samples", None)
     if any(not 0 <= a <= b < steps for a, b, _ in report.segments):

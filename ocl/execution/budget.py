@@ -49,11 +49,11 @@ def episode_steps(scene: Scene, cfg: PlannerConfig, method: str) -> int:
 def plan_steps(scene: Scene, cfg: PlannerConfig, method: str) -> int:
     """Physics steps of ``method``'s first plan in ``scene`` (``ocl plan``), counted from
     the planner's batch sizes (:func:`ocl.planning.planner.plan_rollouts`)."""
-    from ocl.execution.methods import method as method_of
+    from ocl.execution.methods import planner_kind
     from ocl.planning.planner import plan_rollouts
 
     n = scene.task.horizon
-    rollouts = plan_rollouts(cfg, method_of(method).planner, scene.robot.n_joints, n,
+    rollouts = plan_rollouts(cfg, planner_kind(method), scene.robot.n_joints, n,
                              cfg.task_of(scene).n_candidates)
     return rollouts * n * scene.task.substeps
 

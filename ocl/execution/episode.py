@@ -66,6 +66,11 @@ class EpisodeReport:
     """Physics steps of each MPC re-plan during execution, in order."""
     fell_back: bool = False
     """Whether OCL dropped its first plan for CC's MPC (``ocl_fallback``)."""
+    planned: bool = True
+    """Whether the method made a first plan (``policy`` makes none: its plan fields are
+    empty, ``E_e``/``E_m`` NaN)."""
+    policy: str | None = None
+    """The import path of the controller a ``policy`` episode ran."""
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -118,8 +123,10 @@ class EpisodeReport:
             f"  result      {outcome}",
             f"  goal cost   {self.terminal_cost:.3g} ({self.task['goal']}: <= "
             f"{self.task['alpha']:g})",
-            f"  plan        feasible {self.plan_feasible}, E^r_e {self.E_e:.3f}, E^r_m "
-            f"{self.E_m:.3f}, segments {segs}",
+            (f"  plan        feasible {self.plan_feasible}, E^r_e {self.E_e:.3f}, E^r_m "
+             f"{self.E_m:.3f}, segments {segs}" if self.planned
+             else f"  plan        none: the controller {self.policy} acts from every "
+                  f"observation"),
             f"  actions     {self.actions} ({self.open_loop_actions} open-loop, "
             f"{100 * self.open_loop_fraction:.0f}%)"
             + ("; the plan was dropped for CC's MPC" if self.fell_back else ""),

@@ -15,6 +15,7 @@ Planning time is the wall time before the first action; execution time is the mo
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from pathlib import Path
 from typing import Any
@@ -45,8 +46,9 @@ class Episode:
     def __init__(self, scene: Scene, method: str = "ocl", *, plan_backend: str = "mujoco",
                  exec_backend: str | None = None, seed: int = 0,
                  config: PlannerConfig | None = None, progress: Progress | None = None,
-                 workers: int | None = None, video: str | None = None) -> None:
-        self.method = method_of(method)
+                 workers: int | None = None, video: str | None = None,
+                 policy: str | None = None) -> None:
+        self.method = method_of(method, policy)
         self.scene = scene
         self.plan_backend_name = plan_backend
         self.exec_backend_name = exec_backend or default_exec_backend(plan_backend)
@@ -63,18 +65,17 @@ class Episode:
             if reason is not None:
                 raise ExecutionError(f"--video {video}: {reason}")
         check_robot_start(scene)
+        self.method.check()
 
     # --------------------------------------------------------------------------------- run
 
     def run(self) -> EpisodeReport:
-        seeds = np.random.SeedSequence(self.seed).spawn(3)
-        plan_rng, world_rng, noise_rng = (np.random.default_rng(s) for s in seeds)
-        true_params = draw_world_params(self.scene, world_rng, 1)[0]
+        plan_rng, world_rng, noise_rng = episode_streams(self.seed)
+        true_params = true_world(self.scene, world_rng)
         with create_backend(self.plan_backend_name, self.scene, workers=self.workers) as planning, \
                 create_backend(self.exec_backend_name, self.scene, true_params,
                                workers=1) as eb:
-            planning.settle(SETTLE)
-            observed = planning.observe()
+            observed = observed_start(planning)
             world = ExecutionWorld(eb, observed, noise_rng, self.config)
             if self.video is not None:
                 world.record(VIDEO_FPS)
@@ -88,10 +89,11 @@ class Episode:
     def _run(self, planning: PhysicsBackend, world: ExecutionWorld, observed: Observation,
              rng: np.random.Generator, true_params: WorldParams) -> EpisodeReport:
         t0 = time.perf_counter()
-        first = Planner(planning, self.config, self.method.planner).plan(
+        kind = self.method.planner
+        first = None if kind is None else Planner(planning, self.config, kind).plan(
             observed, rng=rng, progress=lambda s: self.progress(PlanIteration("plan", s)))
         planning_time = time.perf_counter() - t0
-        segments = self.method.segments(first, self.config)
+        segments = [] if first is None else self.method.segments(first, self.config)
         self.progress(SegmentsPlanned(segments, first))
         run = Run(planning, world, rng, self.config, self.task, first, self.progress)
         open_loop, replan_time = self.method.execute(run, segments)
@@ -102,7 +104,7 @@ class Episode:
 
     # ------------------------------------------------------------------------------ report
 
-    def _report(self, plan: PlanResult, world: ExecutionWorld, segments: list[Segment],
+    def _report(self, plan: PlanResult | None, world: ExecutionWorld, segments: list[Segment],
                 planning_time: float, replan_time: float, open_loop: int,
                 true_params: WorldParams) -> EpisodeReport:
         scene = self.scene
@@ -111,7 +113,8 @@ class Episode:
         terminal = float(task.goal_cost(world.trajectory[-1]))
         failures = task.failures(traj, world.static_contact, world.blown_up)
         actions = world.actions
-        samples = plan.perturbed.positions.tolist() if plan.perturbed is not None else None
+        samples = (plan.perturbed.positions.tolist()
+                   if plan is not None and plan.perturbed is not None else None)
         return EpisodeReport(
             scene=scene.name, method=self.method.name, plan_backend=self.plan_backend_name,
             exec_backend=self.exec_backend_name, seed=self.seed, success=not failures,
@@ -121,15 +124,40 @@ class Episode:
             actions=actions, open_loop_actions=open_loop,
             open_loop_fraction=open_loop / actions if actions else 0.0,
             segments=tuple((s.start, s.end, s.robust) for s in segments),
-            E_e=plan.E_e, E_m=plan.E_m, plan_feasible=plan.feasible, plan_robust=plan.robust,
-            terminal_cost=terminal, plan_controls=plan.controls.tolist(),
-            plan_joints=plan.nominal.joints.tolist(),
-            plan_positions=plan.nominal.positions.tolist(),
-            metric_samples=samples,
+            E_e=math.nan if plan is None else plan.E_e,
+            E_m=math.nan if plan is None else plan.E_m,
+            plan_feasible=plan is not None and plan.feasible,
+            plan_robust=plan is not None and plan.robust,
+            terminal_cost=terminal, plan_controls=[] if plan is None else plan.controls.tolist(),
+            plan_joints=[] if plan is None else plan.nominal.joints.tolist(),
+            plan_positions=[] if plan is None else plan.nominal.positions.tolist(),
+            metric_samples=samples, planned=plan is not None, policy=self.method.policy,
             executed_joints=traj.joints.tolist(), executed_positions=traj.positions.tolist(),
             executed_quaternions=traj.quaternions.tolist(),
             true_params=true_params.to_dict(), config=self.config.to_dict(),
             task={"type": scene.task.type, "goal": task.goal_description, "alpha": task.alpha})
+
+
+def episode_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator,
+                                         np.random.Generator]:
+    """An episode's three independent random streams from its ``seed``: the planner's, the
+    true world's (:func:`true_world`) and the execution world's (the start perturbation,
+    then observation noise, :class:`~ocl.execution.world.ExecutionWorld`)."""
+    plan, world, noise = (np.random.default_rng(s)
+                          for s in np.random.SeedSequence(seed).spawn(3))
+    return plan, world, noise
+
+
+def true_world(scene: Scene, rng: np.random.Generator) -> WorldParams:
+    """The execution world's true physical parameters, drawn from the scene's bounds."""
+    return draw_world_params(scene, rng, 1)[0]
+
+
+def observed_start(planning: PhysicsBackend) -> Observation:
+    """The observed start of every episode of a scene: the planning engine's nominal world,
+    settled for :data:`~ocl.execution.world.SETTLE` s (the same for every seed)."""
+    planning.settle(SETTLE)
+    return planning.observe()
 
 
 def run_episode(scene: Scene, method: str = "ocl", **kwargs: Any) -> EpisodeReport:

@@ -26,6 +26,11 @@ estimate cannot drift from the code:
 
 MPC re-plans run ``mpc_iterations`` STO iterations each (the first plan of every method runs
 the full ``I_max``).
+
+Beside the paper's five, ``policy`` (:class:`PolicyMethod`) plans nothing: a controller of
+the user's, named by import path, acts from the observed state before every action, through
+the loop the Gymnasium environment runs (:mod:`ocl.execution.policy`), within CC's step
+budget.
 """
 
 from __future__ import annotations
@@ -34,14 +39,16 @@ import dataclasses
 import math
 import time
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ocl.config import PlannerConfig
+from ocl.errors import ExecutionError
 from ocl.execution.progress_events import ActionTaken, PlanIteration, Progress, SegmentStarted
-from ocl.methods import METHODS, PlannerKind
+from ocl.methods import ALL_METHODS, METHODS, POLICY, PlannerKind
 from ocl.planning.graph import Segment
 from ocl.planning.planner import Planner, PlanResult, plan_rollouts
 from ocl.tasks.base import DesiredState, Task
@@ -56,14 +63,14 @@ if TYPE_CHECKING:
 class Run:
     """What a method executes with: the ``planning`` backend (the nominal model), the
     execution ``world``, the episode's planning stream ``rng``, its ``config`` and ``task``,
-    the first plan and the progress callback."""
+    the first plan (``None`` for a method that plans nothing) and the progress callback."""
 
     planning: PhysicsBackend
     world: ExecutionWorld
     rng: np.random.Generator
     config: PlannerConfig
     task: Task
-    first: PlanResult
+    first: PlanResult | None
     progress: Progress
     replan_times: list[float] = dataclasses.field(default_factory=list)
     """Wall time of every MPC re-plan so far (s)."""
@@ -73,7 +80,17 @@ class Run:
     """Whether OCL dropped its plan for CC's MPC (``ocl_fallback``)."""
 
     @property
+    def plan(self) -> PlanResult:
+        """The first plan (of a method that plans)."""
+        if self.first is None:
+            raise ExecutionError("this method made no first plan to execute")
+        return self.first
+
+    @property
     def horizon(self) -> int:
+        """``N``: the first plan's steps, else the scene's horizon."""
+        if self.first is None:
+            return self.world.scene.task.horizon
         return int(self.first.controls.shape[0])
 
     @property
@@ -116,7 +133,7 @@ class Run:
     def open_loop(self, seg: Segment) -> int:
         """Act the first plan's controls of ``seg``; returns the actions taken."""
         for k in range(seg.start, seg.end):
-            self.world.act(self.first.controls[k])
+            self.world.act(self.plan.controls[k])
             self.progress(ActionTaken(k, True))
         return seg.end - seg.start
 
@@ -152,8 +169,8 @@ class Run:
         it is executed (:attr:`fell_back`; the caller continues with CC's MPC). Returns the
         wall time spent re-planning."""
         desired = (None if seg.end == self.horizon
-                   else DesiredState.of(self.first.nominal[seg.end]))
-        plan = self.first.controls[seg.start:seg.end]
+                   else DesiredState.of(self.plan.nominal[seg.end]))
+        plan = self.plan.controls[seg.start:seg.end]
         spent = 0.0
         fallback = self.config.execution.ocl_fallback
         for k in range(seg.start, seg.end):
@@ -175,8 +192,15 @@ class Method(ABC):
     """One execution method; see the module docstring."""
 
     name: str
-    planner: PlannerKind
-    """The planner kind of the first plan (:data:`ocl.planning.planner.PLANNERS`)."""
+    planner: PlannerKind | None
+    """The planner kind of the first plan (:data:`ocl.planning.planner.PLANNERS`); ``None``
+    for a method that plans nothing."""
+    policy: str | None = None
+    """The import path of the controller the method runs (``policy`` only)."""
+
+    def check(self) -> None:  # noqa: B027  (a hook: the paper's methods need no check)
+        """Raise a one-line error if the method cannot run as it is configured (before the
+        episode's engines start)."""
 
     def segments(self, first: PlanResult, config: PlannerConfig) -> list[Segment]:
         """How the first plan is executed: the whole horizon open-loop by default."""
@@ -190,6 +214,7 @@ class Method(ABC):
     def work(self, scene: Scene, config: PlannerConfig) -> int:
         """The most physics steps an episode of this method simulates (planning and
         execution), counted from the planner's batch sizes without running anything."""
+        assert self.planner is not None  # a method that plans nothing counts its own
         return self._plan_steps(scene, config, self.planner) + self._per_rollout(scene)
 
     # -- counting -------------------------------------------------------------------------
@@ -242,7 +267,7 @@ class ClosedLoop(Method):
         return [Segment(0, first.horizon, False)]
 
     def execute(self, run: Run, segments: list[Segment]) -> tuple[int, float]:
-        return 0, run.closed_loop(run.first.controls, run.budget)
+        return 0, run.closed_loop(run.plan.controls, run.budget)
 
     def work(self, scene: Scene, config: PlannerConfig) -> int:
         steps = self._budget(scene, config)
@@ -269,9 +294,9 @@ class Interleaved(Method):
         return segments
 
     def execute(self, run: Run, segments: list[Segment]) -> tuple[int, float]:
-        if not run.first.feasible and run.config.execution.ocl_fallback:
+        if not run.plan.feasible and run.config.execution.ocl_fallback:
             run.fell_back = True
-            return 0, run.closed_loop(run.first.controls, run.budget)
+            return 0, run.closed_loop(run.plan.controls, run.budget)
         open_loop, replan = 0, 0.0
         for seg in segments:
             run.progress(SegmentStarted(seg))
@@ -320,18 +345,80 @@ def _distrust_the_end(segments: list[Segment]) -> list[Segment]:
     return [*segments[:-1], Segment(last.start, last.end, False)]
 
 
+class PolicyMethod(Method):
+    """``policy``: a controller of the user's, imported by path (``MODULE:CALLABLE``), acts
+    from the observed state before every action, through the loop the Gymnasium environment
+    runs (:class:`ocl.execution.policy.ControlLoop`: the same observation, clipping,
+    termination), within CC's step budget. It plans nothing; the wall time of its calls is
+    the episode's computation during execution (``replanning_time``)."""
+
+    name = POLICY
+    planner = None
+
+    def __init__(self, policy: str | None = None) -> None:
+        self.policy = policy
+        self._callable: Callable[[np.ndarray], Any] | None = None
+
+    def check(self) -> None:
+        """The policy is given and imports as a callable (in this process)."""
+        from ocl.execution.policy import load_policy
+
+        if self.policy is None:
+            raise ExecutionError("method 'policy' runs a controller of yours: name it with "
+                                 "--policy MODULE:CALLABLE")
+        self._callable = load_policy(self.policy)
+
+    def segments(self, first: PlanResult, config: PlannerConfig) -> list[Segment]:
+        return []
+
+    def execute(self, run: Run, segments: list[Segment]) -> tuple[int, float]:
+        from ocl.execution.policy import ControlLoop, call_policy
+
+        if self._callable is None:
+            self.check()
+        policy, source = self._callable, self.policy
+        assert policy is not None
+        loop = ControlLoop(run.world, run.task, run.budget)
+        obs, _ = loop.observe()
+        spent = 0.0
+        who = f"policy {source}"
+        while not loop.done:
+            t = time.perf_counter()
+            action = call_policy(policy, obs, who)
+            spent += time.perf_counter() - t
+            step = loop.step(action, who)
+            run.progress(ActionTaken(run.world.actions - 1, False, by="policy"))
+            obs = step.observation
+        return 0, spent
+
+    def work(self, scene: Scene, config: PlannerConfig) -> int:
+        """Its actions' physics steps: at most CC's budget of actions."""
+        return self._budget(scene, config) * scene.task.substeps
+
+
 METHOD_OBJECTS: dict[str, Method] = {
     "ol": OpenLoop("ol", "sto"), "rol": OpenLoop("rol", "robust"),
     "cp": OpenLoop("cp", "cp"), "cc": ClosedLoop(), "ocl": Interleaved(),
 }
-"""Every method by name, in the paper's order (:data:`ocl.methods.METHODS`)."""
+"""The paper's five methods by name, in its order (:data:`ocl.methods.METHODS`); the
+``policy`` method is made per controller (:func:`method`)."""
 assert tuple(METHOD_OBJECTS) == METHODS
 
 
-def method(name: str) -> Method:
-    """The method called ``name``."""
-    from ocl.errors import ExecutionError
-
+def method(name: str, policy: str | None = None) -> Method:
+    """The method called ``name`` (:data:`ocl.methods.ALL_METHODS`); ``policy``: the
+    import path of the controller the ``policy`` method runs (the others run none)."""
+    if name == POLICY:
+        return PolicyMethod(policy)
     if name not in METHOD_OBJECTS:
-        raise ExecutionError(f"unknown method {name!r}; valid: {', '.join(METHODS)}")
+        raise ExecutionError(f"unknown method {name!r}; valid: {', '.join(ALL_METHODS)}")
     return METHOD_OBJECTS[name]
+
+
+def planner_kind(name: str) -> PlannerKind:
+    """The planner kind of method ``name``'s first plan; an error for one that plans
+    nothing."""
+    kind = method(name).planner
+    if kind is None:
+        raise ExecutionError(f"method {name!r} makes no plan")
+    return kind

@@ -29,7 +29,8 @@ class SegmentsPlanned:
     """The first plan is made and cut into the segments the episode will run."""
 
     segments: list[Segment]
-    plan: PlanResult
+    plan: PlanResult | None
+    """``None``: the method plans nothing (``policy``), and ``segments`` is empty."""
 
 
 @dataclass(frozen=True)
@@ -41,10 +42,12 @@ class SegmentStarted:
 
 @dataclass(frozen=True)
 class ActionTaken:
-    """Control step ``k`` was executed in the execution world, open-loop or with MPC."""
+    """Control step ``k`` was executed in the execution world, open-loop or with MPC, or
+    chosen ``by`` something else (``"policy"``: a controller of the user's)."""
 
     k: int
     open_loop: bool
+    by: str | None = None
 
 
 Event = PlanIteration | SegmentsPlanned | SegmentStarted | ActionTaken

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ocl.backend import Observation, PhysicsBackend
+from ocl.backend import Observation, PhysicsBackend, StepInfo
 from ocl.config import PlannerConfig
 from ocl.errors import ExecutionError
 from ocl.planning.uncertainty import perturb, rest_in_world
@@ -76,9 +76,11 @@ class ExecutionWorld:
                              angular_velocities=true.angular_velocities,
                              joint_velocities=true.joint_velocities)
 
-    def act(self, u: np.ndarray) -> None:
+    def act(self, u: np.ndarray) -> StepInfo:
+        """Hold joint velocities ``u`` for one Δt; what the step did."""
         info = self.backend.step(u)
         self.static_contact |= info.static_contact
         self.blown_up |= info.blown_up
         self.actions += 1
         self.trajectory.append(self.backend.observe())
+        return info

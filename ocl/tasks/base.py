@@ -166,12 +166,24 @@ class Task(ABC):
 
     # -- execution -------------------------------------------------------------------------
 
+    goal_failure: ClassVar[str] = "goal not reached"
+    """The label :meth:`failures` gives an episode that ends outside the goal set."""
+
     @abstractmethod
     def failures(self, trajectory: Observation, static_contact: bool,
                  blown_up: bool) -> tuple[str, ...]:
         """Why an executed episode failed, as short labels (empty: success): trajectory
         (T+1, ...) the execution world's true observations, ``static_contact`` whether the
-        robot touched a static obstacle, ``blown_up`` whether the simulation diverged."""
+        robot touched a static obstacle, ``blown_up`` whether the simulation diverged; an
+        episode that ends outside the goal set is labelled :attr:`goal_failure`."""
+
+    def failure_events(self, trajectory: Observation, static_contact: bool,
+                       blown_up: bool) -> tuple[str, ...]:
+        """The failures of :meth:`failures` so far that no later action can undo (every one
+        but :attr:`goal_failure`: a topple, a drop, static contact, a blow-up, for the
+        clutter tasks); a controller's episode ends on the first (:mod:`ocl.gym`)."""
+        return tuple(f for f in self.failures(trajectory, static_contact, blown_up)
+                     if f != self.goal_failure)
 
     # -- presentation ----------------------------------------------------------------------
 

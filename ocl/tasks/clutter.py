@@ -116,8 +116,6 @@ class ClutterTask(Task):
 
     Weights = ClutterWeights
     weights: ClutterWeights
-    goal_failure = "goal not reached"
-    """The failure label of an episode that ends outside the goal set."""
 
     def __init__(self, scene: Any, weights: TaskWeights | None = None) -> None:
         super().__init__(scene, weights)

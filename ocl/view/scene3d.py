@@ -250,7 +250,9 @@ def _panel(scene: Scene, report: Any | None) -> list[tuple[str, str]]:
                      for a, b, robust in r.segments) or "none"
     rows += [
         ("method", r.method.upper()),
-        ("engines", f"planned in {r.plan_backend}, executed in {r.exec_backend}, seed {r.seed}"),
+        ("engines", f"{'planned in ' + r.plan_backend if r.planned else 'no plan'}, "
+                    f"executed in {r.exec_backend}, seed {r.seed}"),
+        *([("policy", str(r.policy))] if r.policy else []),
         ("result", "SUCCESS" if r.success else "FAILURE: " + "; ".join(r.failures)),
         ("goal cost", f"{_fmt(r.terminal_cost)} ({r.task['goal']}: <= {r.task['alpha']:g})"),
         ("segments", segs),
@@ -329,13 +331,14 @@ def build_view(scene: Scene, report: Any | None = None) -> View3D:
             bodies.append(Body(f"objects/{o.name}", geometry, rgb(o.color), pos[:, k],
                                quat[:, k]))
         bodies += _robot_bodies(scene, np.asarray(r.executed_joints, dtype=float))
-        plan_g = _gripper_path(scene, r.plan_joints)
-        for i, (a, b, robust) in enumerate(r.segments):
-            color = rgb(ROBUST_COLOR if robust else NON_ROBUST_COLOR)
-            lines.append(Polyline(f"plan/segment_{i}_{'robust' if robust else 'mpc'}",
-                                  plan_g[a:b + 1], color))
-        if not r.segments:
-            lines.append(Polyline("plan/path", plan_g, rgb(ROBUST_COLOR)))
+        if r.planned:  # a controller's episode (policy) has no plan to draw
+            plan_g = _gripper_path(scene, r.plan_joints)
+            for i, (a, b, robust) in enumerate(r.segments):
+                color = rgb(ROBUST_COLOR if robust else NON_ROBUST_COLOR)
+                lines.append(Polyline(f"plan/segment_{i}_{'robust' if robust else 'mpc'}",
+                                      plan_g[a:b + 1], color))
+            if not r.segments:
+                lines.append(Polyline("plan/path", plan_g, rgb(ROBUST_COLOR)))
         lines.append(Polyline("executed/path", _gripper_path(scene, r.executed_joints),
                               rgb(EXECUTED_PATH_COLOR), width=0.003))
         if r.metric_samples is not None:

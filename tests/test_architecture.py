@@ -160,6 +160,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("ocl.execution",),
     ("ocl.conformance", "ocl.mjcf", "ocl.meshes.importer", "ocl.experiment", "ocl.bench",
      "ocl.bench_search", "ocl.viz", "ocl.progress", "ocl.view"),
+    ("ocl.workbench",),
     ("ocl.cli", "ocl"),
 )
 """The layers of ``docs/design.md``, bottom first: a module may import its own layer and
@@ -252,3 +253,19 @@ def test_the_readme_table_matches_the_tree() -> None:
              for p in (ROOT / d).rglob("*.py") if p.name not in ("__init__.py", "__main__.py")}
     missing = sorted(files - linked)
     assert not missing, missing
+
+
+def test_every_package_is_installed() -> None:
+    """``pip install .`` ships only the packages pyproject.toml names: a new subpackage left
+    out of that list imports from a checkout and fails from the wheel."""
+    import tomllib
+
+    tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    folders = {prefix: ROOT / folder for prefix, folder in
+               {"ocl": "ocl", **tool["package-dir"]}.items()}
+    found = set()
+    for prefix, folder in folders.items():
+        for init in folder.rglob("__init__.py"):
+            parts = init.parent.relative_to(folder).parts
+            found.add(".".join([prefix, *parts]))
+    assert found - set(tool["packages"]) == set(), "add these to [tool.setuptools] packages"

@@ -69,6 +69,28 @@ class Episode:
 
     # --------------------------------------------------------------------------------- run
 
+    def plan(self) -> PlanResult:
+        """The episode's first plan alone, exactly as :meth:`run` makes it (the same
+        planning world, settled start and random stream), without executing it; progress
+        reports its iterations as :meth:`run` does. An error for a method that plans
+        nothing (``policy``)."""
+        if self.method.planner is None:
+            raise ExecutionError(f"method {self.method.name!r} makes no plan")
+        plan_rng, _, _ = episode_streams(self.seed)
+        with create_backend(self.plan_backend_name, self.scene, workers=self.workers) as planning:
+            first = self._first_plan(planning, observed_start(planning), plan_rng)
+        assert first is not None
+        return first
+
+    def _first_plan(self, planning: PhysicsBackend, observed: Observation,
+                    rng: np.random.Generator) -> PlanResult | None:
+        """The method's first plan (``None``: it plans nothing)."""
+        kind = self.method.planner
+        if kind is None:
+            return None
+        return Planner(planning, self.config, kind).plan(
+            observed, rng=rng, progress=lambda s: self.progress(PlanIteration("plan", s)))
+
     def run(self) -> EpisodeReport:
         plan_rng, world_rng, noise_rng = episode_streams(self.seed)
         true_params = true_world(self.scene, world_rng)
@@ -89,9 +111,7 @@ class Episode:
     def _run(self, planning: PhysicsBackend, world: ExecutionWorld, observed: Observation,
              rng: np.random.Generator, true_params: WorldParams) -> EpisodeReport:
         t0 = time.perf_counter()
-        kind = self.method.planner
-        first = None if kind is None else Planner(planning, self.config, kind).plan(
-            observed, rng=rng, progress=lambda s: self.progress(PlanIteration("plan", s)))
+        first = self._first_plan(planning, observed, rng)
         planning_time = time.perf_counter() - t0
         segments = [] if first is None else self.method.segments(first, self.config)
         self.progress(SegmentsPlanned(segments, first))

@@ -159,7 +159,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("ocl.planning",),
     ("ocl.execution",),
     ("ocl.conformance", "ocl.mjcf", "ocl.meshes.importer", "ocl.experiment", "ocl.bench",
-     "ocl.bench_search", "ocl.viz", "ocl.progress", "ocl.view"),
+     "ocl.bench_search", "ocl.viz", "ocl.progress", "ocl.view", "ocl.gym"),
     ("ocl.workbench",),
     ("ocl.cli", "ocl"),
 )

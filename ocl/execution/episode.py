@@ -71,6 +71,9 @@ class EpisodeReport:
     empty, ``E_e``/``E_m`` NaN)."""
     policy: str | None = None
     """The import path of the controller a ``policy`` episode ran."""
+    rewards: list = dataclasses.field(default_factory=list)
+    """A ``policy`` episode's reward of each action, as the Gymnasium environment gives
+    them (:mod:`ocl.execution.policy`; empty for the paper's methods)."""
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)

@@ -120,7 +120,8 @@ class Episode:
         report = self._report(first, world, segments, planning_time, replan_time, open_loop,
                               true_params)
         return dataclasses.replace(report, replan_times=list(run.replan_times),
-                                   replan_steps=list(run.replan_steps), fell_back=run.fell_back)
+                                   replan_steps=list(run.replan_steps), fell_back=run.fell_back,
+                                   rewards=list(run.rewards))
 
     # ------------------------------------------------------------------------------ report
 

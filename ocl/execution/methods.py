@@ -78,6 +78,8 @@ class Run:
     """Physics steps of every MPC re-plan so far."""
     fell_back: bool = False
     """Whether OCL dropped its plan for CC's MPC (``ocl_fallback``)."""
+    rewards: list[float] = dataclasses.field(default_factory=list)
+    """A controller's reward of each action (``policy``: :mod:`ocl.execution.policy`)."""
 
     @property
     def plan(self) -> PlanResult:
@@ -387,6 +389,7 @@ class PolicyMethod(Method):
             action = call_policy(policy, obs, who)
             spent += time.perf_counter() - t
             step = loop.step(action, who)
+            run.rewards.append(step.reward)
             run.progress(ActionTaken(run.world.actions - 1, False, by="policy"))
             obs = step.observation
         return 0, spent

@@ -31,6 +31,7 @@ import path (``MODULE:CALLABLE``, :func:`load_policy`).
 from __future__ import annotations
 
 import importlib
+import math
 import os
 import sys
 from collections.abc import Callable
@@ -43,6 +44,7 @@ from ocl.backend import BLOWUP_POSITION, BLOWUP_VELOCITY, Observation
 from ocl.errors import PolicyError
 
 if TYPE_CHECKING:
+    from ocl.config import PlannerConfig
     from ocl.execution.world import ExecutionWorld
     from ocl.scene import Scene
     from ocl.tasks.base import Task
@@ -112,6 +114,11 @@ class ObservationLayout:
         return (f"[0:{n}] joints {', '.join(self.joint_names)}; [{n}:{2 * n}] their "
                 f"velocities; then 7 per object (x, y, z, qw, qx, qy, qz) for "
                 f"{', '.join(self.object_names)}")
+
+
+def step_budget(scene: Scene, config: PlannerConfig) -> int:
+    """A controller's step budget: CC's, ``cc_step_budget × N`` actions."""
+    return max(1, math.ceil(config.execution.cc_step_budget * scene.task.horizon))
 
 
 # ----------------------------------------------------------------------------------- action
@@ -263,4 +270,4 @@ class ControlLoop:
 
 
 __all__ = ["ControlLoop", "ObservationLayout", "Policy", "Step", "call_policy",
-           "check_action", "load_policy"]
+           "check_action", "load_policy", "step_budget"]

@@ -18,8 +18,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ocl.cli.episode import add_policy_option
 from ocl.errors import ConfigError
-from ocl.methods import METHODS
+from ocl.methods import METHODS, POLICY
 
 
 class ExperimentProgress:
@@ -97,7 +98,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             plan_backend=args.plan_backend, exec_backend=args.exec_backend,
             executor=args.executor, workers=args.workers, resume=args.resume,
             retry_errors=args.retry_errors, difficulty=args.difficulty,
-            objects=args.objects, config=config, progress=bar, yes=args.yes, task=args.task)
+            objects=args.objects, config=config, progress=bar, yes=args.yes, task=args.task,
+            policy=args.policy)
     report = make_report(result.out_dir)
     print(f"experiment: {result.total} episodes ({result.ran} run now, {result.skipped} "
           f"already stored, {result.errors} errors now) in {result.store}")
@@ -187,7 +189,9 @@ def add_commands(sub: Any, scene_sub: Any) -> None:
                         "quotes (default: 20; with --resume, the stored experiment's scenes)")
     p.add_argument("--methods",
                    help=f"comma-separated methods (default: {','.join(METHODS)}; with "
-                        f"--resume, the stored experiment's)")
+                        f"--resume, the stored experiment's); add {POLICY} to run the "
+                        f"controller --policy names beside them")
+    add_policy_option(p)
     p.add_argument("--seeds", type=int, help="episode seeds per scene and method (default: "
                                              "1; with --resume, the stored experiment's)")
     p.add_argument("--resume", action="store_true",

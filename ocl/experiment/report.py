@@ -91,7 +91,8 @@ class MethodSummary:
     successes: int
     success_rate: Interval
     plan_feasible: Interval
-    """Share of episodes whose first plan was feasible in the planning model (Wilson)."""
+    """Share of episodes whose first plan was feasible in the planning model (Wilson), of
+    those that made one."""
     planning_time: Interval
     execution_time: Interval
     open_loop_fraction: Interval
@@ -113,14 +114,16 @@ def summarize(rows: Sequence[StoredEpisode]) -> list[MethodSummary]:
         ok = [r.report for r in rows if r.method == m and r.status == "ok" and r.report]
         wins = sum(bool(r["success"]) for r in ok)
         lo, hi = wilson_interval(wins, len(ok))
-        feasible = sum(bool(r.get("plan_feasible")) for r in ok)
-        f_lo, f_hi = wilson_interval(feasible, len(ok))
+        planned = [r for r in ok if r.get("planned", True)]  # policy: no first plan
+        feasible = sum(bool(r.get("plan_feasible")) for r in planned)
+        f_lo, f_hi = wilson_interval(feasible, len(planned))
         e_e = [float(r["E_e"]) for r in ok if r.get("E_e") is not None
                and math.isfinite(float(r["E_e"]))]
         out.append(MethodSummary(
             m, len(ok), sum(r.method == m and r.status != "ok" for r in rows), wins,
             Interval(wins / len(ok) if ok else math.nan, lo, hi, len(ok)),
-            Interval(feasible / len(ok) if ok else math.nan, f_lo, f_hi, len(ok)),
+            Interval(feasible / len(planned) if planned else math.nan, f_lo, f_hi,
+                     len(planned)),
             mean_interval([float(r["planning_time"]) for r in ok], bounds=(0, math.inf)),
             mean_interval([float(r["execution_time"]) for r in ok], bounds=(0, math.inf)),
             mean_interval([float(r["open_loop_fraction"]) for r in ok], bounds=(0, 1)),
@@ -133,10 +136,12 @@ def replanning_lines(rows: Sequence[StoredEpisode]) -> list[str]:
     episodes, the re-planning time per action (an episode's re-planning time over its
     actions) at the median and the 90th percentile, and over every single re-plan (reports
     that record them) the median, the 90th percentile and the longest. Real-time MPC needs
-    a re-plan within the control duration ``dt``."""
+    a re-plan within the control duration ``dt``. A controller's episodes (``policy``)
+    re-plan nothing: their computation is not MPC's."""
     out = []
     for m in _order({r.method for r in rows}):
-        ok = [r.report for r in rows if r.method == m and r.status == "ok" and r.report]
+        ok = [r.report for r in rows if r.method == m and r.status == "ok" and r.report
+              and r.report.get("planned", True)]
         per_action = [float(r["replanning_time"]) / r["actions"] for r in ok
                       if r.get("actions") and float(r.get("replanning_time", 0.0)) > 0]
         single = [float(t) for r in ok for t in r.get("replan_times") or []]

@@ -13,7 +13,7 @@ from ocl.catalog import SceneSet
 from ocl.config import PlannerConfig
 from ocl.errors import ConfigError
 from ocl.experiment.executors import Executor, executor
-from ocl.methods import METHODS
+from ocl.methods import ALL_METHODS, POLICY
 from ocl.scene import Scene
 
 
@@ -39,6 +39,8 @@ class Request:
     config: PlannerConfig | None
     task: str | None
     yes: bool
+    policy: str | None = None
+    """The ``policy`` method's controller (``MODULE:CALLABLE``), imported once here."""
 
     @property
     def spec(self) -> str | None:
@@ -60,10 +62,12 @@ def check_request(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] | 
                   exec_backend: str | None, executor_name: str, workers: int | None,
                   resume: bool, retry_errors: bool, difficulty: str | None,
                   objects: int | None, config: PlannerConfig | None, task: str | None,
-                  yes: bool) -> Request:
+                  yes: bool, policy: str | None = None) -> Request:
     """Every argument of :func:`ocl.experiment.runner.run_experiment` checked on its own
     (that they agree with a stored experiment is :mod:`ocl.experiment.resume`'s); the
-    executor can run here (Ray is installed); the folder can be created."""
+    executor can run here (Ray is installed); the folder can be created; the ``policy``
+    controller imports (in this process, as the workers will import it) and goes with the
+    ``policy`` method (:func:`check_policy`)."""
     from ocl.catalog import parse_scene_set
     from ocl.engines import backend_class
     from ocl.outputs import output_folder
@@ -72,10 +76,18 @@ def check_request(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] | 
 
     if methods is not None:
         methods = tuple(methods)
-        bad = [m for m in methods if m not in METHODS]
+        bad = [m for m in methods if m not in ALL_METHODS]
         if not methods or bad or len(set(methods)) != len(methods):
             raise ConfigError(f"experiment: methods must be distinct names from "
-                              f"{', '.join(METHODS)}, got {', '.join(methods) or 'none'}")
+                              f"{', '.join(ALL_METHODS)}, got {', '.join(methods) or 'none'}")
+        if not resume:
+            check_policy(policy, methods)
+    if policy is not None:
+        from ocl.execution.policy import load_policy
+
+        if methods is None and not resume:
+            check_policy(policy, ())
+        load_policy(policy)
     if seeds is not None:
         count("seeds", seeds)
     if isinstance(scenes, int | bool):
@@ -103,7 +115,18 @@ def check_request(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] | 
     output_folder(out, "experiment: --out")
     runner.check()
     return Request(out, scenes, scene_set, methods, seeds, plan_backend, exec_backend, runner,
-                   workers, resume, retry_errors, difficulty, objects, config, task, yes)
+                   workers, resume, retry_errors, difficulty, objects, config, task, yes,
+                   policy)
 
 
-__all__ = ["Request", "check_request", "count"]
+def check_policy(policy: str | None, methods: Sequence[str]) -> None:
+    """``--policy`` goes with the method ``policy``, and it with ``--policy`` (one line)."""
+    if policy is not None and POLICY not in methods:
+        raise ConfigError(f"--policy {policy}: only the method {POLICY} runs a controller; "
+                          f"add {POLICY} to the methods")
+    if policy is None and POLICY in methods:
+        raise ConfigError(f"the method {POLICY} runs a controller of yours: name it with "
+                          f"--policy MODULE:CALLABLE")
+
+
+__all__ = ["Request", "check_policy", "check_request", "count"]

@@ -17,12 +17,12 @@ from typing import Any
 
 from ocl.config import PlannerConfig
 from ocl.errors import ConfigError
-from ocl.experiment.request import Request
+from ocl.experiment.request import Request, check_policy
 from ocl.experiment.store import STORE, ResultStore
 from ocl.methods import METHODS
 
 RESUME_KEYS = ("plan_backend", "exec_backend", "difficulty", "objects", "task", "config",
-               "methods", "seeds", "scene_set", "scenes")
+               "methods", "seeds", "scene_set", "scenes", "policy")
 """Settings stored with an experiment: a resume continues them, and refuses others."""
 DEFAULTS: dict[str, Any] = {"plan_backend": "mujoco", "difficulty": "medium", "task": "reach",
                             "methods": list(METHODS), "seeds": 1}
@@ -109,7 +109,9 @@ def reconcile(request: Request, old: Stored) -> Settings:
                              "config": config.to_dict() if config is not None else None,
                              "methods": list(request.methods) if request.methods is not None
                              else None,
-                             "seeds": request.seeds}, DEFAULTS, out_dir)
+                             "seeds": request.seeds, "policy": request.policy},
+                      DEFAULTS, out_dir)
+    check_policy(values["policy"], values["methods"])
     values["exec_backend"] = values["exec_backend"] or default_exec_backend(
         values["plan_backend"])
     backend_class(values["plan_backend"])

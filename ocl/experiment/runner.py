@@ -36,13 +36,15 @@ from typing import Any
 
 from ocl.catalog import save
 from ocl.config import PlannerConfig
-from ocl.experiment.episodes import EpisodeTask, run_task
+from ocl.errors import PolicyError
+from ocl.experiment.episodes import POLICY_ERROR, EpisodeTask, run_task
 from ocl.experiment.executors import run_local, run_ray
 from ocl.experiment.request import Request, check_request
 from ocl.experiment.resume import RESUME_KEYS, Settings, Stored, reconcile, stored
 from ocl.experiment.scenes import SceneChoice, choose_scenes, generated, proxy_scene
 from ocl.experiment.store import STORE, EpisodeOutcome, ResultStore
 from ocl.experiment.workspace import Workspace
+from ocl.methods import POLICY
 from ocl.scene import Scene
 
 LONGEST_FIRST = ("ocl", "rol", "cc", "cp", "ol")
@@ -86,7 +88,8 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
                    retry_errors: bool = False, difficulty: str | None = None,
                    objects: int | None = None, config: PlannerConfig | None = None,
                    progress: Callable[[Tick], None] | None = None,
-                   yes: bool = False, task: str | None = None) -> ExperimentResult:
+                   yes: bool = False, task: str | None = None,
+                   policy: str | None = None) -> ExperimentResult:
     """Run every (scene, method, seed) episode into ``out_dir/results.sqlite``.
 
     ``scenes``: a count of generated scenes of task type ``task`` (seeds ``0..scenes-1``,
@@ -99,12 +102,15 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
     ``executor``: a name of :data:`ocl.experiment.executors.EXECUTORS` (``local``, ``ray``);
     ``workers``: local processes (default 1), or the most Ray tasks in flight (default: as
     many as the cluster schedules). See :mod:`ocl.experiment.store` for the store's
-    guarantees.
+    guarantees. ``policy``: the controller (``MODULE:CALLABLE``) of the method ``policy``,
+    which then must be among ``methods``; it is imported here first, and in each worker
+    (the current folder on the import path); a controller that fails or returns no valid
+    action stops the run with one line, storing nothing of that episode.
 
     Every setting that defines the experiment (scenes, task, methods, seeds, engines,
-    difficulty, objects, config) is stored. With ``resume``, a setting left ``None`` is the
-    stored one (defaults: 20 scenes, reach, every method, 1 seed, ``mujoco``, the other
-    engine, ``medium``), and one that contradicts the stored one raises
+    difficulty, objects, config, policy) is stored. With ``resume``, a setting left ``None``
+    is the stored one (defaults: 20 scenes, reach, every method, 1 seed, ``mujoco``, the
+    other engine, ``medium``), and one that contradicts the stored one raises
     :class:`ConfigError`; a resume of a folder holding nothing needs ``scenes``. The
     physics work is estimated first and refused when far too large, unless ``yes``
     (:mod:`ocl.execution.budget`). Nothing is created in ``out_dir`` before all of that
@@ -114,7 +120,8 @@ def run_experiment(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] |
                             plan_backend=plan_backend, exec_backend=exec_backend,
                             executor_name=executor, workers=workers, resume=resume,
                             retry_errors=retry_errors, difficulty=difficulty,
-                            objects=objects, config=config, task=task, yes=yes)
+                            objects=objects, config=config, task=task, yes=yes,
+                            policy=policy)
     out = request.out_dir
     with Workspace(out) as workspace:
         if out.is_dir():  # held while the stored experiment is read
@@ -188,7 +195,8 @@ def _run(request: Request, settings: Settings, scene_list: Sequence[Scene],
     v = settings.values
     tasks = [EpisodeTask(sc, m, seed, v["plan_backend"], v["exec_backend"],
                          settings.config if settings.config is not None
-                         else PlannerConfig.for_scene(sc), runtime)
+                         else PlannerConfig.for_scene(sc), runtime,
+                         v.get("policy") if m == POLICY else None)
              for seed in range(settings.seeds) for sc in scene_list
              for m in sorted(settings.methods, key=_length_rank)]
     finished = store.keys("ok") if request.retry_errors else store.keys()
@@ -198,6 +206,9 @@ def _run(request: Request, settings: Settings, scene_list: Sequence[Scene],
     counts = {"done": 0, "errors": 0}
 
     def sink(o: EpisodeOutcome) -> None:
+        if o.status != "ok" and (o.error or "").startswith(POLICY_ERROR):
+            # The user's controller is wrong, not this episode: stop, store nothing of it.
+            raise PolicyError(str(o.error)[len(POLICY_ERROR):])
         store.record(o)
         workspace.keep()
         counts["done"] += 1

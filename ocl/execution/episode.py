@@ -15,6 +15,11 @@ REACH_BEFORE_TASKS = {"type": "reach", "goal": "pre-grasp region", "alpha": 10.0
 """The task of a report stored before reports named theirs (every such run reached)."""
 
 
+CONTROLLER_FIELDS = ("planned", "policy", "rewards")
+"""Fields only a controller's episode (``policy``) writes; the others' reports leave them
+out, and read back as planned, with no policy and no rewards."""
+
+
 @dataclass(frozen=True)
 class EpisodeReport:
     """What happened in one episode (see :mod:`ocl.execution.executor`).
@@ -82,6 +87,9 @@ class EpisodeReport:
                 d[k] = None
         d["failures"] = list(self.failures)
         d["segments"] = [list(s) for s in self.segments]
+        if self.planned:  # the paper's methods: their reports as before the policy method
+            for k in CONTROLLER_FIELDS:
+                d.pop(k)
         return d
 
     def to_json(self, indent: int | None = 2) -> str:

@@ -144,7 +144,7 @@ def test_a_loop_through_an_entry_point_is_a_cycle() -> None:
 
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("ocl.errors", "ocl.geometry", "ocl.methods", "ocl.mujoco_log", "ocl.physics_cost",
-     "ocl.outputs"),
+     "ocl.outputs", "ocl.video"),
     ("ocl.fields",),
     ("ocl.risk", "ocl.optimizers"),
     ("ocl.params",),
@@ -159,7 +159,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("ocl.planning",),
     ("ocl.execution",),
     ("ocl.conformance", "ocl.mjcf", "ocl.meshes.importer", "ocl.experiment", "ocl.bench",
-     "ocl.bench_search", "ocl.viz", "ocl.progress", "ocl.view"),
+     "ocl.bench_search", "ocl.viz", "ocl.progress", "ocl.view", "ocl.gym"),
     ("ocl.workbench",),
     ("ocl.cli", "ocl"),
 )

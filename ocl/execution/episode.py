@@ -15,6 +15,11 @@ REACH_BEFORE_TASKS = {"type": "reach", "goal": "pre-grasp region", "alpha": 10.0
 """The task of a report stored before reports named theirs (every such run reached)."""
 
 
+CONTROLLER_FIELDS = ("planned", "policy", "rewards")
+"""Fields only a controller's episode (``policy``) writes; the others' reports leave them
+out, and read back as planned, with no policy and no rewards."""
+
+
 @dataclass(frozen=True)
 class EpisodeReport:
     """What happened in one episode (see :mod:`ocl.execution.executor`).
@@ -66,6 +71,14 @@ class EpisodeReport:
     """Physics steps of each MPC re-plan during execution, in order."""
     fell_back: bool = False
     """Whether OCL dropped its first plan for CC's MPC (``ocl_fallback``)."""
+    planned: bool = True
+    """Whether the method made a first plan (``policy`` makes none: its plan fields are
+    empty, ``E_e``/``E_m`` NaN)."""
+    policy: str | None = None
+    """The import path of the controller a ``policy`` episode ran."""
+    rewards: list = dataclasses.field(default_factory=list)
+    """A ``policy`` episode's reward of each action, as the Gymnasium environment gives
+    them (:mod:`ocl.execution.policy`; empty for the paper's methods)."""
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -74,6 +87,9 @@ class EpisodeReport:
                 d[k] = None
         d["failures"] = list(self.failures)
         d["segments"] = [list(s) for s in self.segments]
+        if self.planned:  # the paper's methods: their reports as before the policy method
+            for k in CONTROLLER_FIELDS:
+                d.pop(k)
         return d
 
     def to_json(self, indent: int | None = 2) -> str:
@@ -118,8 +134,10 @@ class EpisodeReport:
             f"  result      {outcome}",
             f"  goal cost   {self.terminal_cost:.3g} ({self.task['goal']}: <= "
             f"{self.task['alpha']:g})",
-            f"  plan        feasible {self.plan_feasible}, E^r_e {self.E_e:.3f}, E^r_m "
-            f"{self.E_m:.3f}, segments {segs}",
+            (f"  plan        feasible {self.plan_feasible}, E^r_e {self.E_e:.3f}, E^r_m "
+             f"{self.E_m:.3f}, segments {segs}" if self.planned
+             else f"  plan        none: the controller {self.policy} acts from every "
+                  f"observation"),
             f"  actions     {self.actions} ({self.open_loop_actions} open-loop, "
             f"{100 * self.open_loop_fraction:.0f}%)"
             + ("; the plan was dropped for CC's MPC" if self.fell_back else ""),

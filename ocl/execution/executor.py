@@ -15,7 +15,9 @@ Planning time is the wall time before the first action; execution time is the mo
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,6 +35,9 @@ from ocl.planning.graph import Segment
 from ocl.planning.planner import Planner, PlanResult
 from ocl.scene import Scene
 
+VIDEO_FPS = 25.0
+"""Frames per simulated second of ``--video`` (GIF or MP4, :mod:`ocl.video`)."""
+
 
 class Episode:
     """One episode: plan in ``plan_backend``, execute in ``exec_backend`` with ``method``.
@@ -41,8 +46,9 @@ class Episode:
     def __init__(self, scene: Scene, method: str = "ocl", *, plan_backend: str = "mujoco",
                  exec_backend: str | None = None, seed: int = 0,
                  config: PlannerConfig | None = None, progress: Progress | None = None,
-                 workers: int | None = None, video: str | None = None) -> None:
-        self.method = method_of(method)
+                 workers: int | None = None, video: str | None = None,
+                 policy: str | None = None) -> None:
+        self.method = method_of(method, policy)
         self.scene = scene
         self.plan_backend_name = plan_backend
         self.exec_backend_name = exec_backend or default_exec_backend(plan_backend)
@@ -52,48 +58,54 @@ class Episode:
         self.progress = progress or (lambda e: None)
         self.workers = workers
         self.video = video
-        if video is not None and not str(video).lower().endswith(".gif"):
-            raise ExecutionError(f"--video {video}: only GIF videos are written (name the "
-                                 f"file *.gif)")
+        if video is not None:
+            from ocl.video import missing_writer
+
+            reason = missing_writer(Path(video).suffix)
+            if reason is not None:
+                raise ExecutionError(f"--video {video}: {reason}")
         check_robot_start(scene)
+        self.method.check()
 
     # --------------------------------------------------------------------------------- run
-
-    def _streams(self) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
-        """The episode's random streams, from its seed: planning, the true world, the
-        observation noise."""
-        seeds = np.random.SeedSequence(self.seed).spawn(3)
-        plan_rng, world_rng, noise_rng = (np.random.default_rng(s) for s in seeds)
-        return plan_rng, world_rng, noise_rng
 
     def plan(self) -> PlanResult:
         """The episode's first plan alone, exactly as :meth:`run` makes it (the same
         planning world, settled start and random stream), without executing it; progress
-        reports its iterations as :meth:`run` does."""
-        plan_rng, _, _ = self._streams()
+        reports its iterations as :meth:`run` does. An error for a method that plans
+        nothing (``policy``)."""
+        if self.method.planner is None:
+            raise ExecutionError(f"method {self.method.name!r} makes no plan")
+        plan_rng, _, _ = episode_streams(self.seed)
         with create_backend(self.plan_backend_name, self.scene, workers=self.workers) as planning:
-            planning.settle(SETTLE)
-            return self._first_plan(planning, planning.observe(), plan_rng)
+            first = self._first_plan(planning, observed_start(planning), plan_rng)
+        assert first is not None
+        return first
 
     def _first_plan(self, planning: PhysicsBackend, observed: Observation,
-                    rng: np.random.Generator) -> PlanResult:
-        return Planner(planning, self.config, self.method.planner).plan(
+                    rng: np.random.Generator) -> PlanResult | None:
+        """The method's first plan (``None``: it plans nothing)."""
+        kind = self.method.planner
+        if kind is None:
+            return None
+        return Planner(planning, self.config, kind).plan(
             observed, rng=rng, progress=lambda s: self.progress(PlanIteration("plan", s)))
 
     def run(self) -> EpisodeReport:
-        plan_rng, world_rng, noise_rng = self._streams()
-        true_params = draw_world_params(self.scene, world_rng, 1)[0]
+        plan_rng, world_rng, noise_rng = episode_streams(self.seed)
+        true_params = true_world(self.scene, world_rng)
         with create_backend(self.plan_backend_name, self.scene, workers=self.workers) as planning, \
                 create_backend(self.exec_backend_name, self.scene, true_params,
                                workers=1) as eb:
-            planning.settle(SETTLE)
-            observed = planning.observe()
+            observed = observed_start(planning)
             world = ExecutionWorld(eb, observed, noise_rng, self.config)
             if self.video is not None:
-                world.record()
+                world.record(VIDEO_FPS)
             report = self._run(planning, world, observed, plan_rng, true_params)
             if self.video is not None and world.frames:
-                save_gif(world.frames, self.video, 1.0 / 25.0)
+                from ocl.video import write_video
+
+                write_video(world.frames, self.video, VIDEO_FPS)
             return report
 
     def _run(self, planning: PhysicsBackend, world: ExecutionWorld, observed: Observation,
@@ -101,18 +113,19 @@ class Episode:
         t0 = time.perf_counter()
         first = self._first_plan(planning, observed, rng)
         planning_time = time.perf_counter() - t0
-        segments = self.method.segments(first, self.config)
+        segments = [] if first is None else self.method.segments(first, self.config)
         self.progress(SegmentsPlanned(segments, first))
         run = Run(planning, world, rng, self.config, self.task, first, self.progress)
         open_loop, replan_time = self.method.execute(run, segments)
         report = self._report(first, world, segments, planning_time, replan_time, open_loop,
                               true_params)
         return dataclasses.replace(report, replan_times=list(run.replan_times),
-                                   replan_steps=list(run.replan_steps), fell_back=run.fell_back)
+                                   replan_steps=list(run.replan_steps), fell_back=run.fell_back,
+                                   rewards=list(run.rewards))
 
     # ------------------------------------------------------------------------------ report
 
-    def _report(self, plan: PlanResult, world: ExecutionWorld, segments: list[Segment],
+    def _report(self, plan: PlanResult | None, world: ExecutionWorld, segments: list[Segment],
                 planning_time: float, replan_time: float, open_loop: int,
                 true_params: WorldParams) -> EpisodeReport:
         scene = self.scene
@@ -121,7 +134,8 @@ class Episode:
         terminal = float(task.goal_cost(world.trajectory[-1]))
         failures = task.failures(traj, world.static_contact, world.blown_up)
         actions = world.actions
-        samples = plan.perturbed.positions.tolist() if plan.perturbed is not None else None
+        samples = (plan.perturbed.positions.tolist()
+                   if plan is not None and plan.perturbed is not None else None)
         return EpisodeReport(
             scene=scene.name, method=self.method.name, plan_backend=self.plan_backend_name,
             exec_backend=self.exec_backend_name, seed=self.seed, success=not failures,
@@ -131,30 +145,40 @@ class Episode:
             actions=actions, open_loop_actions=open_loop,
             open_loop_fraction=open_loop / actions if actions else 0.0,
             segments=tuple((s.start, s.end, s.robust) for s in segments),
-            E_e=plan.E_e, E_m=plan.E_m, plan_feasible=plan.feasible, plan_robust=plan.robust,
-            terminal_cost=terminal, plan_controls=plan.controls.tolist(),
-            plan_joints=plan.nominal.joints.tolist(),
-            plan_positions=plan.nominal.positions.tolist(),
-            metric_samples=samples,
+            E_e=math.nan if plan is None else plan.E_e,
+            E_m=math.nan if plan is None else plan.E_m,
+            plan_feasible=plan is not None and plan.feasible,
+            plan_robust=plan is not None and plan.robust,
+            terminal_cost=terminal, plan_controls=[] if plan is None else plan.controls.tolist(),
+            plan_joints=[] if plan is None else plan.nominal.joints.tolist(),
+            plan_positions=[] if plan is None else plan.nominal.positions.tolist(),
+            metric_samples=samples, planned=plan is not None, policy=self.method.policy,
             executed_joints=traj.joints.tolist(), executed_positions=traj.positions.tolist(),
             executed_quaternions=traj.quaternions.tolist(),
             true_params=true_params.to_dict(), config=self.config.to_dict(),
             task={"type": scene.task.type, "goal": task.goal_description, "alpha": task.alpha})
 
 
-def save_gif(frames: list[np.ndarray], path: str, frame_time: float) -> None:
-    """Write RGB frames as an animated GIF (atomically: a temporary name, then rename)."""
-    from pathlib import Path
+def episode_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator,
+                                         np.random.Generator]:
+    """An episode's three independent random streams from its ``seed``: the planner's, the
+    true world's (:func:`true_world`) and the execution world's (the start perturbation,
+    then observation noise, :class:`~ocl.execution.world.ExecutionWorld`)."""
+    plan, world, noise = (np.random.default_rng(s)
+                          for s in np.random.SeedSequence(seed).spawn(3))
+    return plan, world, noise
 
-    from PIL import Image
 
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.stem}.tmp.gif")
-    images = [Image.fromarray(f) for f in frames]
-    images[0].save(tmp, save_all=True, append_images=images[1:],
-                   duration=round(1000 * frame_time), loop=0)
-    tmp.replace(target)
+def true_world(scene: Scene, rng: np.random.Generator) -> WorldParams:
+    """The execution world's true physical parameters, drawn from the scene's bounds."""
+    return draw_world_params(scene, rng, 1)[0]
+
+
+def observed_start(planning: PhysicsBackend) -> Observation:
+    """The observed start of every episode of a scene: the planning engine's nominal world,
+    settled for :data:`~ocl.execution.world.SETTLE` s (the same for every seed)."""
+    planning.settle(SETTLE)
+    return planning.observe()
 
 
 def run_episode(scene: Scene, method: str = "ocl", **kwargs: Any) -> EpisodeReport:

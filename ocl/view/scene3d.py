@@ -250,7 +250,9 @@ def _panel(scene: Scene, report: Any | None) -> list[tuple[str, str]]:
                      for a, b, robust in r.segments) or "none"
     rows += [
         ("method", r.method.upper()),
-        ("engines", f"planned in {r.plan_backend}, executed in {r.exec_backend}, seed {r.seed}"),
+        ("engines", f"{'planned in ' + r.plan_backend if r.planned else 'no plan'}, "
+                    f"executed in {r.exec_backend}, seed {r.seed}"),
+        *([("policy", str(r.policy))] if r.policy else []),
         ("result", "SUCCESS" if r.success else "FAILURE: " + "; ".join(r.failures)),
         ("goal cost", f"{_fmt(r.terminal_cost)} ({r.task['goal']}: <= {r.task['alpha']:g})"),
         ("segments", segs),
@@ -356,11 +358,12 @@ def build_view(scene: Scene, report: Any | None = None) -> View3D:
             bodies.append(Body(f"objects/{o.name}", geometry, rgb(o.color), pos[:, k],
                                quat[:, k]))
         bodies += _robot_bodies(scene, np.asarray(r.executed_joints, dtype=float))
-        lines += plan_lines(scene, r.plan_joints, r.segments)
+        if r.planned:  # a controller's episode (policy) has no plan to draw
+            lines += plan_lines(scene, r.plan_joints, r.segments)
         lines.append(executed_line(scene, r.executed_joints))
         if r.metric_samples is not None:
             points += sample_points(r.metric_samples)
-        legend = list(LEGEND)
+        legend = list(LEGEND if r.planned else LEGEND[2:])
         times = np.arange(len(pos)) * scene.task.dt
         title = f"{r.method.upper()} on {r.scene!r}"
     sh = scene.shelf

@@ -94,6 +94,7 @@ def execute_run(job: Job, progress: Progress, *, yes: bool = False) -> Run:
 
     result = job.episode(report).run()
     first = planned[0]
+    assert first.plan is not None  # the workbench offers the paper's methods, which all plan
     return Run(job, first.plan, tuple(first.segments), result)
 
 

@@ -331,7 +331,7 @@ class Workbench:
         if self._cancel.is_set() or self._closed.is_set():
             raise Cancelled
         now = time.monotonic()
-        if isinstance(event, SegmentsPlanned):
+        if isinstance(event, SegmentsPlanned) and event.plan is not None:
             with self._lock:  # the first plan, drawn while the episode runs
                 if job.scene is self.scene:
                     self.latest = Run(job, event.plan, tuple(event.segments))

@@ -305,15 +305,19 @@ def test_help_texts_name_the_defaults(capsys: pytest.CaptureFixture[str]) -> Non
 # ---------------------------------------------------------------------------------- browser
 
 
-def _settled_shot(browser: Browser, path: Path, timeout: float = 25.0) -> np.ndarray:
-    """The canvas region once the picture has settled (the client fades the scene in as
-    it loads, and pose updates arrive over the websocket): two screenshots half a second
-    apart agree. The last screenshot is saved to ``path``."""
+def _settled_shot(browser: Browser, path: Path, timeout: float = 60.0) -> np.ndarray:
+    """The canvas region once the scene is drawn and the picture has settled (the client
+    fades the scene in as it loads, and pose updates arrive over the websocket): two
+    screenshots half a second apart agree, and the scene shows in them (a page still
+    waiting for the scene is as still as a finished one; on a loaded machine it can wait
+    for seconds). The last screenshot is saved to ``path``; past ``timeout`` the last one
+    is returned, for the caller's assertions to say what is missing."""
     deadline = time.monotonic() + timeout
     previous = None
     while True:
         region = canvas_region(pixels(browser.screenshot(path)))
-        if previous is not None and (np.abs(region - previous).sum(axis=-1) > 30).sum() < 50:
+        if (previous is not None and drawn(region)
+                and (np.abs(region - previous).sum(axis=-1) > 30).sum() < 50):
             return region
         if time.monotonic() > deadline:
             return region

@@ -254,3 +254,41 @@ def test_a_segment_whose_planned_state_is_out_of_reach_drops_the_plan() -> None:
                    lambda e: None)
         near.segment_mpc(Segment(0, 2, False))
         assert not near.fell_back and world.actions == 2
+
+
+def test_ocl_falls_back_from_the_plan_cc_would_start_from() -> None:
+    """RobustSTO keeps its STO stage's best plan when that one is feasible in the nominal
+    model; OCL, whose robust plan is not feasible, starts CC's MPC from it: its first
+    action is that plan's first control (here the robust plan is doctored infeasible)."""
+    import dataclasses
+
+    import numpy as np
+
+    from ocl.engines import create_backend
+    from ocl.execution.methods import Interleaved, Run
+    from ocl.execution.world import ExecutionWorld
+    from ocl.planning.planner import Planner
+
+    scene = reach_scene()
+    cfg = TINY.replace(mpc_iterations=1)
+    with create_backend("mujoco", scene) as planning, create_backend("mujoco", scene) as eb:
+        planning.settle()
+        obs = planning.observe()
+        first = Planner(planning, cfg, "robust").plan(obs)
+        assert first.nominal_feasible is not None
+        assert first.nominal_feasible.shape == first.controls.shape
+        sto_only = Planner(planning, cfg.replace(sto_stage=False), "robust").plan(obs)
+        assert sto_only.nominal_feasible is None  # no STO stage, nothing to fall back on
+        nominal = first.nominal_feasible.copy()
+        nominal[0] = 0.5 * np.asarray(scene.robot.velocity_upper)  # tell the two apart
+        doctored = dataclasses.replace(first, feasible=False, nominal_feasible=nominal)
+        world = ExecutionWorld(eb, obs, np.random.default_rng(0), cfg)
+        run = Run(planning, world, np.random.default_rng(1), cfg, cfg.task_of(scene),
+                  doctored, lambda e: None)
+        acted: list[np.ndarray] = []
+        act = world.act
+        world.act = lambda u: (acted.append(np.asarray(u, dtype=float)), act(u))[1]
+        method = Interleaved()
+        method.execute(run, method.segments(doctored, cfg))
+        assert run.fell_back
+        np.testing.assert_allclose(acted[0], nominal[0])

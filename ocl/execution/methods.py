@@ -18,7 +18,9 @@ estimate cannot drift from the code:
   the planned state at ``q`` (for the last segment, ``q = N``, the task's own goal cost).
   Beyond the paper, two rules make OCL never worse than the MPC it falls back on:
   ``ocl_fallback`` (on by default): a first plan that is infeasible in the planning model is
-  not followed — OCL runs CC's MPC from the first action, warm-started with it — and a
+  not followed — OCL runs CC's MPC from the first action, started from RobustSTO's STO
+  stage's best plan where that one is feasible (the plan CC starts from), else from the
+  robust plan — and a
   segment whose re-plan cannot come within α of the plan's state at ``q`` drops the plan for
   CC's MPC within the same step budget; ``ocl_recovery`` (on by default): when the plan is
   spent without the goal holding, OCL continues with CC's MPC within CC's step budget (and,
@@ -288,7 +290,7 @@ class Interleaved(Method):
         execution = config.execution
         if not first.feasible and execution.ocl_fallback:
             # A plan that fails in the planning model is not worth following: CC's MPC
-            # from the first action, warm-started with it.
+            # from the first action (see execute).
             return [Segment(0, first.horizon, False)]
         segments = first.segments()
         if not first.feasible and execution.ocl_recovery:
@@ -297,8 +299,12 @@ class Interleaved(Method):
 
     def execute(self, run: Run, segments: list[Segment]) -> tuple[int, float]:
         if not run.plan.feasible and run.config.execution.ocl_fallback:
+            # CC's MPC from the first action, started from the plan CC would start from:
+            # the STO stage's best plan where that one is feasible, else the robust plan.
             run.fell_back = True
-            return 0, run.closed_loop(run.plan.controls, run.budget)
+            start = run.plan.nominal_feasible
+            return 0, run.closed_loop(run.plan.controls if start is None else start,
+                                      run.budget)
         open_loop, replan = 0, 0.0
         for seg in segments:
             run.progress(SegmentStarted(seg))

@@ -77,7 +77,10 @@ class PlanResult:
     kind: the planner kind; controls: (N, m); nominal: Observation with arrays (N+1, ...);
     segment_metrics / segment_metrics_max: (N+1, N+1) ``E^r_e(p, q)`` / ``E^r_m(p, q)``
     (``None`` for STO, which computes no metrics); perturbed: Observation (W, N_c, N+1, ...),
-    the final plan's perturbed rollouts in every world (for figures), or ``None``.
+    the final plan's perturbed rollouts in every world (for figures), or ``None``;
+    nominal_feasible: RobustSTO's STO stage's best plan (N, m) when that one is feasible in
+    the nominal model, else ``None`` (what OCL falls back on when the robust plan is not
+    feasible: the plan CC's MPC would start from).
     """
 
     kind: str
@@ -98,6 +101,7 @@ class PlanResult:
     worlds: tuple[WorldParams, ...] = ()
     perturbed: Observation | None = None
     config: PlannerConfig = field(default_factory=PlannerConfig)
+    nominal_feasible: np.ndarray | None = None
 
     @property
     def horizon(self) -> int:
@@ -319,6 +323,7 @@ class Planner:
                          Layout.nominal(self.backend, obs0, worlds[0]), worlds[:1], u_prev,
                          desired, robust=False, key_of=sto_ranking.key_of)
         stats: list[IterationStats] = []
+        fallback: np.ndarray | None = None
         first_plan = iterations is None and initial is None
         if not self.spec.robust:
             result = self._sto(nominal, sto_ranking, starts, rng,
@@ -333,6 +338,8 @@ class Planner:
                                 0, progress, until, extend, first_plan)
                 stats += sto.stats
                 starts = sto.seeds(sto_ranking, params.s)
+                if sto.best.feasible:
+                    fallback = sto.best.controls.copy()
             ranking = self.ranking(True)
             robust = Scorer(self.backend, cfg, self.task, self.model, layout, worlds, u_prev,
                             desired, robust=True, key_of=ranking.key_of)
@@ -340,10 +347,11 @@ class Planner:
                                params.s, rng, params.i_max if iterations is None else iterations,
                                "main", patience, progress, until, extend)
         stats += result.stats
-        return self._result(result.best, tuple(stats), worlds, t_start)
+        return self._result(result.best, tuple(stats), worlds, t_start, fallback)
 
     def _result(self, best: Candidate, stats: tuple[IterationStats, ...],
-                worlds: tuple[WorldParams, ...], t_start: float) -> PlanResult:
+                worlds: tuple[WorldParams, ...], t_start: float,
+                fallback: np.ndarray | None = None) -> PlanResult:
         mats = best.matrices
         return PlanResult(
             kind=self.kind, controls=best.controls.copy(), nominal=best.nominal,
@@ -355,7 +363,8 @@ class Planner:
             robust=self.spec.robust and bool(best.E_e <= self.config.graph.threshold),
             iterations=stats, planning_time=time.perf_counter() - t_start,
             physics_steps=sum(s.physics_steps for s in stats),
-            worlds=worlds, perturbed=best.perturbed, config=self.config)
+            worlds=worlds, perturbed=best.perturbed, config=self.config,
+            nominal_feasible=fallback)
 
     def _starts(self, obs0: Observation, initial: np.ndarray | None,
                 horizon: int) -> np.ndarray:

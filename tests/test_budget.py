@@ -89,5 +89,6 @@ def test_a_long_episode_is_announced_on_a_terminal(big_scene: Path) -> None:
         proc.wait()
         os.close(main)
     line = (text.decode().splitlines() or [""])[0]
-    assert line.startswith("ocl: note: this episode (ol) needs 9.76e+04 physics steps (about "
-                           "9.16 min at 178 steps/s, a step costing 84.5x"), line
+    # (the default search's worst case: STO's iterations, then the portfolio's MPPI search)
+    assert line.startswith("ocl: note: this episode (ol) needs 1.95e+05 physics steps (about "
+                           "18.3 min at 178 steps/s, a step costing 84.5x"), line

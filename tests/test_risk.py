@@ -144,6 +144,19 @@ class Counting(WorldCombination):
         return "counting"
 
 
+@pytest.fixture
+def _registry_restored():
+    """The risk-measure registry as it was before the test (later tests, such as the
+    workbench's dropdowns, see only the measures that ship)."""
+    from ocl import risk
+
+    before = dict(risk._registered)
+    yield
+    risk._registered.clear()
+    risk._registered.update(before)
+
+
+@pytest.mark.usefixtures("_registry_restored")
 def test_a_risk_measure_registered_by_name_reaches_configs_and_the_planner() -> None:
     from _scenes import reach_scene
 

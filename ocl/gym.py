@@ -31,9 +31,15 @@ import os
 from pathlib import Path
 from typing import Any, SupportsFloat
 
-import gymnasium
 import numpy as np
-from gymnasium import spaces
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ModuleNotFoundError as e:  # the extra is not installed
+    raise ModuleNotFoundError(
+        "ocl.gym needs Gymnasium, the ocl[gym] extra: pip install 'ocl[gym]'",
+        name=e.name) from e
 
 from ocl.backend import Observation
 from ocl.config import PlannerConfig

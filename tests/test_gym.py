@@ -145,3 +145,14 @@ def test_a_fixed_action_sequence_is_the_same_episode_as_the_policy_method(
                                   [o.positions for o in env.world.trajectory])
     assert report.planned is False and report.policy == "fixed_actions_ctl:act"
     env.close()
+
+
+def test_without_the_extra_the_import_names_it() -> None:
+    """``import ocl.gym`` where Gymnasium is missing says which extra to install."""
+    import subprocess
+    import sys
+
+    code = "import sys; sys.modules['gymnasium'] = None; import ocl.gym"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode != 0
+    assert "pip install 'ocl[gym]'" in out.stderr.splitlines()[-1]

@@ -163,14 +163,9 @@ def add_policy_option(parser: argparse.ArgumentParser) -> None:
 
 def check_policy_option(policy: str | None, methods: list[str] | tuple[str, ...]) -> None:
     """``--policy`` goes with the method ``policy`` and it with ``--policy`` (one line)."""
-    from ocl.errors import ConfigError
+    from ocl.experiment.request import check_policy
 
-    if policy is not None and POLICY not in methods:
-        raise ConfigError(f"--policy {policy}: only the method {POLICY} runs a controller; "
-                          f"add --method {POLICY}")
-    if policy is None and POLICY in methods:
-        raise ConfigError(f"the method {POLICY} runs a controller of yours: name it with "
-                          f"--policy MODULE:CALLABLE")
+    check_policy(policy, methods, hint=f"add --method {POLICY}")
 
 
 def add_main_job(parser: argparse.ArgumentParser) -> None:

@@ -119,11 +119,13 @@ def check_request(out_dir: str | Path, *, scenes: int | str | Sequence[Scene] | 
                    policy)
 
 
-def check_policy(policy: str | None, methods: Sequence[str]) -> None:
-    """``--policy`` goes with the method ``policy``, and it with ``--policy`` (one line)."""
+def check_policy(policy: str | None, methods: Sequence[str],
+                 hint: str = f"add {POLICY} to the methods") -> None:
+    """``--policy`` goes with the method ``policy``, and it with ``--policy`` (one line;
+    ``hint`` says how to add the method where the command names it differently)."""
     if policy is not None and POLICY not in methods:
         raise ConfigError(f"--policy {policy}: only the method {POLICY} runs a controller; "
-                          f"add {POLICY} to the methods")
+                          f"{hint}")
     if policy is None and POLICY in methods:
         raise ConfigError(f"the method {POLICY} runs a controller of yours: name it with "
                           f"--policy MODULE:CALLABLE")

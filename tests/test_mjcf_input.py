@@ -195,12 +195,31 @@ def test_what_mujoco_warns_while_failing_is_in_the_one_line(here: Path, capfd) -
 
 def test_an_arena_too_small_for_the_worlds_own_contacts_is_a_note(here: Path, capfd) -> None:
     world = here / "w.xml"
-    world.write_text(world_text(top='<size memory="2K"/>'))
+    world.write_text(world_text(top='<size memory="1500"/>'))
     assert main(["scene", "import-mjcf", str(world), "--out", str(here / "s.yaml"),
                  "--target", "a"]) == 0
     out, err = capfd.readouterr()
     assert err == "" and "MuJoCo warned while loading the world" in out
     assert "Too many contacts" in out and not Path("MUJOCO_LOG.TXT").exists()
+
+
+@pytest.mark.parametrize("memory", ["2K", "3K", "6K"])
+def test_an_arena_that_overflows_on_the_first_state_is_a_note_or_a_refusal(
+        here: Path, capfd, memory: str) -> None:
+    """The same small arena is a warning in one MuJoCo release and a fatal stack overflow
+    in another (4.0.1 at 2K-6K for this world): a note, or one line naming the file and
+    what to give it, never a traceback."""
+    world = here / "w.xml"
+    world.write_text(world_text(top=f'<size memory="{memory}"/>'))
+    out = here / "out" / "s.yaml"
+    code = main(["scene", "import-mjcf", str(world), "--out", str(out), "--target", "a"])
+    said, err = capfd.readouterr()
+    if code == 0:
+        assert err == "" and out.exists(), said
+    else:
+        assert code == 2 and err.count("\n") == 1 and str(world) in err, err
+        assert "stack overflow" in err and "<size memory=" in err
+        assert not out.parent.exists()
 
 
 def test_a_rollout_that_blows_up_prints_nothing_and_writes_no_log(here: Path, capfd) -> None:

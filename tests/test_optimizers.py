@@ -117,8 +117,10 @@ def test_the_paper_optimiser_is_the_greedy_update_without_options() -> None:
 @pytest.mark.parametrize("name", ["cem", "mppi"])
 def test_optimisers_without_an_incumbent_score_every_sample(name: str) -> None:
     """CEM's elites and MPPI's weights need every sample's full score: their robust batches
-    are not raced (the first batch, which only seeds them, may be)."""
-    cfg = PlannerConfig(optimizer=name, **QUICK)
+    are not raced (the first batch, which only seeds them, may be). A goal margin no plan
+    meets keeps the search from stopping at its first batch, whatever the engine's numbers
+    (MuJoCo 4.0.1 finds this scene's first batch done)."""
+    cfg = PlannerConfig(optimizer=name, **QUICK, goal_margin=1e-6)
     with create_backend("mujoco", reach_scene()) as be:
         be.settle()
         plan = Planner(be, cfg, "robust").plan(be.observe())

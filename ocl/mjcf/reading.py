@@ -8,8 +8,9 @@ XML declaration says), a NaN anywhere in the world (MuJoCo warns "XML contains a
 and compiles it), non-finite numbers in what the import reads (an ``inf`` in a quaternion
 compiles to NaN without a warning), and a malformed record of an OCL export. MuJoCo's
 other warnings (an arena too small for the world's own contacts, say) do not change what
-is read: they are kept as notes (:attr:`World.warnings`). MuJoCo never prints them nor
-writes its log file (:mod:`ocl.mujoco_log`).
+is read: they are kept as notes (:attr:`World.warnings`); its fatal errors while simulating
+the world (a stack overflow in a small arena) are refusals (:func:`engine_failure`).
+MuJoCo never prints them nor writes its log file (:mod:`ocl.mujoco_log`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import json
 import math
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -74,13 +76,28 @@ def load_world(path: Path) -> World:
                              f"{also}") from None
         _check_text(path, model)
         data = mujoco.MjData(model)
-        mujoco.mj_forward(model, data)
+        with engine_failure(path, "on the world's first state"):
+            mujoco.mj_forward(model, data)
     if any(NAN_WARNING in s for s in said):
         raise SceneError(_nan_message(path, root))
     _check_finite(path, model, data)
     world = World(path, model, data, spec)
     world.warnings = tuple(dict.fromkeys(said))
     return world
+
+
+@contextlib.contextmanager
+def engine_failure(path: Path, doing: str) -> Iterator[None]:
+    """MuJoCo's fatal errors while simulating ``path`` as one :class:`SceneError` line (a
+    stack overflow in a small arena is one, or a warning, by MuJoCo release)."""
+    import mujoco
+
+    try:
+        yield
+    except mujoco.FatalError as e:
+        hint = ("; give the world more memory (<size memory=\"...\"/>)"
+                if "out of memory" in str(e) else "")
+        raise SceneError(f"{path}: MuJoCo fails {doing}: {_first_line(e)}{hint}") from None
 
 
 NAN_WARNING = "XML contains a 'NaN'"

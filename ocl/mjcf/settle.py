@@ -26,6 +26,7 @@ from ocl.errors import SceneError
 from ocl.geometry import quat_mul
 from ocl.mjcf.bodies import Bodies
 from ocl.mjcf.objects import lowest_geom
+from ocl.mjcf.reading import engine_failure
 from ocl.mjcf.static import REST_TOLERANCE, supports
 from ocl.mjcf.world import World, count, quat_matrix, twist_yaw
 
@@ -98,13 +99,14 @@ def settle(world: World, bodies: Bodies) -> Settled:
     least = math.ceil(MIN_S / model.opt.timestep)
     window = max(1, math.ceil(REST_S / model.opt.timestep))
     still = done = 0
-    while done < steps and (still < window or done < least):
-        mujoco.mj_step(model, data)
-        done += 1
-        for t, a, d in held:  # OCL fixes these: they stay where they are
-            data.qpos[a:a + 7] = start_q[t]
-            data.qvel[d:d + 6] = 0.0
-        still = still + 1 if _at_rest(data, moving) else 0
+    with engine_failure(world.path, "while settling the objects"):
+        while done < steps and (still < window or done < least):
+            mujoco.mj_step(model, data)
+            done += 1
+            for t, a, d in held:  # OCL fixes these: they stay where they are
+                data.qpos[a:a + 7] = start_q[t]
+                data.qvel[d:d + 6] = 0.0
+            still = still + 1 if _at_rest(data, moving) else 0
     mujoco.mj_forward(model, data)
     seconds = done * float(model.opt.timestep)
 

@@ -58,6 +58,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "mixture-g0.75": {"optimizer": "mixture", "greedy_share": 0.75},
     "default+portfolio": {"portfolio": "mppi"},
     "default+portfolio2": {"portfolio": "mppi,mixture"},
+    "horizon1": {"extend_horizon": 1.0},
+    "horizon1.4": {"extend_horizon": 1.4},
+    "horizon1.8": {"extend_horizon": 1.8},
 }
 """Named variants; any registered optimiser's name is a variant too (the default search
 with that optimiser)."""

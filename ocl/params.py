@@ -132,7 +132,12 @@ class SearchParams(Params):
     turn, each from the same first batch, while its best plan is still infeasible; the best
     of them is kept; ``none``: no portfolio); ``extend_infeasible`` (a first plan's search
     whose best plan is still infeasible when its iterations run out goes on, up to this many
-    times its iteration budget; 1: no extension; MPC re-plans never extend); ``detours`` and
+    times its iteration budget; 1: no extension; MPC re-plans never extend);
+    ``extend_horizon`` (a first plan whose STO search, portfolio included, still ends
+    infeasible searches again with the configured optimiser over a longer horizon,
+    ``⌈N (1 + 0.4 k)⌉`` steps for k = 1, 2, ... up to ``extend_horizon × N``, until a plan
+    is feasible; the best plan of them all is kept, whatever its length; at most 1: the
+    scene's horizon only); ``detours`` and
     ``detour_scale`` (the first
     batch adds, per joint and sign,
     ``detours`` swings out and back of up to ``detour_scale`` × the velocity bound);
@@ -157,6 +162,7 @@ class SearchParams(Params):
                                   choices=optimizers.available_optimizers)
     portfolio: str = param.custom("mppi", _optimizer_names, text=True)
     extend_infeasible: float = param.number(1.0, positive=True, hi=100.0)
+    extend_horizon: float = param.number(1.0, positive=True, hi=10.0)
     detours: int = param.count(1, 0, 64)
     detour_scale: float = param.number(0.5, positive=True, hi=10.0)
     robust_sampling_ratio: float = param.number(0.5, positive=True, hi=1.0)

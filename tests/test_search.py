@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 
 import numpy as np
 import pytest
@@ -15,13 +17,17 @@ from ocl.catalog import parse_scene_set
 from ocl.config import PRESETS, PlannerConfig, resolve_config
 from ocl.engines import create_backend
 from ocl.errors import ConfigError
+from ocl.execution.budget import plan_steps
+from ocl.execution.methods import METHOD_OBJECTS
 from ocl.optimizers.base import Space
 from ocl.optimizers.greedy import Greedy, GreedyParams
+from ocl.params import SearchParams
 from ocl.planning.candidates import detour_candidates
-from ocl.planning.planner import Planner
+from ocl.planning.planner import Planner, longer_horizons
 from ocl.planning.scoring import Candidate, Evaluation
 from ocl.planning.search import Ranking, search
 from ocl.robots import robot_model
+from ocl.scene.bounds import MAX_PLAN_STEPS
 from ocl.tasks import task_of
 
 QUICK = PlannerConfig(n_c=2, n_w=1, s=2, i_max=2, sto_s=4, sto_i_max=3, seed=3)
@@ -207,3 +213,71 @@ def test_patience_stops_a_search_that_stalls(patience, scores, iterations_run) -
                     6, patience=patience)
     assert len(result.evaluations) == 1 + iterations_run
     assert result.best.cost == min(min(s) for s in scores[:1 + iterations_run])
+
+
+# ------------------------------------------------------------------ longer horizons
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.1, 10.0), st.integers(1, 600), st.sampled_from([1, 8, 40, 200]))
+def test_longer_horizons_grow_from_the_scenes_up_to_the_cap(extend, n, substeps) -> None:
+    params = SearchParams(extend_horizon=extend)
+    longer = longer_horizons(params, n, substeps)
+    top = min(math.floor(extend * n + 1e-9), MAX_PLAN_STEPS // substeps)
+    assert list(longer) == sorted(set(longer)) and all(h > n for h in longer)
+    assert (longer == ()) == (top <= n)
+    if longer:
+        assert longer[-1] == top  # the cap is tried
+        assert longer[0] == min(math.ceil(n * 1.4 - 1e-9), top)
+        steps = np.diff((n, *longer))
+        assert steps.max() <= max(1, math.ceil(0.4 * n))
+
+
+def _short(horizon: int):
+    """The reach scene with too few steps to get there (the target 0.3 m away, 0.1 m a
+    step at most)."""
+    scene = reach_scene()
+    return dataclasses.replace(scene, task=dataclasses.replace(scene.task, horizon=horizon))
+
+
+@pytest.mark.parametrize("kind", ["sto", "robust"])
+def test_an_infeasible_first_plan_tries_longer_horizons_until_one_is_feasible(kind) -> None:
+    scene = _short(2)
+    on = QUICK.replace(extend_horizon=2.5)  # horizons 3, 4 and 5 after 2
+    with create_backend("mujoco", scene) as be:
+        be.settle()
+        obs = be.observe()
+        short = Planner(be, QUICK, kind).plan(obs)
+        long, again = (Planner(be, on, kind).plan(obs) for _ in range(2))
+    assert short.horizon == 2 and not short.feasible
+    assert long.feasible and long.horizon in (3, 4, 5)
+    stages = [s.stage for s in long.iterations]
+    tried = [int(s.split("N=")[1]) for s in dict.fromkeys(stages) if "N=" in s]
+    assert tried == list(range(3, long.horizon + 1))  # in turn, up to the first feasible
+    if kind == "robust":  # the robust search runs over the horizon the STO stage ended on
+        assert stages[-1] == "main" and long.segment_metrics is not None
+        assert long.segment_metrics.shape == (long.horizon + 1, long.horizon + 1)
+    np.testing.assert_array_equal(long.controls, again.controls)  # same seed, same plan
+    method = "ol" if kind == "sto" else "rol"
+    assert long.physics_steps <= plan_steps(scene, on, method)
+    # a plan feasible at the scene's horizon never tries a longer one
+    with create_backend("mujoco", reach_scene()) as be:
+        be.settle()
+        plan = Planner(be, on, kind).plan(be.observe())
+    assert plan.feasible and plan.horizon == 5
+    assert not any("N=" in s.stage for s in plan.iterations)
+
+
+@pytest.mark.parametrize("method", ["ol", "rol"])
+def test_a_plan_that_tries_every_horizon_simulates_the_estimated_steps(method) -> None:
+    """Too short to be feasible at 1 step or 2: every search runs in full, as counted."""
+    scene = _short(1)
+    cfg = QUICK.replace(extend_horizon=2.0, threshold=1e-9, goal_margin=1e-9, racing=False,
+                        portfolio="none")
+    with create_backend("mujoco", scene) as be:
+        be.settle()
+        plan = Planner(be, cfg, METHOD_OBJECTS[method].planner).plan(be.observe())
+    assert not plan.feasible and plan.horizon == 2
+    assert plan.physics_steps == plan_steps(scene, cfg, method)
+    assert METHOD_OBJECTS[method].work(scene, cfg) == plan_steps(scene, cfg, method) + \
+        2 * scene.task.substeps  # the longest plan, executed

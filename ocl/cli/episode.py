@@ -77,6 +77,11 @@ def describe_plan(result: PlanResult, method: str, alpha: float) -> str:
         segs = ", ".join(f"{s.start}-{s.end} {'robust' if s.robust else 'non-robust'}"
                          for s in result.segments())
         lines.append(f"  segments: {segs}")
+    tried = list(dict.fromkeys(s.stage.split("N=")[1] for s in result.iterations
+                               if "N=" in s.stage))
+    if tried:
+        lines.append(f"  horizon: {result.horizon} steps (the scene's was infeasible; tried "
+                     f"{', '.join(tried)} in turn, extend_horizon)")
     lines.append("  controls (joint velocities, m/s and rad/s, one row per control step):")
     for t, u in enumerate(result.controls):
         lines.append(f"    t={t}: " + "  ".join(f"{v:+.3f}" for v in u))

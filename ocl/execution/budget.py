@@ -48,14 +48,12 @@ def episode_steps(scene: Scene, cfg: PlannerConfig, method: str) -> int:
 
 def plan_steps(scene: Scene, cfg: PlannerConfig, method: str) -> int:
     """Physics steps of ``method``'s first plan in ``scene`` (``ocl plan``), counted from
-    the planner's batch sizes (:func:`ocl.planning.planner.plan_rollouts`)."""
+    the planner's batch sizes (:func:`ocl.planning.planner.plan_steps`)."""
     from ocl.execution.methods import planner_kind
-    from ocl.planning.planner import plan_rollouts
+    from ocl.planning.planner import plan_steps as planner_steps
 
-    n = scene.task.horizon
-    rollouts = plan_rollouts(cfg, planner_kind(method), scene.robot.n_joints, n,
-                             cfg.task_of(scene).n_candidates)
-    return rollouts * n * scene.task.substeps
+    return planner_steps(cfg, planner_kind(method), scene.robot.n_joints, scene.task.horizon,
+                         scene.task.substeps, cfg.task_of(scene).n_candidates)
 
 
 def seconds(steps: float, cost: float = 1.0, workers: int = 1) -> float:

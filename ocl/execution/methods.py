@@ -4,7 +4,7 @@ A :class:`Method` carries the planner its first plan comes from (:attr:`Method.p
 how it cuts that plan into segments (:meth:`Method.segments`), how it executes them
 (:meth:`Method.execute`) and how much physics an episode of it needs at most
 (:meth:`Method.work`, from the planner's own batch sizes, :func:`ocl.planning.planner.
-plan_rollouts`), so that the executor never branches on a method's name and the work
+plan_steps`), so that the executor never branches on a method's name and the work
 estimate cannot drift from the code:
 
 - ``ol``: STO on ``J``, executed open-loop;
@@ -52,7 +52,7 @@ from ocl.errors import ExecutionError
 from ocl.execution.progress_events import ActionTaken, PlanIteration, Progress, SegmentStarted
 from ocl.methods import ALL_METHODS, METHODS, POLICY, PlannerKind
 from ocl.planning.graph import Segment
-from ocl.planning.planner import Planner, PlanResult, plan_rollouts
+from ocl.planning.planner import PLANNERS, Planner, PlanResult, longer_horizons, plan_steps
 from ocl.tasks.base import DesiredState, Task
 
 if TYPE_CHECKING:
@@ -219,31 +219,38 @@ class Method(ABC):
         """The most physics steps an episode of this method simulates (planning and
         execution), counted from the planner's batch sizes without running anything."""
         assert self.planner is not None  # a method that plans nothing counts its own
-        return self._plan_steps(scene, config, self.planner) + self._per_rollout(scene)
+        return self._plan_steps(scene, config, self.planner) + \
+            self._longest(scene, config) * scene.task.substeps
 
     # -- counting -------------------------------------------------------------------------
 
-    @staticmethod
-    def _per_rollout(scene: Scene) -> int:
-        return scene.task.horizon * scene.task.substeps
+    def _longest(self, scene: Scene, config: PlannerConfig) -> int:
+        """The most steps the first plan can have: the scene's N, or the longest horizon
+        an infeasible first plan's search may try (``extend_horizon``)."""
+        n = scene.task.horizon
+        if self.planner is None or (PLANNERS[self.planner].robust
+                                    and not config.search.sto_stage):
+            return n
+        longer = longer_horizons(config.search, n, scene.task.substeps)
+        return longer[-1] if longer else n
 
     def _plan_steps(self, scene: Scene, config: PlannerConfig, kind: PlannerKind, *,
                     warm: bool = False, iterations: int | None = None,
                     horizon: int | None = None) -> int:
         n = scene.task.horizon if horizon is None else horizon
-        candidates = config.task_of(scene).n_candidates
-        rollouts = plan_rollouts(config, kind, scene.robot.n_joints, n, candidates,
-                                 warm=warm, iterations=iterations)
-        return rollouts * n * scene.task.substeps
+        return plan_steps(config, kind, scene.robot.n_joints, n, scene.task.substeps,
+                          config.task_of(scene).n_candidates, warm=warm,
+                          iterations=iterations)
 
     def _mpc_steps(self, scene: Scene, config: PlannerConfig, warm: bool = True,
                    horizon: int | None = None) -> int:
-        return self._plan_steps(scene, config, "sto", warm=warm, horizon=horizon,
+        n = self._longest(scene, config) if horizon is None else horizon
+        return self._plan_steps(scene, config, "sto", warm=warm, horizon=n,
                                 iterations=config.execution.mpc_iterations)
 
-    @staticmethod
-    def _budget(scene: Scene, config: PlannerConfig) -> int:
-        return max(1, math.ceil(config.execution.cc_step_budget * scene.task.horizon))
+    def _budget(self, scene: Scene, config: PlannerConfig) -> int:
+        return max(1, math.ceil(config.execution.cc_step_budget
+                                * self._longest(scene, config)))
 
 
 class OpenLoop(Method):
@@ -323,7 +330,7 @@ class Interleaved(Method):
         return open_loop, replan
 
     def work(self, scene: Scene, config: PlannerConfig) -> int:
-        n = scene.task.horizon
+        n = self._longest(scene, config)
         steps = self._plan_steps(scene, config, "robust")
         if config.execution.ocl_fallback:
             # Whatever it executes, OCL acts at most CC's budget of actions and re-plans at

@@ -39,16 +39,17 @@ from ocl.errors import PlanningError
 from ocl.methods import PlannerKind
 from ocl.optimizers import optimizer_type
 from ocl.optimizers.base import Space
-from ocl.params import MetricParams
+from ocl.params import MetricParams, SearchParams
 from ocl.planning.candidates import detour_candidates, detour_count
 from ocl.planning.graph import Segment, get_segments
 from ocl.planning.scoring import Candidate, Layout, Scorer
 from ocl.planning.search import IterationStats, Progress, Ranking, SearchResult, search
 from ocl.robots import robot_model
+from ocl.scene.bounds import MAX_PLAN_STEPS
 from ocl.tasks.base import DesiredState
 
-__all__ = ["PLANNERS", "PlanResult", "Planner", "PlannerSpec", "plan_rollouts",
-           "rollouts_per_sample"]
+__all__ = ["PLANNERS", "PlanResult", "Planner", "PlannerSpec", "longer_horizons",
+           "plan_rollouts", "plan_steps", "rollouts_per_sample"]
 
 
 @dataclass(frozen=True)
@@ -155,6 +156,62 @@ def rollouts_per_sample(metrics: MetricParams, randomised: bool) -> int:
     if metrics.world_nominal == "shared":
         return 1 + metrics.n_c * worlds
     return worlds * (1 + metrics.n_c)
+
+
+HORIZON_GROWTH = 0.4
+"""Each longer horizon a first plan tries adds this share of the scene's N
+(``extend_horizon``): 5 steps become 7, then 9."""
+
+
+def longer_horizons(params: SearchParams, horizon: int, substeps: int) -> tuple[int, ...]:
+    """The horizons a first plan's STO search tries in turn, after ``horizon``, while its
+    best plan is infeasible: ``⌈N (1 + 0.4 k)⌉`` for k = 1, 2, ... up to ``extend_horizon ×
+    N``, none of more than :data:`~ocl.scene.bounds.MAX_PLAN_STEPS` physics steps."""
+    top = min(math.floor(params.extend_horizon * horizon + 1e-9),
+              MAX_PLAN_STEPS // max(substeps, 1))
+    if top <= horizon:
+        return ()
+    out: list[int] = []
+    k = 1
+    while not out or out[-1] < top:
+        n = min(math.ceil(horizon * (1.0 + HORIZON_GROWTH * k) - 1e-9), top)
+        if not out or n > out[-1]:  # a short N grows by less than a step at a time
+            out.append(n)
+        k += 1
+    return tuple(out)
+
+
+def plan_steps(config: PlannerConfig, kind: PlannerKind, n_joints: int, horizon: int,
+               substeps: int, candidates: int = 1, *, warm: bool = False,
+               iterations: int | None = None) -> int:
+    """The most physics steps one :meth:`Planner.plan` call simulates: its
+    :func:`plan_rollouts` over ``horizon`` steps of ``substeps`` each, and for a first plan
+    whose STO search may try :func:`longer_horizons`, each such search (its first batch
+    and every iteration) and a robust search over the longest of them."""
+    steps = plan_rollouts(config, kind, n_joints, horizon, candidates, warm=warm,
+                          iterations=iterations) * horizon
+    spec = PLANNERS[kind]
+    params = config.search
+    longer = (longer_horizons(params, horizon, substeps)
+              if iterations is None and not warm and (params.sto_stage or not spec.robust)
+              else ())
+    for n in longer:  # the best plan so far, held still at its end, joins the candidates
+        first = 1 + candidates + (detour_count(n, n_joints, params.detours) if params.detours
+                                  else 0)
+        steps += n * (first + params.sto_samples * max(params.sto_iterations, int(round(
+            params.extend_infeasible * params.sto_iterations))))
+    if longer and spec.robust:  # the robust search then runs over the longest horizon
+        steps += _robust_rollouts(config, kind) * (longer[-1] - horizon)
+    return steps * substeps
+
+
+def _robust_rollouts(config: PlannerConfig, kind: PlannerKind) -> int:
+    """The rollouts of a first plan's robust search after an STO stage (``s`` seeds, then
+    ``s`` samples an iteration, up to the extension of its budget)."""
+    params = config.search
+    budget = max(params.i_max, int(round(params.extend_infeasible * params.i_max)))
+    return rollouts_per_sample(config.metrics, PLANNERS[kind].randomised) * (
+        params.s + params.s * budget)
 
 
 def plan_rollouts(config: PlannerConfig, kind: PlannerKind, n_joints: int, horizon: int,
@@ -274,6 +331,33 @@ class Planner:
                                   result.stats + more.stats)
         return result
 
+    def _longer(self, result: SearchResult, scorer: Scorer, ranking: Ranking,
+                obs0: Observation, rng: np.random.Generator, stage: str,
+                progress: Progress | None, deadline: float | None,
+                extend: float) -> SearchResult:
+        """A first plan's STO search over :func:`longer_horizons` in turn while ``result``'s
+        best plan is infeasible, each from the task's candidates over that horizon and the
+        best plan so far held still at its end (stages ``<stage>:N=<steps>``): the best plan
+        of them all, with the batches of its own horizon (they seed a later stage)."""
+        params = self.config.search
+        stats = result.stats
+        n0 = result.best.controls.shape[0]
+        for n in longer_horizons(params, n0, self.scene.task.substeps):
+            if result.best.feasible or (deadline is not None and time.perf_counter() >= deadline):
+                break
+            best = result.best.controls
+            held = np.concatenate([best, np.zeros((n - best.shape[0], best.shape[1]))])
+            starts = np.concatenate([held[None], self._starts(obs0, None, n)])
+            more = self._run(scorer, ranking, starts, self.nu, params.sto_samples, rng,
+                             params.sto_iterations, f"{stage}:N={n}", 0, progress, deadline,
+                             extend)
+            stats = stats + more.stats
+            if ranking.key(more.best) < ranking.key(result.best):
+                result = SearchResult(more.best, more.evaluations, stats)
+            else:
+                result = SearchResult(result.best, result.evaluations, stats)
+        return result
+
     # ------------------------------------------------------------------------------- plan
 
     def plan(self, obs0: Observation, initial: np.ndarray | None = None, *,
@@ -329,6 +413,9 @@ class Planner:
             result = self._sto(nominal, sto_ranking, starts, rng,
                                params.sto_iterations if iterations is None else iterations,
                                "main", patience, progress, until, extend, first_plan)
+            if first_plan:
+                result = self._longer(result, nominal, sto_ranking, obs0, rng, "main",
+                                      progress, until, extend)
         else:
             layout = Layout.robust(self.backend, cfg, obs0, worlds, rng)
             if params.sto_stage:
@@ -336,6 +423,9 @@ class Planner:
                 # distinct plans start the robust search.
                 sto = self._sto(nominal, sto_ranking, starts, rng, params.sto_iterations, "sto",
                                 0, progress, until, extend, first_plan)
+                if first_plan:  # the robust search runs over the horizon STO ends with
+                    sto = self._longer(sto, nominal, sto_ranking, obs0, rng, "sto", progress,
+                                       until, extend)
                 stats += sto.stats
                 starts = sto.seeds(sto_ranking, params.s)
                 if sto.best.feasible:

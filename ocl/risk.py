@@ -11,14 +11,13 @@ Risk measures are plug-ins, found by name like tasks and engines: OCL's own
 ``ocl.risk_measures`` (``name = "package.module:Class"``), then :func:`register_risk_measure`
 at run time. A config names one as ``NAME`` or ``NAME:ARGUMENT`` (``cvar:0.25``;
 :func:`get_combination`), or holds an instance of the user's own class
-(``PlannerConfig(combine=MyMeasure())``), which reaches the planner as it is. This module
-works on arrays alone and imports nothing of OCL but its errors.
+(``PlannerConfig(combine=MyMeasure())``), which reaches the planner as it is. The lookup is
+:class:`ocl.registry.Registry`'s, shared with the other seams. This module works on arrays
+alone and imports nothing of OCL but its errors and that registry.
 """
 
 from __future__ import annotations
 
-import importlib
-import importlib.metadata
 import math
 import numbers
 from abc import ABC, abstractmethod
@@ -28,6 +27,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ocl.errors import ConfigError, MetricsError
+from ocl.registry import Registry
 
 __all__ = ["BUILTIN", "CVaR", "ENTRY_POINT_GROUP", "Mean", "WorldCombination", "WorstCase",
            "get_combination", "register_risk_measure", "registrations", "risk_measures"]
@@ -189,53 +189,38 @@ class CVaR(WorldCombination):
 ENTRY_POINT_GROUP = "ocl.risk_measures"
 BUILTIN: dict[str, type[WorldCombination]] = {"worst": WorstCase, "mean": Mean, "cvar": CVaR}
 """OCL's own risk measures by name."""
-_registered: dict[str, Any] = {}
+
+
+def _shape(name: str, value: Any) -> str | None:
+    """What is wrong with ``value`` as a risk measure (None: nothing)."""
+    if isinstance(value, type) and issubclass(value, WorldCombination):
+        return None
+    return "is not a WorldCombination subclass"
+
+
+_MEASURES: Registry[type[WorldCombination]] = Registry(
+    kind="risk measure", group=ENTRY_POINT_GROUP, builtin=BUILTIN, error=ConfigError,
+    unknown="unknown risk measure {name!r}; registered: {names} (cvar takes :ALPHA; a "
+            "measure registers under the entry-point group {group!r} or with "
+            "ocl.risk.register_risk_measure)",
+    check=_shape, fold=str.lower, cache=False)
+_registered = _MEASURES.registered
 
 
 def register_risk_measure(name: str, source: type[WorldCombination] | str) -> None:
     """Make risk measure ``name`` known at run time: ``source`` is a
     :class:`WorldCombination` subclass or ``"module:Class"``."""
-    if not isinstance(name, str) or not name.isidentifier():
-        raise ConfigError(f"a risk measure's name must be an identifier, got {name!r}")
-    _registered[name.lower()] = source
+    _MEASURES.register(name, source)
 
 
 def registrations() -> dict[str, str]:
     """The run-time registrations made by import path (what worker processes replay)."""
-    return {n: s for n, s in _registered.items() if isinstance(s, str)}
-
-
-def _sources() -> dict[str, Any]:
-    eps = {ep.name.lower(): ep.value
-           for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
-    return {**BUILTIN, **eps, **_registered}
+    return _MEASURES.registrations()
 
 
 def risk_measures() -> list[str]:
     """Names of every known risk measure, OCL's own first."""
-    names = list(_sources())
-    return [n for n in BUILTIN] + sorted(n for n in names if n not in BUILTIN)
-
-
-def _measure_class(name: str) -> type[WorldCombination]:
-    sources = _sources()
-    if name not in sources:
-        raise ConfigError(f"unknown risk measure {name!r}; registered: "
-                          f"{', '.join(risk_measures())} (cvar takes :ALPHA; a measure "
-                          f"registers under the entry-point group {ENTRY_POINT_GROUP!r} or "
-                          f"with ocl.risk.register_risk_measure)")
-    source = sources[name]
-    if isinstance(source, str):
-        module, _, attr = source.partition(":")
-        try:
-            source = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as e:
-            raise ConfigError(f"risk measure {name!r} is registered ({sources[name]}) but "
-                              f"cannot be loaded: {e}") from None
-    if not (isinstance(source, type) and issubclass(source, WorldCombination)):
-        raise ConfigError(f"risk measure {name!r} ({sources[name]}) is not a "
-                          f"WorldCombination subclass")
-    return source
+    return _MEASURES.names()
 
 
 def get_combination(name_or_obj: str | WorldCombination | None) -> WorldCombination:
@@ -260,4 +245,4 @@ def get_combination(name_or_obj: str | WorldCombination | None) -> WorldCombinat
             f"got {type(name_or_obj).__name__} {name_or_obj!r}"
         )
     head, sep, tail = name_or_obj.strip().partition(":")
-    return _measure_class(head.strip().lower()).from_argument(tail.strip() if sep else None)
+    return _MEASURES.load(head.strip().lower()).from_argument(tail.strip() if sep else None)

@@ -144,7 +144,7 @@ def test_a_loop_through_an_entry_point_is_a_cycle() -> None:
 
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("ocl.errors", "ocl.geometry", "ocl.methods", "ocl.mujoco_log", "ocl.physics_cost",
-     "ocl.outputs", "ocl.video"),
+     "ocl.outputs", "ocl.registry", "ocl.video"),
     ("ocl.fields",),
     ("ocl.risk", "ocl.optimizers"),
     ("ocl.params",),

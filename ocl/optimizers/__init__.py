@@ -15,17 +15,17 @@ the rollouts and the scoring for every optimiser alike). Types are found, in thi
    worker processes too.
 
 Chosen with ``--set optimizer=NAME`` (or ``optimizer: NAME`` in a config file or a scene's
-``planner:`` section); ``ocl optimizers`` lists them with their parameters. This package
-imports no optimiser module itself until one is asked for.
+``planner:`` section); ``ocl optimizers`` lists them with their parameters. The lookup is
+:class:`ocl.registry.Registry`'s, shared with the other seams. This package imports no
+optimiser module itself until one is asked for.
 """
 
 from __future__ import annotations
 
-import importlib
-import importlib.metadata
 from typing import TYPE_CHECKING, Any
 
 from ocl.errors import ConfigError
+from ocl.registry import Registry
 
 if TYPE_CHECKING:
     from ocl.optimizers.base import Optimizer
@@ -41,70 +41,49 @@ BUILTIN: dict[str, str] = {
 """OCL's own optimisers: name -> ``module:Class``."""
 DEFAULT = "greedy"
 
-_registered: dict[str, Any] = {}
-_loaded: dict[str, type[Optimizer]] = {}
+
+def _shape(name: str, value: Any) -> str | None:
+    """What is wrong with ``value`` as an optimiser (None: nothing). Checked by shape: the
+    registry imports no optimiser module (see above)."""
+    if isinstance(value, type) and all(hasattr(value, a) for a in (
+            "init", "sample", "update", "incumbent", "params_type")):
+        return None
+    return "is not an ocl.optimizers.base.Optimizer subclass"
 
 
-def _sources() -> dict[str, Any]:
-    eps = {ep.name: ep.value for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
-    return {**BUILTIN, **eps, **_registered}
+_OPTIMIZERS: Registry[type[Optimizer]] = Registry(
+    kind="optimiser", group=ENTRY_POINT_GROUP, builtin=BUILTIN, error=ConfigError,
+    unknown="no optimiser {name!r}; registered: {names} (an optimiser registers under the "
+            "entry-point group {group!r}, or with ocl.optimizers.register_optimizer)",
+    check=_shape)
+_registered = _OPTIMIZERS.registered
+_loaded = _OPTIMIZERS.loaded
 
 
 def available_optimizers() -> list[str]:
     """Names of every known optimiser, OCL's own first."""
-    names = list(_sources())
-    return [n for n in BUILTIN if n in names] + sorted(n for n in names if n not in BUILTIN)
+    return _OPTIMIZERS.names()
 
 
 def register_optimizer(name: str, source: Any) -> None:
     """Make optimiser ``name`` known at run time: ``source`` is ``"module:Class"`` or an
     :class:`~ocl.optimizers.base.Optimizer` subclass."""
-    if not isinstance(name, str) or not name.isidentifier():
-        raise ConfigError(f"an optimiser's name must be an identifier, got {name!r}")
-    _registered[name] = source
-    _loaded.pop(name, None)
+    _OPTIMIZERS.register(name, source)
 
 
 def registrations() -> dict[str, str]:
     """The run-time registrations made by import path (what worker processes replay)."""
-    return {n: s for n, s in _registered.items() if isinstance(s, str)}
+    return _OPTIMIZERS.registrations()
 
 
 def optimizer_type(name: str) -> type[Optimizer]:
     """The optimiser class called ``name`` (imports its module on first use)."""
-    if name in _loaded:
-        return _loaded[name]
-    sources = _sources()
-    if name not in sources:
-        raise ConfigError(f"no optimiser {name!r}; registered: "
-                          f"{', '.join(available_optimizers())} (an optimiser registers "
-                          f"under the entry-point group {ENTRY_POINT_GROUP!r}, or with "
-                          f"ocl.optimizers.register_optimizer)")
-    source = sources[name]
-    if isinstance(source, str):
-        module, _, attr = source.partition(":")
-        try:
-            value = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as e:
-            raise ConfigError(f"optimiser {name!r} is registered ({source}) but cannot be "
-                              f"loaded: {e}") from None
-    else:
-        value = source
-    # Checked by shape: the registry imports no optimiser module (see above).
-    if not (isinstance(value, type) and all(hasattr(value, a) for a in (
-            "init", "sample", "update", "incumbent", "params_type"))):
-        raise ConfigError(f"optimiser {name!r} ({source}) is not an "
-                          f"ocl.optimizers.base.Optimizer subclass")
-    _loaded[name] = value
-    return value
+    return _OPTIMIZERS.load(name)
 
 
 def module_of(name: str) -> str:
     """Where optimiser ``name`` is defined (for ``ocl optimizers``)."""
-    source = _sources().get(name)
-    if isinstance(source, str):
-        return source.partition(":")[0]
-    return optimizer_type(name).__module__
+    return _OPTIMIZERS.module_of(name)
 
 
 __all__ = ["BUILTIN", "DEFAULT", "ENTRY_POINT_GROUP", "available_optimizers", "module_of",

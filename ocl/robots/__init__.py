@@ -17,20 +17,20 @@ Types are found, in this order:
    the experiment runner's worker processes and PyBullet's rollout workers too.
 
 Nothing outside a robot's own module tests a robot type (``docs/design.md``, "Adding a
-robot"). This package imports no robot module itself (a type's module is imported the first
-time the type is asked for), so that the scene layer, on which the robot modules build, can
-look a type up without importing it.
+robot"). The lookup is :class:`ocl.registry.Registry`'s, shared with the other seams. This
+package imports no robot module itself (a type's module is imported the first time the type
+is asked for), so that the scene layer, on which the robot modules build, can look a type up
+without importing it.
 """
 
 from __future__ import annotations
 
 import collections
-import importlib
-import importlib.metadata
 from collections.abc import Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
 from ocl.errors import SceneError
+from ocl.registry import Registry
 
 if TYPE_CHECKING:
     from ocl.robots.base import RobotModel, RobotType
@@ -47,23 +47,35 @@ BUILTIN: dict[str, str] = {
 DEFAULT = "planar_gripper"
 """The type of a scene whose ``robot:`` section names none."""
 
-_registered: dict[str, Any] = {}
-_loaded: dict[str, RobotType] = {}
+
+def _shape(name: str, value: Any) -> str | None:
+    """What is wrong with ``value`` as robot type ``name`` (None: nothing). Checked by shape,
+    not by class: the registry imports no robot module (see above)."""
+    if not all(hasattr(value, a) for a in ("joint_names", "parse_params", "dump_params",
+                                           "model", "fields")):
+        return "is not an ocl.robots.base.RobotType"
+    if value.name != name:
+        return f"calls itself {value.name!r}"
+    return None
 
 
-def _entry_points() -> dict[str, str]:
-    return {ep.name: ep.value for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+def _forget_descriptions() -> None:
+    """Drop the robot descriptions made so far (a registration may change a type)."""
+    _descriptions.clear()
 
 
-def _sources() -> dict[str, Any]:
-    """Every known type: name -> ``module:attribute`` or a RobotType (later sources win)."""
-    return {**BUILTIN, **_entry_points(), **_registered}
+_ROBOTS: Registry[RobotType] = Registry(
+    kind="robot type", group=ENTRY_POINT_GROUP, builtin=BUILTIN, error=SceneError,
+    unknown="no robot type {name!r}; registered: {names} (a robot registers under the "
+            "entry-point group {group!r}, or with ocl.robots.register_robot)",
+    check=_shape, attribute="ROBOT_TYPE", forget=_forget_descriptions)
+_registered = _ROBOTS.registered
+_loaded = _ROBOTS.loaded
 
 
 def available_robots() -> list[str]:
     """Names of every known robot type, OCL's own first."""
-    names = list(_sources())
-    return [n for n in BUILTIN if n in names] + sorted(n for n in names if n not in BUILTIN)
+    return _ROBOTS.names()
 
 
 class _Names(Mapping[str, Any]):
@@ -71,13 +83,13 @@ class _Names(Mapping[str, Any]):
     that entry points and run-time registrations show up)."""
 
     def __getitem__(self, name: str) -> Any:
-        return _sources()[name]
+        return _ROBOTS.sources()[name]
 
     def __iter__(self) -> Iterator[str]:
         return iter(available_robots())
 
     def __len__(self) -> int:
-        return len(_sources())
+        return len(_ROBOTS.sources())
 
 
 ROBOT_TYPES: Mapping[str, Any] = _Names()
@@ -88,16 +100,12 @@ ROBOT_TYPES: Mapping[str, Any] = _Names()
 def register_robot(name: str, source: Any) -> None:
     """Make robot type ``name`` known at run time: ``source`` is ``"module:attribute"`` (a
     :class:`~ocl.robots.base.RobotType`) or the RobotType itself."""
-    if not isinstance(name, str) or not name.isidentifier():
-        raise SceneError(f"a robot type's name must be an identifier, got {name!r}")
-    _registered[name] = source
-    _loaded.pop(name, None)
-    _descriptions.clear()
+    _ROBOTS.register(name, source)
 
 
 def registrations() -> dict[str, str]:
     """The run-time registrations made by import path (what worker processes replay)."""
-    return {n: t for n, t in _registered.items() if isinstance(t, str)}
+    return _ROBOTS.registrations()
 
 
 def replay(registered: Mapping[str, str]) -> None:
@@ -110,32 +118,7 @@ def replay(registered: Mapping[str, str]) -> None:
 
 def robot_type(name: str) -> RobotType:
     """The robot type called ``name`` (imports its module on first use)."""
-    if name in _loaded:
-        return _loaded[name]
-    sources = _sources()
-    if name not in sources:
-        raise SceneError(f"no robot type {name!r}; registered: {', '.join(available_robots())} "
-                         f"(a robot registers under the entry-point group "
-                         f"{ENTRY_POINT_GROUP!r}, or with ocl.robots.register_robot)")
-    source = sources[name]
-    if isinstance(source, str):
-        module, _, attr = source.partition(":")
-        try:
-            value = getattr(importlib.import_module(module), attr or "ROBOT_TYPE")
-        except (ImportError, AttributeError) as e:
-            raise SceneError(f"robot type {name!r} is registered ({source}) but cannot be "
-                             f"loaded: {e}") from None
-    else:
-        value = source
-    # Checked by shape, not by class: the registry imports no robot module (see above).
-    if not all(hasattr(value, a) for a in ("joint_names", "parse_params", "dump_params",
-                                           "model", "fields")):
-        raise SceneError(f"robot type {name!r} ({source}) is not an ocl.robots.base.RobotType")
-    if value.name != name:
-        raise SceneError(f"robot type {name!r} ({source}) calls itself {value.name!r}")
-    loaded: RobotType = value
-    _loaded[name] = loaded
-    return loaded
+    return _ROBOTS.load(name)
 
 
 def robot_types() -> list[RobotType]:
@@ -152,10 +135,7 @@ def robot_types() -> list[RobotType]:
 
 def module_of(name: str) -> str:
     """Where robot type ``name`` is defined (for ``ocl robots``)."""
-    source = _sources().get(name)
-    if isinstance(source, str):
-        return source.partition(":")[0]
-    return robot_type(name).model.__module__
+    return _ROBOTS.module_of(name, lambda kind: kind.model)
 
 
 def robot_model(scene: Scene) -> RobotModel:

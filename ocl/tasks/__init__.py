@@ -12,20 +12,20 @@ module as ``TASK_TYPE``. Types are found, in this order:
    or a :class:`~ocl.tasks.base.TaskType` itself). A registration by import path reaches the
    experiment runner's worker processes too.
 
-This package imports no task module itself (a type's module is imported the first time the
-type is asked for), and no task module imports it back: the registry points at its plug-ins
-and nothing points at the registry from below (the scene catalog, :mod:`ocl.catalog`, and the
-planner config, :mod:`ocl.config`, which read it, sit above). Random scenes of a type come
-from :func:`ocl.catalog.generate_scene`.
+The lookup is :class:`ocl.registry.Registry`'s, shared with the other seams. This package
+imports no task module itself (a type's module is imported the first time the type is asked
+for), and no task module imports it back: the package points at its plug-ins and nothing
+points at it from below (the scene catalog, :mod:`ocl.catalog`, and the planner config,
+:mod:`ocl.config`, which read it, sit above). Random scenes of a type come from
+:func:`ocl.catalog.generate_scene`.
 """
 
 from __future__ import annotations
 
-import importlib
-import importlib.metadata
 from typing import TYPE_CHECKING, Any
 
 from ocl.errors import SceneError
+from ocl.registry import Registry
 
 if TYPE_CHECKING:
     from ocl.params import TaskWeights
@@ -42,72 +42,48 @@ DEFAULT = "reach"
 """The type of a scene whose ``task:`` section names none (every scene file before tasks
 became a seam)."""
 
-_registered: dict[str, Any] = {}
-_loaded: dict[str, TaskType] = {}
+
+def _shape(name: str, value: Any) -> str | None:
+    """What is wrong with ``value`` as a task type (None: nothing). Checked by shape, not by
+    class: the registry imports no task module (see above)."""
+    if all(hasattr(value, a) for a in ("parse_params", "dump_params", "task", "fields")):
+        return None
+    return "is not an ocl.tasks.base.TaskType"
 
 
-def _entry_points() -> dict[str, str]:
-    return {ep.name: ep.value for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
-
-
-def _sources() -> dict[str, Any]:
-    """Every known type: name -> ``module:attribute`` or a TaskType (later sources win)."""
-    return {**BUILTIN, **_entry_points(), **_registered}
+_TASKS: Registry[TaskType] = Registry(
+    kind="task type", group=ENTRY_POINT_GROUP, builtin=BUILTIN, error=SceneError,
+    unknown="no task type {name!r}; registered: {names} (a task registers under the "
+            "entry-point group {group!r}, or with ocl.tasks.register_task)",
+    check=_shape, attribute="TASK_TYPE")
+_registered = _TASKS.registered
+_loaded = _TASKS.loaded
 
 
 def available_tasks() -> list[str]:
     """Names of every known task type, OCL's own first."""
-    names = list(_sources())
-    return [n for n in BUILTIN if n in names] + sorted(n for n in names if n not in BUILTIN)
+    return _TASKS.names()
 
 
 def register_task(name: str, source: Any) -> None:
     """Make task type ``name`` known at run time: ``source`` is ``"module:attribute"`` (a
     :class:`~ocl.tasks.base.TaskType`) or the TaskType itself."""
-    if not isinstance(name, str) or not name.isidentifier():
-        raise SceneError(f"a task type's name must be an identifier, got {name!r}")
-    _registered[name] = source
-    _loaded.pop(name, None)
+    _TASKS.register(name, source)
 
 
 def registrations() -> dict[str, str]:
     """The run-time registrations made by import path (what worker processes replay)."""
-    return {n: t for n, t in _registered.items() if isinstance(t, str)}
+    return _TASKS.registrations()
 
 
 def task_type(name: str) -> TaskType:
     """The task type called ``name`` (imports its module on first use)."""
-    if name in _loaded:
-        return _loaded[name]
-    sources = _sources()
-    if name not in sources:
-        raise SceneError(f"no task type {name!r}; registered: {', '.join(available_tasks())} "
-                         f"(a task registers under the entry-point group "
-                         f"{ENTRY_POINT_GROUP!r}, or with ocl.tasks.register_task)")
-    source = sources[name]
-    if isinstance(source, str):
-        module, _, attr = source.partition(":")
-        try:
-            value = getattr(importlib.import_module(module), attr or "TASK_TYPE")
-        except (ImportError, AttributeError) as e:
-            raise SceneError(f"task type {name!r} is registered ({source}) but cannot be "
-                             f"loaded: {e}") from None
-    else:
-        value = source
-    # Checked by shape, not by class: the registry imports no task module (see above).
-    if not all(hasattr(value, a) for a in ("parse_params", "dump_params", "task", "fields")):
-        raise SceneError(f"task type {name!r} ({source}) is not an ocl.tasks.base.TaskType")
-    loaded: TaskType = value
-    _loaded[name] = loaded
-    return loaded
+    return _TASKS.load(name)
 
 
 def module_of(name: str) -> str:
     """Where task type ``name`` is defined (for ``ocl tasks``)."""
-    source = _sources().get(name)
-    if isinstance(source, str):
-        return source.partition(":")[0]
-    return task_type(name).task.__module__
+    return _TASKS.module_of(name, lambda kind: kind.task)
 
 
 def task_of(scene: Scene, weights: TaskWeights | None = None) -> Task:

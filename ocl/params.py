@@ -162,7 +162,7 @@ class SearchParams(Params):
                                   choices=optimizers.available_optimizers)
     portfolio: str = param.custom("mppi", _optimizer_names, text=True)
     extend_infeasible: float = param.number(1.0, positive=True, hi=100.0)
-    extend_horizon: float = param.number(1.0, positive=True, hi=10.0)
+    extend_horizon: float = param.number(1.8, positive=True, hi=10.0)
     detours: int = param.count(1, 0, 64)
     detour_scale: float = param.number(0.5, positive=True, hi=10.0)
     robust_sampling_ratio: float = param.number(0.5, positive=True, hi=1.0)

@@ -66,8 +66,8 @@ def test_a_plan_among_500_objects_is_refused_by_what_it_costs(big_scene: Path) -
 
 
 def test_a_long_episode_is_announced_on_a_terminal(big_scene: Path) -> None:
-    # about 9 min among 500 objects (6.5 s in the default scene): said before any physics,
-    # on a terminal (a pipe keeps an interrupted command's one line the only one); the
+    # at worst about 48 min among 500 objects (17 s in the default scene): said before any
+    # physics, on a terminal (a pipe keeps an interrupted command's one line the only one); the
     # episode is then killed (its cleanup is test_interrupts.py's)
     import os
     import pty
@@ -89,6 +89,7 @@ def test_a_long_episode_is_announced_on_a_terminal(big_scene: Path) -> None:
         proc.wait()
         os.close(main)
     line = (text.decode().splitlines() or [""])[0]
-    # (the default search's worst case: STO's iterations, then the portfolio's MPPI search)
-    assert line.startswith("ocl: note: this episode (ol) needs 1.95e+05 physics steps (about "
-                           "18.3 min at 178 steps/s, a step costing 84.5x"), line
+    # (the default search's worst case: STO's iterations, the portfolio's MPPI search, then
+    # the longer horizons, 7 and 9 steps)
+    assert line.startswith("ocl: note: this episode (ol) needs 5.07e+05 physics steps (about "
+                           "47.6 min at 178 steps/s, a step costing 84.5x"), line

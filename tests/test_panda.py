@@ -248,8 +248,11 @@ def test_a_tiny_episode_runs_in_each_direction(direction) -> None:
     r = run_episode(scene, "ocl", plan_backend=plan, exec_backend=execute, seed=1,
                     config=TINY)
     assert (r.plan_backend, r.exec_backend) == direction
-    # the plan's 4 actions, then (OCL's recovery) MPC until the goal or CC's budget of 2N
-    assert 4 <= r.actions <= 8 and len(r.executed_joints) == r.actions + 1
+    # the plan's N actions (4, or 6 or 7 where the 4-step plan was infeasible:
+    # extend_horizon), then (OCL's recovery) MPC until the goal or CC's budget of 2N
+    n = len(r.plan_controls)
+    assert n in (4, 6, 7)
+    assert n <= r.actions <= 2 * n and len(r.executed_joints) == r.actions + 1
     assert len(r.executed_joints[0]) == 7 and len(r.plan_controls[0]) == 7
     assert r.success == (not r.failures)
     # The arm moved toward the target in the execution world.

@@ -171,5 +171,6 @@ def test_the_panda_pushes_too() -> None:
     for plan, execute in (("mujoco", "pybullet"), ("pybullet", "mujoco")):
         r = run_episode(scene, "ol", plan_backend=plan, exec_backend=execute, seed=0,
                         config=TINY.replace(sto_i_max=0))
-        assert r.actions == 4 and r.task["type"] == "push"
+        # OL executes its whole plan: 4 steps, or 6 or 7 where those were infeasible
+        assert r.actions == len(r.plan_controls) in (4, 6, 7) and r.task["type"] == "push"
         assert len(r.executed_joints[0]) == 7

@@ -247,7 +247,7 @@ def test_an_infeasible_first_plan_tries_longer_horizons_until_one_is_feasible(ki
     with create_backend("mujoco", scene) as be:
         be.settle()
         obs = be.observe()
-        short = Planner(be, QUICK, kind).plan(obs)
+        short = Planner(be, QUICK.replace(extend_horizon=1.0), kind).plan(obs)
         long, again = (Planner(be, on, kind).plan(obs) for _ in range(2))
     assert short.horizon == 2 and not short.feasible
     assert long.feasible and long.horizon in (3, 4, 5)

@@ -153,12 +153,13 @@ def test_a_plan_that_runs_every_iteration_simulates_the_estimated_steps(changes,
                                                                         method) -> None:
     """The estimate counts with the planner's own batch sizes: with the stop rules off
     (nothing is robust below a threshold of 1e-9, no goal is met within a margin of 1e-9)
-    a plan simulates exactly what it says. (The portfolio, which runs only while a plan is
-    infeasible, is off here: the estimate counts it in full, and
-    tests/test_optimizers.py holds an infeasible plan's portfolio to it.)"""
+    a plan simulates exactly what it says. (The portfolio and the longer horizons, which run
+    only while a plan is infeasible, are off here: the estimate counts them in full, and
+    tests/test_optimizers.py and tests/test_search.py hold infeasible plans to it.)"""
     base = PlannerConfig.from_preset(changes.pop("preset", "default"))
     cfg = base.replace(n_c=2, n_w=1, s=2, i_max=2, sto_s=3, sto_i_max=2, threshold=1e-9,
-                       goal_margin=1e-9, seed=4, racing=False, portfolio="none", **changes)
+                       goal_margin=1e-9, seed=4, racing=False, portfolio="none",
+                       extend_horizon=1.0, **changes)
     scene = reach_scene()
     from ocl.execution.budget import plan_steps
 

@@ -172,7 +172,14 @@ def test_move_a_control_plan_compare_execute_and_interrupt(tmp_path: Path,
             # Save: the settings as a config file.
             set_text(browser, "config file", str(tmp_path / "saved.yaml"), "save")
             press(browser, "save config")
-            browser.wait_for(page_has("wrote"), WAIT)
+            said = f"{page_has('wrote')} || {page_has('not saved')}"
+            try:
+                browser.wait_for(said, 30.0)
+            except TimeoutError:  # a click the loaded page dropped: the same user clicks again
+                press(browser, "save config")
+                browser.wait_for(said, WAIT)
+            assert browser.evaluate(page_has("wrote")), browser.evaluate(
+                "document.body.innerText")[-2000:]
             assert (tmp_path / "saved.yaml").is_file()
 
             assert browser.console_errors() == []

@@ -181,6 +181,12 @@ def longer_horizons(params: SearchParams, horizon: int, substeps: int) -> tuple[
     return tuple(out)
 
 
+def _capped(params: SearchParams, budget: int) -> int:
+    """The most iterations a first plan's search of ``budget`` iterations runs: up to
+    ``extend_infeasible`` times it while its plan is infeasible."""
+    return max(budget, int(round(params.extend_infeasible * budget)))
+
+
 def plan_steps(config: PlannerConfig, kind: PlannerKind, n_joints: int, horizon: int,
                substeps: int, candidates: int = 1, *, warm: bool = False,
                iterations: int | None = None) -> int:
@@ -198,8 +204,7 @@ def plan_steps(config: PlannerConfig, kind: PlannerKind, n_joints: int, horizon:
     for n in longer:  # the best plan so far, held still at its end, joins the candidates
         first = 1 + candidates + (detour_count(n, n_joints, params.detours) if params.detours
                                   else 0)
-        steps += n * (first + params.sto_samples * max(params.sto_iterations, int(round(
-            params.extend_infeasible * params.sto_iterations))))
+        steps += n * (first + params.sto_samples * _capped(params, params.sto_iterations))
     if longer and spec.robust:  # the robust search then runs over the longest horizon
         steps += _robust_rollouts(config, kind) * (longer[-1] - horizon)
     return steps * substeps
@@ -209,9 +214,8 @@ def _robust_rollouts(config: PlannerConfig, kind: PlannerKind) -> int:
     """The rollouts of a first plan's robust search after an STO stage (``s`` seeds, then
     ``s`` samples an iteration, up to the extension of its budget)."""
     params = config.search
-    budget = max(params.i_max, int(round(params.extend_infeasible * params.i_max)))
     return rollouts_per_sample(config.metrics, PLANNERS[kind].randomised) * (
-        params.s + params.s * budget)
+        params.s + params.s * _capped(params, params.i_max))
 
 
 def plan_rollouts(config: PlannerConfig, kind: PlannerKind, n_joints: int, horizon: int,
@@ -230,9 +234,7 @@ def plan_rollouts(config: PlannerConfig, kind: PlannerKind, n_joints: int, horiz
         detour_count(horizon, n_joints, search_params.detours) if search_params.detours else 0)
 
     def capped(budget: int) -> int:
-        if iterations is not None:
-            return iterations
-        return max(budget, int(round(search_params.extend_infeasible * budget)))
+        return iterations if iterations is not None else _capped(search_params, budget)
 
     # A first plan's STO search may be followed by one search per portfolio optimiser.
     searches = 1 + (len(search_params.portfolio_names) if iterations is None and not warm
@@ -243,8 +245,7 @@ def plan_rollouts(config: PlannerConfig, kind: PlannerKind, n_joints: int, horiz
     stage = 0
     if search_params.sto_stage:
         stage = searches * (first + search_params.sto_samples * (
-            max(search_params.sto_iterations, int(round(
-                search_params.extend_infeasible * search_params.sto_iterations)))
+            _capped(search_params, search_params.sto_iterations)
             if iterations is None else search_params.sto_iterations))
         first = search_params.s
     per = rollouts_per_sample(config.metrics, spec.randomised)

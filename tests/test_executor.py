@@ -257,9 +257,9 @@ def test_a_segment_whose_planned_state_is_out_of_reach_drops_the_plan() -> None:
 
 
 def test_ocl_falls_back_from_the_plan_cc_would_start_from() -> None:
-    """RobustSTO keeps its STO stage's best plan when that one is feasible in the nominal
-    model; OCL, whose robust plan is not feasible, starts CC's MPC from it: its first
-    action is that plan's first control (here the robust plan is doctored infeasible)."""
+    """RobustSTO keeps its STO stage's best plan and the stream after it; OCL, whose robust
+    plan is not feasible, starts CC's MPC from that plan: its first action is that plan's
+    first control (here the robust plan is doctored infeasible)."""
     import dataclasses
 
     import numpy as np
@@ -275,13 +275,15 @@ def test_ocl_falls_back_from_the_plan_cc_would_start_from() -> None:
         planning.settle()
         obs = planning.observe()
         first = Planner(planning, cfg, "robust").plan(obs)
-        assert first.nominal_feasible is not None
-        assert first.nominal_feasible.shape == first.controls.shape
+        assert first.sto_controls is not None and first.sto_stream is not None
+        assert first.sto_controls.shape == first.controls.shape
+        if first.nominal_feasible is not None:  # kept only where the STO stage is feasible
+            np.testing.assert_array_equal(first.nominal_feasible, first.sto_controls)
         sto_only = Planner(planning, cfg.replace(sto_stage=False), "robust").plan(obs)
-        assert sto_only.nominal_feasible is None  # no STO stage, nothing to fall back on
-        nominal = first.nominal_feasible.copy()
+        assert sto_only.sto_controls is None  # no STO stage, nothing to fall back on
+        nominal = first.sto_controls.copy()
         nominal[0] = 0.5 * np.asarray(scene.robot.velocity_upper)  # tell the two apart
-        doctored = dataclasses.replace(first, feasible=False, nominal_feasible=nominal)
+        doctored = dataclasses.replace(first, feasible=False, sto_controls=nominal)
         world = ExecutionWorld(eb, obs, np.random.default_rng(0), cfg)
         run = Run(planning, world, np.random.default_rng(1), cfg, cfg.task_of(scene),
                   doctored, lambda e: None)
@@ -292,3 +294,46 @@ def test_ocl_falls_back_from_the_plan_cc_would_start_from() -> None:
         method.execute(run, method.segments(doctored, cfg))
         assert run.fell_back
         np.testing.assert_allclose(acted[0], nominal[0])
+
+
+def test_the_sto_stage_is_the_sto_planners_first_plan() -> None:
+    """RobustSTO's STO stage runs before any robust draw: from the same stream it finds the
+    STO planner's plan exactly, and leaves the stream where the STO planner leaves it."""
+    import numpy as np
+
+    from ocl.engines import create_backend
+    from ocl.planning.planner import Planner
+
+    with create_backend("mujoco", reach_scene()) as planning:
+        planning.settle()
+        obs = planning.observe()
+        for seed in (0, 7):
+            rng = np.random.default_rng(seed)
+            sto = Planner(planning, TINY, "sto").plan(obs, rng=rng)
+            robust = Planner(planning, TINY, "robust").plan(obs, rng=np.random.default_rng(seed))
+            assert robust.sto_controls is not None and robust.sto_stream is not None
+            np.testing.assert_array_equal(robust.sto_controls, sto.controls)
+            assert robust.sto_stream.random() == rng.random()
+
+
+@pytest.mark.parametrize("execute", ["mujoco", "pybullet"])
+def test_ocl_whose_robust_plan_is_infeasible_is_ccs_episode(execute) -> None:
+    """A scene no plan solves in its horizon (the reach needs more than one step): OCL's
+    robust plan is infeasible, so OCL runs CC's episode, action for action, with the same
+    seed (its report differs only in the plan it made)."""
+    import dataclasses
+
+    base = reach_scene()
+    scene = dataclasses.replace(base, task=dataclasses.replace(base.task, horizon=1))
+    cfg = TINY.replace(cc_step_budget=4)
+    cc = run_episode(scene, "cc", plan_backend="mujoco", exec_backend=execute, seed=4,
+                     config=cfg)
+    ocl = run_episode(scene, "ocl", plan_backend="mujoco", exec_backend=execute, seed=4,
+                      config=cfg)
+    assert not ocl.plan_feasible and ocl.fell_back and not cc.plan_feasible
+    assert ocl.actions == cc.actions >= 3
+    assert ocl.executed_joints == cc.executed_joints
+    assert ocl.executed_positions == cc.executed_positions
+    assert (ocl.success, ocl.failures, ocl.terminal_cost) == \
+        (cc.success, cc.failures, cc.terminal_cost)
+    assert ocl.replan_steps == cc.replan_steps

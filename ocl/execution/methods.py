@@ -18,9 +18,9 @@ estimate cannot drift from the code:
   the planned state at ``q`` (for the last segment, ``q = N``, the task's own goal cost).
   Beyond the paper, two rules make OCL never worse than the MPC it falls back on:
   ``ocl_fallback`` (on by default): a first plan that is infeasible in the planning model is
-  not followed — OCL runs CC's MPC from the first action, started from RobustSTO's STO
-  stage's best plan where that one is feasible (the plan CC starts from), else from the
-  robust plan — and a
+  not followed — OCL runs CC's episode from the first action: RobustSTO's STO stage is the
+  STO planner's first plan from the same stream, so OCL starts CC's MPC from CC's own plan
+  with the stream CC continues with, and acts exactly as CC does with the same seed — and a
   segment whose re-plan cannot come within α of the plan's state at ``q`` drops the plan for
   CC's MPC within the same step budget; ``ocl_recovery`` (on by default): when the plan is
   spent without the goal holding, OCL continues with CC's MPC within CC's step budget (and,
@@ -37,6 +37,7 @@ budget.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -305,13 +306,16 @@ class Interleaved(Method):
         return segments
 
     def execute(self, run: Run, segments: list[Segment]) -> tuple[int, float]:
-        if not run.plan.feasible and run.config.execution.ocl_fallback:
-            # CC's MPC from the first action, started from the plan CC would start from:
-            # the STO stage's best plan where that one is feasible, else the robust plan.
+        first = run.plan
+        if not first.feasible and run.config.execution.ocl_fallback:
+            # CC's episode from the first action: the STO stage's plan is the plan CC starts
+            # from, and its stream the one CC's MPC continues with (without an STO stage,
+            # CC's MPC from the robust plan).
             run.fell_back = True
-            start = run.plan.nominal_feasible
-            return 0, run.closed_loop(run.plan.controls if start is None else start,
-                                      run.budget)
+            if first.sto_controls is None or first.sto_stream is None:
+                return 0, run.closed_loop(first.controls, run.budget)
+            run.rng = copy.deepcopy(first.sto_stream)
+            return 0, run.closed_loop(first.sto_controls, run.budget)
         open_loop, replan = 0, 0.0
         for seg in segments:
             run.progress(SegmentStarted(seg))

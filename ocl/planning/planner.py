@@ -2,7 +2,8 @@
 
 One planning call draws its worlds (the nominal model ``f`` and, for RobustSTO, ``N_w``
 randomised worlds) and ``N_c`` perturbed initial states once, shared by every iteration
-(common random numbers), then runs its stages: searches (:func:`ocl.planning.search.search`)
+(common random numbers; RobustSTO draws them after its STO stage, which needs none), and
+runs its stages: searches (:func:`ocl.planning.search.search`)
 in which the config's optimiser (:mod:`ocl.optimizers`) proposes controls and a scorer
 (:class:`~ocl.planning.scoring.Scorer`) rolls them out and scores them, one batch of
 rollouts per iteration.
@@ -26,6 +27,7 @@ search penalty, a larger STO budget and RobustSTO's STO stage.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field
@@ -80,8 +82,11 @@ class PlanResult:
     (``None`` for STO, which computes no metrics); perturbed: Observation (W, N_c, N+1, ...),
     the final plan's perturbed rollouts in every world (for figures), or ``None``;
     nominal_feasible: RobustSTO's STO stage's best plan (N, m) when that one is feasible in
-    the nominal model, else ``None`` (what OCL falls back on when the robust plan is not
-    feasible: the plan CC's MPC would start from).
+    the nominal model, else ``None``; sto_controls: that plan, feasible or not (``None``
+    without an STO stage); sto_stream: a copy of the planning stream as the STO stage left
+    it. A first plan's STO stage is the STO planner's first plan from the same stream, draw
+    for draw, so these two are the plan CC starts from and the stream its MPC continues
+    with: what OCL falls back on when its robust plan is not feasible.
     """
 
     kind: str
@@ -103,6 +108,8 @@ class PlanResult:
     perturbed: Observation | None = None
     config: PlannerConfig = field(default_factory=PlannerConfig)
     nominal_feasible: np.ndarray | None = None
+    sto_controls: np.ndarray | None = None
+    sto_stream: np.random.Generator | None = None
 
     @property
     def horizon(self) -> int:
@@ -137,7 +144,7 @@ class PlanResult:
 
 def _iteration_dict(s: IterationStats) -> dict[str, Any]:
     d = {k: _num(v) if isinstance(v, float) else v for k, v in s.__dict__.items()
-         if k != "kept_steps"}
+         if k not in ("kept_steps", "horizon")}
     if s.stage == "main":  # reports of single-stage plans keep their historical shape
         del d["stage"]
     return d
@@ -402,15 +409,17 @@ class Planner:
         starts = self._starts(obs0, initial, horizon)
         u_prev = np.asarray(obs0.joint_velocities, dtype=float)
 
-        worlds = self._worlds(rng)
+        f = self.backend.params
         sto_ranking = self.ranking(False)
         nominal = Scorer(self.backend, cfg, self.task, self.model,
-                         Layout.nominal(self.backend, obs0, worlds[0]), worlds[:1], u_prev,
+                         Layout.nominal(self.backend, obs0, f), (f,), u_prev,
                          desired, robust=False, key_of=sto_ranking.key_of)
         stats: list[IterationStats] = []
         fallback: np.ndarray | None = None
+        sto_plan: tuple[np.ndarray, np.random.Generator] | None = None
         first_plan = iterations is None and initial is None
         if not self.spec.robust:
+            worlds = self._worlds(rng)
             result = self._sto(nominal, sto_ranking, starts, rng,
                                params.sto_iterations if iterations is None else iterations,
                                "main", patience, progress, until, extend, first_plan)
@@ -418,10 +427,11 @@ class Planner:
                 result = self._longer(result, nominal, sto_ranking, obs0, rng, "main",
                                       progress, until, extend)
         else:
-            layout = Layout.robust(self.backend, cfg, obs0, worlds, rng)
             if params.sto_stage:
                 # Feasibility first, cheaply: STO on the nominal model, then its best
-                # distinct plans start the robust search.
+                # distinct plans start the robust search. It runs before anything robust
+                # is drawn, so that it is the STO planner's search draw for draw (the first
+                # plan OL and CC make from the same stream).
                 sto = self._sto(nominal, sto_ranking, starts, rng, params.sto_iterations, "sto",
                                 0, progress, until, extend, first_plan)
                 if first_plan:  # the robust search runs over the horizon STO ends with
@@ -431,6 +441,9 @@ class Planner:
                 starts = sto.seeds(sto_ranking, params.s)
                 if sto.best.feasible:
                     fallback = sto.best.controls.copy()
+                sto_plan = (sto.best.controls.copy(), copy.deepcopy(rng))
+            worlds = self._worlds(rng)
+            layout = Layout.robust(self.backend, cfg, obs0, worlds, rng)
             ranking = self.ranking(True)
             robust = Scorer(self.backend, cfg, self.task, self.model, layout, worlds, u_prev,
                             desired, robust=True, key_of=ranking.key_of)
@@ -438,11 +451,12 @@ class Planner:
                                params.s, rng, params.i_max if iterations is None else iterations,
                                "main", patience, progress, until, extend)
         stats += result.stats
-        return self._result(result.best, tuple(stats), worlds, t_start, fallback)
+        return self._result(result.best, tuple(stats), worlds, t_start, fallback, sto_plan)
 
     def _result(self, best: Candidate, stats: tuple[IterationStats, ...],
                 worlds: tuple[WorldParams, ...], t_start: float,
-                fallback: np.ndarray | None = None) -> PlanResult:
+                fallback: np.ndarray | None = None,
+                sto_plan: tuple[np.ndarray, np.random.Generator] | None = None) -> PlanResult:
         mats = best.matrices
         return PlanResult(
             kind=self.kind, controls=best.controls.copy(), nominal=best.nominal,
@@ -455,7 +469,9 @@ class Planner:
             iterations=stats, planning_time=time.perf_counter() - t_start,
             physics_steps=sum(s.physics_steps for s in stats),
             worlds=worlds, perturbed=best.perturbed, config=self.config,
-            nominal_feasible=fallback)
+            nominal_feasible=fallback,
+            sto_controls=None if sto_plan is None else sto_plan[0],
+            sto_stream=None if sto_plan is None else sto_plan[1])
 
     def _starts(self, obs0: Observation, initial: np.ndarray | None,
                 horizon: int) -> np.ndarray:

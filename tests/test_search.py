@@ -252,10 +252,14 @@ def test_an_infeasible_first_plan_tries_longer_horizons_until_one_is_feasible(ki
     assert short.horizon == 2 and not short.feasible
     assert long.feasible and long.horizon in (3, 4, 5)
     stages = [s.stage for s in long.iterations]
-    tried = [int(s.split("N=")[1]) for s in dict.fromkeys(stages) if "N=" in s]
-    assert tried == list(range(3, long.horizon + 1))  # in turn, up to the first feasible
+    horizons = list(dict.fromkeys(s.horizon for s in long.iterations))
+    assert horizons == list(range(2, long.horizon + 1))  # in turn, up to the first feasible
+    for s in long.iterations:  # the longer searches' stage names say their horizon
+        if s.stage != "main" or kind == "sto":
+            assert (f"N={s.horizon}" in s.stage) == (s.horizon != 2)
     if kind == "robust":  # the robust search runs over the horizon the STO stage ended on
-        assert stages[-1] == "main" and long.segment_metrics is not None
+        assert stages[-1] == "main" and long.iterations[-1].horizon == long.horizon
+        assert long.segment_metrics is not None
         assert long.segment_metrics.shape == (long.horizon + 1, long.horizon + 1)
     np.testing.assert_array_equal(long.controls, again.controls)  # same seed, same plan
     method = "ol" if kind == "sto" else "rol"
@@ -266,6 +270,7 @@ def test_an_infeasible_first_plan_tries_longer_horizons_until_one_is_feasible(ki
         plan = Planner(be, on, kind).plan(be.observe())
     assert plan.feasible and plan.horizon == 5
     assert not any("N=" in s.stage for s in plan.iterations)
+    assert {s.horizon for s in plan.iterations} == {5}
 
 
 @pytest.mark.parametrize("method", ["ol", "rol"])
@@ -281,3 +286,24 @@ def test_a_plan_that_tries_every_horizon_simulates_the_estimated_steps(method) -
     assert plan.physics_steps == plan_steps(scene, cfg, method)
     assert METHOD_OBJECTS[method].work(scene, cfg) == plan_steps(scene, cfg, method) + \
         2 * scene.task.substeps  # the longest plan, executed
+
+
+def test_ocl_plan_says_which_longer_horizons_it_tried(tmp_path, capsys) -> None:
+    """``ocl plan`` on a scene too short for its reach names the horizon it ended with and
+    every longer one it tried; the paper's setting (none) says nothing of horizons."""
+    from _cli import run_captured
+
+    from ocl.catalog import dumps
+
+    path = tmp_path / "short.yaml"
+    path.write_text(dumps(_short(2)))
+    base = ["plan", "--scene", str(path), "--method", "ol", "--set", "sto_s=4",
+            "--set", "sto_i_max=3", "--set", "portfolio=none"]
+    code, out, _ = run_captured([*base, "--set", "extend_horizon=2.5"], capsys)
+    assert code == 0, out
+    line = next(ln for ln in out.splitlines() if "horizon:" in ln)
+    n = int(line.split("horizon:")[1].split()[0])
+    assert n in (3, 4, 5)
+    assert f"tried {', '.join(str(k) for k in range(3, n + 1))} in turn" in line
+    code, out, _ = run_captured([*base, "--set", "extend_horizon=1"], capsys)
+    assert code == 0 and "horizon:" not in out

@@ -77,8 +77,8 @@ def describe_plan(result: PlanResult, method: str, alpha: float) -> str:
         segs = ", ".join(f"{s.start}-{s.end} {'robust' if s.robust else 'non-robust'}"
                          for s in result.segments())
         lines.append(f"  segments: {segs}")
-    tried = list(dict.fromkeys(s.stage.split("N=")[1] for s in result.iterations
-                               if "N=" in s.stage))
+    tried = list(dict.fromkeys(str(s.horizon) for s in result.iterations
+                               if s.horizon != result.iterations[0].horizon))
     if tried:
         lines.append(f"  horizon: {result.horizon} steps (the scene's was infeasible; tried "
                      f"{', '.join(tried)} in turn, extend_horizon)")

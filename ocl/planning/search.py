@@ -46,6 +46,9 @@ class IterationStats:
     kept_steps: int = 0
     """Physics steps spent on the sample this iteration accepted (iteration 0: the plan it
     starts from); the rest went to samples the search rejected (not in reports)."""
+    horizon: int = 0
+    """The control steps of the plans this iteration scored (not in reports, whose stage
+    names say it where it is not the scene's: ``sto:N=7``)."""
 
 
 Progress = Callable[[IterationStats], None]
@@ -176,4 +179,4 @@ def _stats(it: int, cur: Candidate, sample_cost: float, accepted: bool, t0: floa
     return IterationStats(it, float(cur.cost), float(sample_cost), accepted, float(cur.J),
                           float(cur.E_e), float(cur.E_m), bool(cur.feasible),
                           time.perf_counter() - t0, int(ev.physics_steps), int(ev.rollouts),
-                          stage, kept_steps)
+                          stage, kept_steps, int(cur.controls.shape[0]))

@@ -208,7 +208,10 @@ class ExecutionParams(Params):
     CC's MPC within the same budget if the goal does not hold), ``ocl_fallback`` (OCL runs
     CC's MPC from the start when its first plan is infeasible, and drops the plan for CC's
     MPC when a segment's re-plan cannot get within α of the plan's state at the segment's
-    end; :mod:`ocl.execution.methods`), ``obs_position_noise`` (m) and ``obs_yaw_noise``
+    end; :mod:`ocl.execution.methods`), ``ocl_fallback_plan`` (OCL, dropping its plan
+    during execution, first plans afresh from the observed state as CC did before its first
+    action, then runs CC's MPC from that plan; off: CC's MPC re-plans from the task's
+    candidates), ``obs_position_noise`` (m) and ``obs_yaw_noise``
     (rad), the observation noise (uniform, per object)."""
 
     mpc_iterations: int = param.count(10, 1, 10_000)
@@ -216,6 +219,7 @@ class ExecutionParams(Params):
     mpc_deadline: float = param.number(0.0, hi=100.0)
     ocl_recovery: bool = param.flag(True)
     ocl_fallback: bool = param.flag(True)
+    ocl_fallback_plan: bool = param.flag(True)
     cc_step_budget: float = param.number(2.0, positive=True, hi=100.0)
     obs_position_noise: float = param.number(0.003, hi=0.1)
     obs_yaw_noise: float = param.number(0.03, hi=math.pi)

@@ -198,6 +198,38 @@ def test_ocl_runs_cc_s_mpc_when_its_first_plan_is_infeasible() -> None:
     assert not follows.fell_back
 
 
+@pytest.mark.parametrize("fresh", [True, False])
+def test_ocl_dropping_its_plan_during_execution_first_plans_as_cc_did(fresh) -> None:
+    """After OCL drops its plan mid-episode, ``ocl_fallback_plan`` makes a first plan from
+    the observed state (the full STO search: every iteration of every search, here where
+    nothing is feasible) and runs CC's MPC from it; off, CC's MPC starts with an MPC-sized
+    re-plan from the task's candidates. Either way it acts CC's budget of actions."""
+    import numpy as np
+
+    from ocl.engines import create_backend
+    from ocl.execution.budget import plan_steps
+    from ocl.execution.methods import Run
+    from ocl.execution.world import ExecutionWorld
+
+    scene = _unreachable_scene()
+    cfg = TINY.replace(ocl_fallback_plan=fresh, sto_i_max=4, mpc_iterations=1,
+                       cc_step_budget=3)
+    with create_backend("mujoco", scene) as planning, create_backend("mujoco", scene) as eb:
+        planning.settle()
+        world = ExecutionWorld(eb, planning.observe(), np.random.default_rng(0), cfg)
+        run = Run(planning, world, np.random.default_rng(1), cfg, cfg.task_of(scene), None,
+                  lambda e: None)
+        run.fell_back = True
+        run.fall_back()
+    first = plan_steps(scene, cfg, "ol")
+    assert world.actions == 3 == len(run.replan_steps)
+    if fresh:
+        assert run.replan_steps[0] == first
+    else:
+        assert run.replan_steps[0] < first
+    assert all(s < first for s in run.replan_steps[1:])
+
+
 def test_a_deadline_stops_a_search_after_its_first_batch() -> None:
     from ocl.engines import create_backend
     from ocl.planning.planner import Planner

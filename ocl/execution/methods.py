@@ -22,7 +22,8 @@ estimate cannot drift from the code:
   STO planner's first plan from the same stream, so OCL starts CC's MPC from CC's own plan
   with the stream CC continues with, and acts exactly as CC does with the same seed — and a
   segment whose re-plan cannot come within α of the plan's state at ``q`` drops the plan for
-  CC's MPC within the same step budget; ``ocl_recovery`` (on by default): when the plan is
+  CC's MPC within the same step budget, started, as CC's was, from a first plan made from
+  the observed state (``ocl_fallback_plan``); ``ocl_recovery`` (on by default): when the plan is
   spent without the goal holding, OCL continues with CC's MPC within CC's step budget (and,
   without the fallback, an infeasible plan's last segment is run with MPC even if robust).
 
@@ -166,6 +167,29 @@ class Run:
             self.world.act(plan[0])
             self.progress(ActionTaken(self.world.actions - 1, False))
         return spent
+
+    def fall_back(self) -> float:
+        """CC's MPC for the rest of CC's step budget, after OCL dropped its plan during
+        execution. With ``ocl_fallback_plan``, first a first plan from the observed state,
+        as CC made before its first action (the full STO search: portfolio, longer
+        horizons), and the MPC from it; else the MPC re-plans from the task's candidates.
+        Returns the wall time spent re-planning."""
+        steps = self.budget - self.world.actions
+        if not self.config.execution.ocl_fallback_plan:
+            return self.closed_loop(None, steps)
+        obs = self.world.observe()
+        if bool(self.task.in_goal(obs)):
+            return 0.0
+        t = time.perf_counter()
+        planning = self.planning
+        with planning.preserved_state():
+            planning.set_state(planning.state_from_observation(obs))
+            plan = Planner(planning, self.config, "sto").plan(
+                planning.observe(), rng=self.rng,
+                progress=lambda s: self.progress(PlanIteration("mpc", s)))
+        self.replan_steps.append(plan.physics_steps)
+        spent = self._timed(t)
+        return spent + self.closed_loop(plan.controls, steps)
 
     def segment_mpc(self, seg: Segment) -> float:
         """OCL's non-robust segment p→q: shrinking-horizon MPC toward the plan's state at q
@@ -326,7 +350,7 @@ class Interleaved(Method):
             if run.fell_back:
                 break
         if run.fell_back and run.world.actions < run.budget:
-            replan += run.closed_loop(None, run.budget - run.world.actions)
+            replan += run.fall_back()
         elif run.config.execution.ocl_recovery and run.world.actions < run.budget:
             # Beyond the paper: if the plan's end missed the goal, keep going with the
             # receding-horizon MPC that CC uses, within the same step budget.
@@ -338,8 +362,11 @@ class Interleaved(Method):
         steps = self._plan_steps(scene, config, "robust")
         if config.execution.ocl_fallback:
             # Whatever it executes, OCL acts at most CC's budget of actions and re-plans at
-            # most once before each, never more than a fresh re-plan costs.
+            # most once before each, never more than a fresh re-plan costs; dropping its
+            # plan during execution may cost one more first plan (``ocl_fallback_plan``).
             per_action = self._mpc_steps(scene, config, warm=False) + scene.task.substeps
+            if config.execution.ocl_fallback_plan:
+                steps += self._plan_steps(scene, config, "sto")
             return steps + self._budget(scene, config) * per_action
         # At most every step of the plan is a shrinking-horizon MPC step.
         steps += sum(self._mpc_steps(scene, config, horizon=n - k) + scene.task.substeps

@@ -116,19 +116,25 @@ class Run:
         the deadline when there is one (the clock starts with the observation)."""
         start = time.perf_counter()
         execution = self.config.execution
+        deadline = self.deadline
+        return self._sto_from(
+            obs, initial=initial, desired=desired, iterations=execution.mpc_iterations,
+            patience=execution.mpc_patience,
+            deadline=None if deadline is None else deadline - (time.perf_counter() - start))
+
+    def _sto_from(self, obs: Observation, **plan: Any) -> PlanResult:
+        """An STO plan from observation ``obs`` in the planning model (its state restored
+        after), on the episode's stream; ``plan``: :meth:`Planner.plan`'s keywords. Its
+        physics steps are recorded (:attr:`replan_steps`)."""
         planning = self.planning
         state = planning.state_from_observation(obs)
-        deadline = self.deadline
         with planning.preserved_state():
             planning.set_state(state)
-            plan = Planner(planning, self.config, "sto").plan(
-                planning.observe(), initial, desired=desired, rng=self.rng,
-                iterations=execution.mpc_iterations, patience=execution.mpc_patience,
-                progress=lambda s: self.progress(PlanIteration("mpc", s)),
-                deadline=None if deadline is None
-                else deadline - (time.perf_counter() - start))
-        self.replan_steps.append(plan.physics_steps)
-        return plan
+            result = Planner(planning, self.config, "sto").plan(
+                planning.observe(), rng=self.rng,
+                progress=lambda s: self.progress(PlanIteration("mpc", s)), **plan)
+        self.replan_steps.append(result.physics_steps)
+        return result
 
     def _timed(self, start: float) -> float:
         """Record and return the wall time of a re-plan that began at ``start``."""
@@ -181,13 +187,7 @@ class Run:
         if bool(self.task.in_goal(obs)):
             return 0.0
         t = time.perf_counter()
-        planning = self.planning
-        with planning.preserved_state():
-            planning.set_state(planning.state_from_observation(obs))
-            plan = Planner(planning, self.config, "sto").plan(
-                planning.observe(), rng=self.rng,
-                progress=lambda s: self.progress(PlanIteration("mpc", s)))
-        self.replan_steps.append(plan.physics_steps)
+        plan = self._sto_from(obs)  # a first plan: the full search, from the candidates
         spent = self._timed(t)
         return spent + self.closed_loop(plan.controls, steps)
 

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import importlib.metadata
 import os
+import threading
 import time
 from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import mujoco.rollout
@@ -51,6 +53,7 @@ class MuJoCoBackend(PhysicsBackend):
     """A scene in MuJoCo; the modelling choices: docs/design.md ("MuJoCo")."""
 
     name = "mujoco"
+    supports_sleep = True
 
     def __init__(self, scene: Scene, params: WorldParams | None = None, *,
                  workers: int | None = None) -> None:
@@ -63,6 +66,8 @@ class MuJoCoBackend(PhysicsBackend):
         self._spec = self._build_spec()
         self._models: OrderedDict[WorldParams, mujoco.MjModel] = OrderedDict()
         self._pool: mujoco.rollout.Rollout | None = None
+        self._rows: ThreadPoolExecutor | None = None  # one row per native call, with sleep
+        self._row_local = threading.local()
         self._renderer: mujoco.Renderer | None = None
         self._renderer_size: tuple[int, int] = (0, 0)
         self._renderer_model: mujoco.MjModel | None = None
@@ -233,8 +238,18 @@ class MuJoCoBackend(PhysicsBackend):
         if state.shape != (self._nstate,):
             raise BackendError(f"mujoco: state must have shape ({self._nstate},), got "
                                f"{state.shape}")
+        if self.sleep:  # MuJoCo's sleep countdowns are not in the state: wake every body
+            mujoco.mj_resetData(self._model, self._data)
         mujoco.mj_setState(self._model, self._data, state, STATE)
         mujoco.mj_forward(self._model, self._data)
+
+    def _set_sleep(self, on: bool) -> None:
+        """MuJoCo's island sleeping (``mjENBL_SLEEP``; a tree sleeps after ``mjMINAWAKE``
+        steps below ``opt.sleep_tolerance``) in the spec and every compiled world."""
+        flag = int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        for opt in (self._spec.option, *(m.opt for m in self._models.values())):
+            opt.enableflags = (int(opt.enableflags) | flag) if on else \
+                (int(opt.enableflags) & ~flag)
 
     def observe(self) -> Observation:
         return self._observe_states(self.get_state()[None])[0]
@@ -396,7 +411,9 @@ class MuJoCoBackend(PhysicsBackend):
         start = batch.initial_states[:, self._full_idx]
         warm = batch.initial_states[:, self._warm_idx]
         parts: list[tuple[np.ndarray, np.ndarray]] = []
-        lo = 0
+        lo = b if self.sleep else 0
+        if self.sleep:
+            parts.append(self._sleeping_rows(per_row, start, control, warm, nstep))
         while lo < b:
             per_thread = max(1, int(self.call_s / (nstep * step_s))) if measured else 1
             hi = min(b, lo + threads * per_thread)
@@ -433,7 +450,38 @@ class MuJoCoBackend(PhysicsBackend):
             contact &= np.cumprod(sane[:, 1:], axis=1).astype(bool)
         return RolloutResult(obs, contact, blown, b * n * sub)
 
+    def _sleeping_rows(self, models: list[mujoco.MjModel], start: np.ndarray,
+                       control: np.ndarray, warm: np.ndarray,
+                       nstep: int) -> tuple[np.ndarray, np.ndarray]:
+        """The rows of a batch with sleep on, one native call each on a data reset before
+        it (a data's sleep countdowns would otherwise carry from one row to the next, and
+        which rows share a data depends on thread timing), on this backend's threads."""
+        local = self._row_local
+
+        def row(i: int) -> tuple[np.ndarray, np.ndarray]:
+            if not hasattr(local, "data"):
+                local.data = mujoco.MjData(self._model)
+                local.pool = mujoco.rollout.Rollout(nthread=0)
+            mujoco.mj_resetData(models[i], local.data)
+            try:
+                st, se = local.pool.rollout(models[i], local.data, start[i:i + 1],
+                                            control[i:i + 1], nstep=nstep,
+                                            initial_warmstart=warm[i:i + 1])
+            except Exception as e:  # the engine's own validation errors
+                raise BackendError(f"mujoco: batched rollout failed: {e}") from None
+            return st[0], se[0]
+
+        if self._rows is None:
+            self._rows = ThreadPoolExecutor(self._threads(), thread_name_prefix="ocl-mujoco")
+        began = time.perf_counter()
+        out = list(self._rows.map(row, range(len(models))))
+        self._step_s = (time.perf_counter() - began) * self._threads() / (len(models) * nstep)
+        return np.stack([o[0] for o in out]), np.stack([o[1] for o in out])
+
     def close(self) -> None:
+        if self._rows is not None:
+            self._rows.shutdown()
+            self._rows = None
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

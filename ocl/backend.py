@@ -338,6 +338,32 @@ class PhysicsBackend(ABC):
         front of and above the shelf. Optional: the default says the engine cannot."""
         raise BackendError(f"{self.name}: this backend cannot render images")
 
+    supports_sleep: ClassVar[bool] = False
+    """Whether the engine can let bodies at rest sleep (:meth:`set_sleep`)."""
+
+    @property
+    def sleep(self) -> bool:
+        """Whether bodies at rest sleep in this backend's live world and rollouts."""
+        return getattr(self, "_sleep", False)
+
+    def set_sleep(self, on: bool) -> None:
+        """Let bodies at rest sleep (from now on, in the live world and every rollout): a
+        body whose velocities stay below the engine's tolerance for a few physics steps is
+        frozen, at no cost, until an awake body touches it. A planning model's
+        approximation that makes dense clutter cheap (most objects never move). Sleep is not
+        part of a state, so every state load wakes every body: a rollout is still a function
+        of its initial state and controls, and a batch still equals the sequential
+        reference. An engine without sleeping (:attr:`supports_sleep` false) ignores it;
+        an adapter that has it overrides :meth:`_set_sleep`."""
+        on = bool(on) and self.supports_sleep
+        if on != self.sleep:
+            self._set_sleep(on)
+        self._sleep = on
+
+    def _set_sleep(self, on: bool) -> None:
+        """Switch the engine's sleeping on or off (only called where it supports it)."""
+        raise BackendError(f"{self.name}: this backend cannot let bodies sleep")
+
     substep_callback: Callable[[int], None] | None = None
     """If set, :meth:`step` calls it with the physics substep index after every physics
     step (not during batched rollouts); the executor uses it to record video frames."""

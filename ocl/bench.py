@@ -85,7 +85,8 @@ def _best(fn: Any, repeats: int) -> float:
 
 
 def bench_backend(name: str, scene_name: str = "default", repeats: int = 3) -> dict[str, Any]:
-    """Physics steps/s of a single-core stepping loop and of one batched rollout call."""
+    """Physics steps/s of a single-core stepping loop and of one batched rollout call (and
+    of that call with bodies at rest asleep, where the engine can)."""
     scene = load(scene_name)
     rng = np.random.default_rng(0)
     worlds = (WorldParams.nominal(scene), *draw_world_params(scene, rng, WORLDS - 1))
@@ -117,6 +118,9 @@ def bench_backend(name: str, scene_name: str = "default", repeats: int = 3) -> d
                              controls)
         t_batch = _best(lambda: batched.rollout(batch), repeats)
         steps_batch = BATCH * n * sub
+        batched.set_sleep(True)  # bodies at rest asleep (the `sleep` setting), where it can
+        t_sleep = _best(lambda: batched.rollout(batch), repeats) if batched.sleep else None
+        batched.set_sleep(False)
         memory = peak_memory_mib()
         cores = batched.workers or os.cpu_count()
 
@@ -129,6 +133,7 @@ def bench_backend(name: str, scene_name: str = "default", repeats: int = 3) -> d
         "batched_over_single": round(batch_rate / single_rate, 3),
         "batched_one_worker_steps_per_s": round(steps_batch / t_batch_one),
         "batched_over_one_worker": round(t_batch_one / t_batch, 3),
+        "batched_sleep_steps_per_s": None if t_sleep is None else round(steps_batch / t_sleep),
         "batch": {"rollouts": BATCH, "worlds": WORLDS, "control_steps": n,
                   "physics_steps_each": n * sub, "parallel": cores},
         "peak_memory_mib": round(memory, 1),
@@ -341,5 +346,9 @@ def format_result(result: dict[str, Any]) -> str:
         lines.append(f"  {name:<9} single core {r['single_core_steps_per_s']:>8} steps/s   "
                      f"batched {r['batched_steps_per_s']:>8} steps/s   "
                      f"x{r['batched_over_single']:.2f}   peak {r['peak_memory_mib']} MiB")
+        if r.get("batched_sleep_steps_per_s") is not None:
+            lines.append(f"  {'':<9} batched with bodies at rest asleep (sleep) "
+                         f"{r['batched_sleep_steps_per_s']:>8} steps/s   "
+                         f"x{r['batched_sleep_steps_per_s'] / r['batched_steps_per_s']:.2f}")
     lines.append(f"  peak memory of the whole run: {result['peak_memory_mib']} MiB")
     return "\n".join(lines)

@@ -61,6 +61,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "horizon1": {"extend_horizon": 1.0},
     "horizon1.4": {"extend_horizon": 1.4},
     "horizon1.8": {"extend_horizon": 1.8},
+    "default+sleep": {"sleep": "first"},
 }
 """Named variants; any registered optimiser's name is a variant too (the default search
 with that optimiser)."""

@@ -145,7 +145,11 @@ class SearchParams(Params):
     iteration rolls out each sample's nominal first, then its nominal model's perturbed
     starts, then the other worlds, and stops with a sample as soon as a lower bound of its
     ``J_R`` shows it cannot beat the plan it competes with: the same plans for a fraction
-    of the physics; wherever the optimiser exposes an incumbent); ``sampling_scale`` sets
+    of the physics; wherever the optimiser exposes an incumbent); ``sleep`` (objects at rest
+    sleep in the planning model while it plans, where the engine can:
+    :meth:`ocl.backend.PhysicsBackend.set_sleep`, MuJoCo's island sleeping, a rollout still
+    a function of its start and controls; ``first``: in first plans only, the episode's and
+    OCL's fallback plan; ``all``: also in every MPC re-plan; ``off``: never); ``sampling_scale`` sets
     the sampling standard deviation ν of every joint to this fraction of its velocity bound
     (``sampling_std``, if given, sets ν per joint instead)."""
 
@@ -167,6 +171,7 @@ class SearchParams(Params):
     detour_scale: float = param.number(0.5, positive=True, hi=10.0)
     robust_sampling_ratio: float = param.number(0.5, positive=True, hi=1.0)
     racing: bool = param.flag(True)
+    sleep: str = param.choice("off", ("off", "first", "all"))
 
     @property
     def portfolio_names(self) -> tuple[str, ...]:

@@ -146,3 +146,44 @@ def test_detours_start_first_plans_only() -> None:
             Planner(counting, cfg, "sto").plan(obs, **kwargs)
             sizes.append(counting.batches[0].size)
     assert sizes == [7, 1]
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_sleep_plans_are_reproducible_and_leave_the_backend_as_it_was(name) -> None:
+    """``sleep``: the same seed gives the same plan, the backend's setting and live world are
+    as before, and an engine without sleeping plans exactly as with it off."""
+    on = SMALL.replace(sleep="first")
+    with create_backend(name, reach_scene(), workers=2) as be:
+        be.settle()
+        obs, s0 = be.observe(), be.get_state()
+        a = Planner(be, on, "robust").plan(obs)
+        b = Planner(be, on, "robust").plan(obs)
+        off = Planner(be, SMALL, "robust").plan(obs)
+        assert not be.sleep
+        assert np.array_equal(be.get_state(), s0)
+        supported = be.supports_sleep
+    assert np.array_equal(a.controls, b.controls)
+    assert np.array_equal(a.segment_metrics, b.segment_metrics, equal_nan=True)
+    if not supported:
+        assert np.array_equal(a.controls, off.controls)
+        assert np.array_equal(a.segment_metrics, off.segment_metrics, equal_nan=True)
+
+
+def test_mujoco_sleep_freezes_a_body_at_rest_and_moves_a_pushed_one() -> None:
+    from ocl.backend import RolloutBatch
+
+    with create_backend("mujoco", free_scene(), workers=2) as be:
+        be.settle()
+        s0 = be.get_state()
+        be.set_sleep(True)
+        assert be.sleep
+        batch = RolloutBatch((be.params,), np.zeros(2, dtype=int), np.tile(s0, (2, 1)),
+                             np.tile([0.3, 0.0, 0.0], (2, 4, 1)))
+        obs = be.rollout(batch).observations
+    far = be.scene.objects.index(next(o for o in be.scene.objects if o.name == "far"))
+    target = 1 - far
+    # the bystander sleeps after a few steps: exactly still (awake, it creeps ~1e-10 m/s)
+    assert np.all(obs.linear_velocities[:, -1, far] == 0.0)
+    assert np.abs(obs.positions[:, -1, far] - obs.positions[:, 0, far]).max() < 1e-9
+    # the gripper pushes the target: awake bodies still move
+    assert np.abs(obs.positions[:, -1, target] - obs.positions[:, 0, target]).max() > 0.01

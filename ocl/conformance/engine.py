@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from ocl.backend import Observation, PhysicsBackend, draw_world_params
+from ocl.backend import Observation, PhysicsBackend, RolloutBatch, draw_world_params
 from ocl.conformance._common import (
     Check,
     Factory,
@@ -40,6 +40,11 @@ TOLERANCES: dict[str, Tolerance] = {
     "replay": Tolerance(0.0, "restore-then-replay must reproduce the trajectory"),
     "batch_matches_sequential": Tolerance(
         0.0, "a parallel rollout must equal the sequential reference built on the primitives"),
+    "sleep_replay": Tolerance(0.0, "with bodies at rest sleeping, a state load still "
+                                   "determines the replay (every body wakes)"),
+    "sleep_batch_matches_sequential": Tolerance(
+        0.0, "with bodies at rest sleeping, a parallel rollout still equals the sequential "
+             "reference"),
     "free_fall_velocity": Tolerance(
         0.005, "semi-implicit Euler gives v = g t exactly; 0.5% allows the contact solver's "
                "last touch of the released box"),
@@ -97,6 +102,51 @@ def check_batch_matches_sequential(make: Factory) -> tuple[float, str]:
     with make(tiny_scene(), workers=2) as be:
         diff = batch_vs_sequential(be, 7, 6, [0.1, -0.2, -1.0], [0.5, 0.2, 1.0])
         return diff, "6 rollouts over 3 worlds"
+
+
+def _sleeping(make: Factory, scene: Scene, **kw: object) -> PhysicsBackend:
+    be = make(scene, **kw)
+    be.set_sleep(True)
+    return be
+
+
+def check_sleep_replay(make: Factory) -> tuple[float, str]:
+    """As :func:`check_replay` with bodies at rest sleeping (:meth:`set_sleep`): a state
+    load wakes every body, so the replays still agree (an engine without sleep: the same
+    check as ``replay``)."""
+    with _sleeping(make, tiny_scene()) as be:
+        return replay_mid_push(be)[0], f"mid-push, sleep {'on' if be.sleep else 'unsupported'}"
+
+
+def check_sleep_batch_matches_sequential(make: Factory) -> tuple[float, str]:
+    """With bodies at rest sleeping, 8 pushes into a packed block of 6 boxes: each row of a
+    batch equals that row rolled out alone, in a batch of the reverse order, and by the
+    sequential reference (an engine that let one row's sleep carry into the next, on a
+    shared thread, would fail)."""
+    boxes = [{"name": f"b{i}", "shape": "box", "half_extents": [0.025, 0.025, 0.04],
+              "pose": [0.10 + 0.0502 * (i % 3), -0.05 + 0.0502 * (i // 3), 0.0],
+              "mass": 0.5, "friction": 0.5} for i in range(6)]
+    with _sleeping(make, tiny_scene(boxes), workers=2) as be:
+        be.settle(0.4)
+        s0 = be.get_state()
+        rng = np.random.default_rng(1)
+        u = rng.uniform([0.0, -0.3, -1.0], [0.6, 0.3, 1.0], size=(8, 3, 3))
+
+        def batch(rows: np.ndarray) -> RolloutBatch:
+            return RolloutBatch((be.params,), np.zeros(len(rows), dtype=int),
+                                np.tile(s0, (len(rows), 1)), u[rows])
+
+        rows = np.arange(len(u))
+        fwd = be.rollout(batch(rows))
+        rev = be.rollout(batch(rows[::-1]))
+        slow = PhysicsBackend._rollout(be, batch(rows))
+        worst = obs_diff(fwd.observations, slow.observations)
+        for i in rows:
+            one = be.rollout(batch(rows[i:i + 1])).observations[0]
+            worst = max(worst, obs_diff(fwd.observations[i], one),
+                        obs_diff(rev.observations[len(u) - 1 - i], one))
+        return worst, (f"8 pushes into 6 packed boxes, alone, reversed and sequential, "
+                       f"sleep {'on' if be.sleep else 'unsupported'}")
 
 
 def _dropped_box(make: Factory) -> tuple[PhysicsBackend, Observation, float]:
@@ -210,6 +260,8 @@ CHECKS: dict[str, Check] = {
     "state_round_trip": check_state_round_trip,
     "replay": check_replay,
     "batch_matches_sequential": check_batch_matches_sequential,
+    "sleep_replay": check_sleep_replay,
+    "sleep_batch_matches_sequential": check_sleep_batch_matches_sequential,
     "free_fall_velocity": check_free_fall_velocity,
     "free_fall_position": check_free_fall_position,
     "rest": check_rest,

@@ -385,8 +385,26 @@ class Planner:
         RobustSTO, whose STO stage then keeps ``sto_i_max``); patience: stop the search
         after this many iterations in a row without a better plan (0: never; MPC re-plans pass
         ``mpc_patience``); deadline: seconds of wall time after which the search rolls out no
-        more batches and returns the best plan so far (MPC in real time; None: none).
+        more batches and returns the best plan so far (MPC in real time; None: none). Where
+        ``sleep`` says so for this call (``first``: a first plan, no ``iterations`` and no
+        ``initial``; ``all``: every call), the backend lets bodies at rest sleep while it
+        plans (its setting is restored after).
         """
+        sleep = self.config.search.sleep
+        was = self.backend.sleep
+        self.backend.set_sleep(sleep == "all" or (
+            sleep == "first" and iterations is None and initial is None))
+        try:
+            return self._plan(obs0, initial, horizon=horizon, desired=desired, rng=rng,
+                              iterations=iterations, patience=patience, progress=progress,
+                              deadline=deadline)
+        finally:
+            self.backend.set_sleep(was)
+
+    def _plan(self, obs0: Observation, initial: np.ndarray | None, *, horizon: int | None,
+              desired: DesiredState | None, rng: np.random.Generator | None,
+              iterations: int | None, patience: int, progress: Progress | None,
+              deadline: float | None) -> PlanResult:
         t_start = time.perf_counter()
         cfg = self.config
         params = cfg.search

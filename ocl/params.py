@@ -149,8 +149,9 @@ class SearchParams(Params):
     sleep in the planning model while it plans, where the engine can:
     :meth:`ocl.backend.PhysicsBackend.set_sleep`, MuJoCo's island sleeping, a rollout still
     a function of its start and controls; ``first``: in first plans only, the episode's and
-    OCL's fallback plan; ``all``: also in every MPC re-plan; ``off``: never); ``sampling_scale`` sets
-    the sampling standard deviation ν of every joint to this fraction of its velocity bound
+    OCL's fallback plan; ``all``: also in every MPC re-plan; ``off``: never);
+    ``sampling_scale`` sets the sampling standard deviation ν of every joint to this
+    fraction of its velocity bound
     (``sampling_std``, if given, sets ν per joint instead)."""
 
     s: int = param.count(4, 1, 4096)

@@ -411,9 +411,9 @@ class MuJoCoBackend(PhysicsBackend):
         start = batch.initial_states[:, self._full_idx]
         warm = batch.initial_states[:, self._warm_idx]
         parts: list[tuple[np.ndarray, np.ndarray]] = []
-        lo = b if self.sleep else 0
-        if self.sleep:
+        if self.sleep:  # every row at once, one native call each; the loop has none left
             parts.append(self._sleeping_rows(per_row, start, control, warm, nstep))
+        lo = b if self.sleep else 0
         while lo < b:
             per_thread = max(1, int(self.call_s / (nstep * step_s))) if measured else 1
             hi = min(b, lo + threads * per_thread)

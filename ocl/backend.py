@@ -294,6 +294,7 @@ class PhysicsBackend(ABC):
         self.workers = workers
         self._params = (params or WorldParams.nominal(scene)).validate(scene)
         self._closed = False
+        self._sleep = False
 
     # -- primitives ------------------------------------------------------------------------
 
@@ -344,7 +345,7 @@ class PhysicsBackend(ABC):
     @property
     def sleep(self) -> bool:
         """Whether bodies at rest sleep in this backend's live world and rollouts."""
-        return getattr(self, "_sleep", False)
+        return self._sleep
 
     def set_sleep(self, on: bool) -> None:
         """Let bodies at rest sleep (from now on, in the live world and every rollout): a

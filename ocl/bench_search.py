@@ -57,6 +57,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "mppi-t0.3": {"optimizer": "mppi", "temperature": 0.3},
     "mixture-g0.75": {"optimizer": "mixture", "greedy_share": 0.75},
     "default+portfolio": {"portfolio": "mppi"},
+    "default-portfolio": {"portfolio": "none"},
     "default+portfolio2": {"portfolio": "mppi,mixture"},
     "horizon1": {"extend_horizon": 1.0},
     "horizon1.4": {"extend_horizon": 1.4},

@@ -187,3 +187,44 @@ def test_mujoco_sleep_freezes_a_body_at_rest_and_moves_a_pushed_one() -> None:
     assert np.abs(obs.positions[:, -1, far] - obs.positions[:, 0, far]).max() < 1e-9
     # the gripper pushes the target: awake bodies still move
     assert np.abs(obs.positions[:, -1, target] - obs.positions[:, 0, target]).max() > 0.01
+
+
+def test_a_robust_samples_nominal_rollout_is_the_sto_scorers(backend) -> None:
+    """RobustSTO's nominal row starts from the observed state itself (not re-placed on the
+    surface), so the STO stage's plans keep their scores in the robust search: the same
+    controls give the same nominal rollout, ``L_N`` and ``J`` in both scorers; randomised
+    worlds move each upright object by the change of its half-height only."""
+    from ocl.planning.scoring import Layout, Scorer
+
+    cfg = SMALL.replace(racing=False)
+    obs = backend.observe()
+    planner = Planner(backend, cfg, "robust")
+    worlds = planner._worlds(np.random.default_rng(3))
+    robust = Layout.robust(backend, cfg, obs, worlds, np.random.default_rng(4))
+    nominal = Layout.nominal(backend, obs, backend.params)
+    np.testing.assert_array_equal(robust.states[0], nominal.states[0])
+    u_prev = np.asarray(obs.joint_velocities, dtype=float)
+    controls = planner._starts(obs, None, backend.scene.task.horizon)
+    scores = []
+    for layout, ws, rob in ((nominal, (backend.params,), False), (robust, worlds, True)):
+        ranking = planner.ranking(rob)
+        scorer = Scorer(backend, cfg, planner.task, planner.model, layout, ws, u_prev, None,
+                        robust=rob, key_of=ranking.key_of)
+        scores.append(scorer.evaluate(controls))
+    np.testing.assert_array_equal(scores[0].terminal, scores[1].terminal)
+    np.testing.assert_array_equal(scores[0].J, scores[1].J)
+    np.testing.assert_array_equal(scores[0].feasible, scores[1].feasible)
+    # a randomised world's start: the observation, each upright object moved by its
+    # change of half-height (the observed contact depth kept); the nominal world's: itself
+    from ocl.planning.uncertainty import scaled_in_world
+
+    scene = backend.scene
+    assert scaled_in_world(scene, obs, backend.params).positions.tolist() == \
+        obs.positions.tolist()
+    for w in worlds[1:]:
+        moved = scaled_in_world(scene, obs, w).positions
+        for k, o in enumerate(scene.objects):
+            want = obs.positions[k, 2] + (o.shape.half_height * (w.size_scale[k] - 1.0)
+                                          if o.movable else 0.0)
+            assert moved[k, 2] == pytest.approx(want, abs=1e-12)
+            assert moved[k, :2].tolist() == obs.positions[k, :2].tolist()

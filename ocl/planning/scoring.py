@@ -31,7 +31,7 @@ from ocl.config import PlannerConfig
 from ocl.optimizers.base import Key, Scores
 from ocl.planning.costs import feasible, robust_objective
 from ocl.planning.metrics import metric_states, segment_metrics
-from ocl.planning.uncertainty import perturb, rest_in_world
+from ocl.planning.uncertainty import perturb, scaled_in_world
 from ocl.risk import get_combination
 from ocl.robots.base import RobotModel
 from ocl.tasks.base import DesiredState, Task
@@ -145,7 +145,10 @@ class Layout:
                worlds: tuple[WorldParams, ...], rng: np.random.Generator) -> Layout:
         """Initial states of every rollout a robust sample needs, and where each one sits:
         ``N_c`` perturbed starts drawn from ``rng`` (the same for every world), each
-        world's nominal start (``per_world``) or the nominal model's alone (``shared``)."""
+        world's nominal start (``per_world``) or the nominal model's alone (``shared``), each
+        at the observed contact depth, moved only by a world's change of sizes
+        (:func:`~ocl.planning.uncertainty.scaled_in_world`: row 0 is the observed state,
+        the STO scorer's start)."""
         scene = backend.scene
         n_c = config.metrics.n_c
         perturbed = perturb(scene, obs0, rng, n_c)
@@ -158,7 +161,7 @@ class Layout:
             starts = [] if shared and j > 0 else [obs0]
             starts += perturbed
             block = backend.states_from_observations(
-                [rest_in_world(scene, o, w) for o in starts], w)
+                [scaled_in_world(scene, o, w) for o in starts], w)
             first = len(world_of)
             nominal_rows.append(0 if shared else first)
             perturbed_rows.append(first + len(starts) - n_c + np.arange(n_c))

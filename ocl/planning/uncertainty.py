@@ -83,3 +83,19 @@ def rest_in_world(scene: Scene, obs: Observation, params: WorldParams) -> Observ
         if upright[k] and o.movable:
             pos[k, 2] = scene.resting_z(o, params.size_scale[k])
     return obs.replace(positions=pos)
+
+
+def scaled_in_world(scene: Scene, obs: Observation, params: WorldParams) -> Observation:
+    """``obs`` with each upright movable object raised (or lowered) by the change of its
+    half-height in a world whose sizes are ``params.size_scale``, so that it rests on the
+    surface as deep as it was observed to (the engine's own contact depth): in a world of
+    nominal sizes, ``obs`` itself. The planner's rollouts start from these, so that a
+    robust sample's nominal rollout is the STO scorer's rollout of the same controls
+    (:func:`rest_in_world` instead puts every object exactly on the surface, for a world
+    in another engine)."""
+    pos = obs.positions.copy()
+    upright = tilt(obs.quaternions) < UPRIGHT
+    for k, o in enumerate(scene.objects):
+        if upright[k] and o.movable:
+            pos[k, 2] += o.shape.half_height * (float(params.size_scale[k]) - 1.0)
+    return obs.replace(positions=pos)

@@ -369,3 +369,45 @@ def test_ocl_whose_robust_plan_is_infeasible_is_ccs_episode(execute) -> None:
     assert (ocl.success, ocl.failures, ocl.terminal_cost) == \
         (cc.success, cc.failures, cc.terminal_cost)
     assert ocl.replan_steps == cc.replan_steps
+
+
+def test_a_receding_end_re_plans_over_n_steps_where_the_paper_shrinks() -> None:
+    """``ocl_receding_end``: OCL's non-robust last segment is CC's MPC — every re-plan over
+    the plan's N steps, for at most the rest of CC's budget — where the paper's segment MPC
+    re-plans over the steps left to the segment's end (3, 2, 1 here)."""
+    import numpy as np
+
+    from ocl.engines import create_backend
+    from ocl.execution.methods import Run
+    from ocl.execution.progress_events import PlanIteration
+    from ocl.execution.world import ExecutionWorld
+    from ocl.planning.graph import Segment
+    from ocl.planning.planner import Planner
+
+    scene = reach_scene()
+    cfg = TINY.replace(mpc_iterations=1, obs_position_noise=0.0, obs_yaw_noise=0.0)
+    horizons: dict[str, list[int]] = {}
+    with create_backend("mujoco", scene) as planning:
+        planning.settle()
+        obs = planning.observe()
+        first = Planner(planning, cfg, "robust").plan(obs)
+        for name in ("shrinking", "receding"):
+            seen: list[int] = []
+
+            def progress(e, seen=seen):
+                if isinstance(e, PlanIteration) and e.stats.iteration == 0:
+                    seen.append(e.stats.horizon)
+
+            with create_backend("mujoco", scene) as eb:
+                world = ExecutionWorld(eb, obs, np.random.default_rng(0), cfg)
+                run = Run(planning, world, np.random.default_rng(1), cfg, cfg.task_of(scene),
+                          first, progress)
+                run.open_loop(Segment(0, 2, True))
+                if name == "receding":
+                    run.receding_end(Segment(2, 5, False))
+                else:
+                    run.segment_mpc(Segment(2, 5, False))
+                assert world.actions <= run.budget
+            horizons[name] = seen
+    assert horizons["shrinking"] == [3, 2, 1]
+    assert horizons["receding"] and set(horizons["receding"]) == {5}

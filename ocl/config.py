@@ -280,7 +280,7 @@ PRESETS: dict[str, dict[str, Any]] = {
               "acceptance": "cost", "goal_margin": 1.0, "optimizer": "paper", "detours": 0,
               "robust_sampling_ratio": 1.0, "v_p": 0.0, "topple_margin": 1.0, "v_r": 0.0,
               "mpc_patience": 0, "racing": False, "ocl_fallback": False, "portfolio": "",
-              "extend_horizon": 1.0, "sleep": "off", "ocl_receding_end": False},
+              "extend_horizon": 1.0, "sleep": "off"},
 }
 """Named bases for a config: ``default`` (the declared defaults) and ``paper``."""
 

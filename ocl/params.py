@@ -217,11 +217,8 @@ class ExecutionParams(Params):
     end; :mod:`ocl.execution.methods`), ``ocl_fallback_plan`` (OCL, dropping its plan
     during execution, first plans afresh from the observed state as CC did before its first
     action, then runs CC's MPC from that plan; off: CC's MPC re-plans from the task's
-    candidates), ``ocl_receding_end`` (OCL runs a non-robust last segment with CC's
-    receding-horizon MPC over N steps for the rest of CC's budget, its first re-plan
-    warm-started with the plan's remaining controls; off: the paper's shrinking horizon,
-    then the recovery), ``obs_position_noise`` (m) and ``obs_yaw_noise`` (rad), the
-    observation noise (uniform, per object)."""
+    candidates), ``obs_position_noise`` (m) and ``obs_yaw_noise``
+    (rad), the observation noise (uniform, per object)."""
 
     mpc_iterations: int = param.count(10, 1, 10_000)
     mpc_patience: int = param.count(0, 0, 10_000)
@@ -229,7 +226,6 @@ class ExecutionParams(Params):
     ocl_recovery: bool = param.flag(True)
     ocl_fallback: bool = param.flag(True)
     ocl_fallback_plan: bool = param.flag(True)
-    ocl_receding_end: bool = param.flag(False)
     cc_step_budget: float = param.number(2.0, positive=True, hi=100.0)
     obs_position_noise: float = param.number(0.003, hi=0.1)
     obs_yaw_noise: float = param.number(0.03, hi=math.pi)

@@ -25,10 +25,7 @@ estimate cannot drift from the code:
   CC's MPC within the same step budget, started, as CC's was, from a first plan made from
   the observed state (``ocl_fallback_plan``); ``ocl_recovery`` (on by default): when the plan is
   spent without the goal holding, OCL continues with CC's MPC within CC's step budget (and,
-  without the fallback, an infeasible plan's last segment is run with MPC even if robust);
-  ``ocl_receding_end`` (off by default): a non-robust last segment is CC's receding-horizon
-  MPC over N steps for the rest of CC's budget, warm-started with the plan's remaining
-  controls, instead of the paper's shrinking horizon.
+  without the fallback, an infeasible plan's last segment is run with MPC even if robust).
 
 MPC re-plans run ``mpc_iterations`` STO iterations each (the first plan of every method runs
 the full ``I_max``).
@@ -194,21 +191,6 @@ class Run:
         spent = self._timed(t)
         return spent + self.closed_loop(plan.controls, steps)
 
-    def receding_end(self, seg: Segment) -> float:
-        """OCL's non-robust last segment as CC's MPC (``ocl_receding_end``): receding
-        horizon over N steps for the rest of CC's budget, the first re-plan warm-started
-        with the plan's controls from ``seg.start`` on, padded with stops to N steps.
-        Returns the wall time spent re-planning."""
-        obs = self.world.observe()
-        if bool(self.task.in_goal(obs)):
-            return 0.0
-        rest = self.plan.controls[seg.start:]
-        warm = np.concatenate([rest, np.zeros((self.horizon - rest.shape[0], rest.shape[1]))])
-        t = time.perf_counter()
-        plan = self.mpc_plan(obs, warm, None).controls
-        spent = self._timed(t)
-        return spent + self.closed_loop(plan, self.budget - self.world.actions)
-
     def segment_mpc(self, seg: Segment) -> float:
         """OCL's non-robust segment p→q: shrinking-horizon MPC toward the plan's state at q
         (the task's own goal cost for the last segment). With ``ocl_fallback``, a re-plan
@@ -359,13 +341,10 @@ class Interleaved(Method):
             run.rng = copy.deepcopy(first.sto_stream)
             return 0, run.closed_loop(first.sto_controls, run.budget)
         open_loop, replan = 0, 0.0
-        receding = run.config.execution.ocl_receding_end
         for seg in segments:
             run.progress(SegmentStarted(seg))
             if seg.robust:
                 open_loop += run.open_loop(seg)
-            elif receding and seg.end == run.horizon:
-                replan += run.receding_end(seg)
             else:
                 replan += run.segment_mpc(seg)
             if run.fell_back:
@@ -388,10 +367,6 @@ class Interleaved(Method):
             per_action = self._mpc_steps(scene, config, warm=False) + scene.task.substeps
             if config.execution.ocl_fallback_plan:
                 steps += self._plan_steps(scene, config, "sto")
-            return steps + self._budget(scene, config) * per_action
-        if config.execution.ocl_receding_end:
-            # A receding end re-plans over N steps before each of at most CC's actions.
-            per_action = self._mpc_steps(scene, config, warm=False) + scene.task.substeps
             return steps + self._budget(scene, config) * per_action
         # At most every step of the plan is a shrinking-horizon MPC step.
         steps += sum(self._mpc_steps(scene, config, horizon=n - k) + scene.task.substeps

@@ -151,8 +151,7 @@ class SearchParams(Params):
     a function of its start and controls; ``first``: in first plans only, the episode's and
     OCL's fallback plan; ``all``: also in every MPC re-plan; ``off``: never);
     ``sampling_scale`` sets the sampling standard deviation ν of every joint to this
-    fraction of its velocity bound
-    (``sampling_std``, if given, sets ν per joint instead)."""
+    fraction of its velocity bound (``sampling_std``, if given, sets ν per joint instead)."""
 
     s: int = param.count(4, 1, 4096)
     i_max: int = param.count(10, 0, 10_000)

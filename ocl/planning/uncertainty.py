@@ -73,15 +73,20 @@ def perturb(scene: Scene, obs: Observation, rng: np.random.Generator, n: int,
     return out
 
 
+def _upright_movable(scene: Scene, obs: Observation) -> list[tuple[int, SceneObject]]:
+    """The movable objects standing upright in ``obs`` (index, object): the ones whose
+    resting height a world's sizes decide."""
+    upright = tilt(obs.quaternions) < UPRIGHT
+    return [(k, o) for k, o in enumerate(scene.objects) if upright[k] and o.movable]
+
+
 def rest_in_world(scene: Scene, obs: Observation, params: WorldParams) -> Observation:
     """``obs`` with each upright object's height set to rest on the surface in a world whose
     sizes are ``params.size_scale`` (an observation made at nominal sizes would otherwise
     sink a scaled-up object into the shelf or float a scaled-down one)."""
     pos = obs.positions.copy()
-    upright = tilt(obs.quaternions) < UPRIGHT
-    for k, o in enumerate(scene.objects):
-        if upright[k] and o.movable:
-            pos[k, 2] = scene.resting_z(o, params.size_scale[k])
+    for k, o in _upright_movable(scene, obs):
+        pos[k, 2] = scene.resting_z(o, params.size_scale[k])
     return obs.replace(positions=pos)
 
 
@@ -94,8 +99,6 @@ def scaled_in_world(scene: Scene, obs: Observation, params: WorldParams) -> Obse
     (:func:`rest_in_world` instead puts every object exactly on the surface, for a world
     in another engine)."""
     pos = obs.positions.copy()
-    upright = tilt(obs.quaternions) < UPRIGHT
-    for k, o in enumerate(scene.objects):
-        if upright[k] and o.movable:
-            pos[k, 2] += o.shape.half_height * (float(params.size_scale[k]) - 1.0)
+    for k, o in _upright_movable(scene, obs):
+        pos[k, 2] += o.shape.half_height * (float(params.size_scale[k]) - 1.0)
     return obs.replace(positions=pos)
